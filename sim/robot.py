@@ -1,0 +1,310 @@
+"""The quadruped: geometry in one dataclass, URDF generated from it, analytic leg kinematics.
+
+Frames. World: x forward, y left, z up, ground plane at z = 0. Body frame: origin at the
+geometric centre of the body plate, same axes as the world when the body yaw is 0.
+Legs are numbered cyclically around the body (clockwise seen from above):
+
+    0 front-left   (+x, +y)        1 front-right  (+x, -y)
+    3 back-left    (-x, +y)        2 back-right   (-x, -y)
+
+so the support triangles {1,2,3}/{0,1,3} and {0,2,3}/{0,1,2} share a diagonal.
+
+Each leg has three revolute joints: hip yaw (about body z), hip pitch and knee (both about
+the horizontal axis perpendicular to the leg's plane; positive angles raise the distal
+link). In the leg plane a foot at horizontal distance ``r`` from the yaw axis and height
+``z`` below the hip satisfies::
+
+    r = coxa + femur cos(q2) + tibia cos(q2 + q3)
+    z =        femur sin(q2) + tibia sin(q2 + q3)
+
+The knee is kept "up" (q3 < 0, the spider posture of the paper's robot "Thing").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+N_LEGS = 4
+LEG_NAMES: tuple[str, ...] = ("front_left", "front_right", "back_right", "back_left")
+#: Signs of the hip mount point (x, y) of each leg in the body frame.
+LEG_SIGNS: tuple[tuple[int, int], ...] = ((1, 1), (1, -1), (-1, -1), (-1, 1))
+
+FloatArray = NDArray[np.float64]
+
+
+class IKError(ValueError):
+    """A foot position is outside the workspace of its leg."""
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Joint limits in radians for one leg (identical for all four)."""
+
+    yaw: tuple[float, float] = (-1.05, 1.05)
+    pitch: tuple[float, float] = (-0.9, 1.5)
+    knee: tuple[float, float] = (-2.7, -0.15)
+
+    def as_tuple(self) -> tuple[tuple[float, float], ...]:
+        return (self.yaw, self.pitch, self.knee)
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Every number that defines the robot. Lengths in m, masses in kg.
+
+    Defaults give a robot in the spirit of "Thing": 1.6 kg, about 0.2 m tall with the knees
+    up, feet placed on a circle of radius ~0.21 m around the body.
+    """
+
+    body_size: tuple[float, float, float] = (0.16, 0.16, 0.035)
+    body_mass: float = 0.8
+    hip_offset: float = 0.06  # |x| = |y| of each hip yaw axis in the body frame
+    coxa: float = 0.035
+    femur: float = 0.11
+    tibia: float = 0.15
+    foot_radius: float = 0.012
+    coxa_mass: float = 0.04
+    femur_mass: float = 0.08
+    tibia_mass: float = 0.08
+    link_radius: float = 0.01
+    limits: JointLimits = field(default_factory=JointLimits)
+    max_torque: float = 4.0  # N m, per joint
+    max_joint_velocity: float = 6.0  # rad/s
+    stand_height: float = 0.10  # hip-axis (= body centre) height above ground
+    neutral_reach: float = 0.13  # horizontal distance yaw axis -> foot in the neutral posture
+    foot_friction: float = 1.0
+
+    # ---- derived geometry -------------------------------------------------------------
+    @property
+    def total_mass(self) -> float:
+        return self.body_mass + N_LEGS * (self.coxa_mass + self.femur_mass + self.tibia_mass)
+
+    def mount_angle(self, leg: int) -> float:
+        """Direction (rad, body frame) in which leg ``leg`` points at zero hip yaw."""
+        sx, sy = LEG_SIGNS[leg]
+        return math.atan2(sy, sx)
+
+    def hip_position(self, leg: int) -> tuple[float, float]:
+        """Hip yaw axis (x, y) in the body frame."""
+        sx, sy = LEG_SIGNS[leg]
+        return (sx * self.hip_offset, sy * self.hip_offset)
+
+    def foot_height(self) -> float:
+        """Height of the foot sphere's centre when it touches flat ground."""
+        return self.foot_radius
+
+    def neutral_foot_body(self, leg: int) -> tuple[float, float, float]:
+        """Foot centre (body frame) in the neutral posture at the nominal stand height."""
+        hx, hy = self.hip_position(leg)
+        a = self.mount_angle(leg)
+        return (
+            hx + self.neutral_reach * math.cos(a),
+            hy + self.neutral_reach * math.sin(a),
+            self.foot_height() - self.stand_height,
+        )
+
+    def neutral_joints(self) -> tuple[float, float, float]:
+        """Joint angles (yaw, pitch, knee) of the neutral posture (same for every leg)."""
+        return planar_ik(
+            self, self.neutral_reach, self.foot_height() - self.stand_height
+        )
+
+
+# ---- leg kinematics (pure float math: 3-vectors are faster without numpy) --------------
+def planar_ik(p: RobotParams, r: float, z: float) -> tuple[float, float, float]:
+    """Joint angles with zero yaw for a foot at (r, z) in the leg plane (knee up)."""
+    u = r - p.coxa
+    d2 = u * u + z * z
+    l1, l2 = p.femur, p.tibia
+    c3 = (d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    if c3 < -1.0 - 1e-9 or c3 > 1.0 + 1e-9:
+        raise IKError(f"foot at r={r:.4f} z={z:.4f} is out of reach")
+    c3 = min(1.0, max(-1.0, c3))
+    q3 = -math.acos(c3)  # knee up
+    q2 = math.atan2(z, u) - math.atan2(l2 * math.sin(q3), l1 + l2 * math.cos(q3))
+    return (0.0, q2, q3)
+
+
+def leg_ik(p: RobotParams, leg: int, foot_body: tuple[float, float, float]) -> tuple[float, float, float]:
+    """Analytic inverse kinematics: foot centre in the body frame -> (yaw, pitch, knee)."""
+    hx, hy = p.hip_position(leg)
+    dx, dy, dz = foot_body[0] - hx, foot_body[1] - hy, foot_body[2]
+    a = p.mount_angle(leg)
+    ca, sa = math.cos(a), math.sin(a)
+    lx, ly = ca * dx + sa * dy, -sa * dx + ca * dy  # leg-mount frame
+    q1 = math.atan2(ly, lx)
+    r = math.hypot(lx, ly)
+    _, q2, q3 = planar_ik(p, r, dz)
+    return (q1, q2, q3)
+
+
+def leg_fk(p: RobotParams, leg: int, q: tuple[float, float, float]) -> tuple[float, float, float]:
+    """Forward kinematics: (yaw, pitch, knee) -> foot centre in the body frame."""
+    q1, q2, q3 = q
+    r = p.coxa + p.femur * math.cos(q2) + p.tibia * math.cos(q2 + q3)
+    z = p.femur * math.sin(q2) + p.tibia * math.sin(q2 + q3)
+    a = p.mount_angle(leg) + q1
+    hx, hy = p.hip_position(leg)
+    return (hx + r * math.cos(a), hy + r * math.sin(a), z)
+
+
+def leg_jacobian(p: RobotParams, leg: int, q: tuple[float, float, float]) -> FloatArray:
+    """d(foot_body)/dq, a 3x3 matrix (columns: yaw, pitch, knee)."""
+    q1, q2, q3 = q
+    r = p.coxa + p.femur * math.cos(q2) + p.tibia * math.cos(q2 + q3)
+    dr2 = -p.femur * math.sin(q2) - p.tibia * math.sin(q2 + q3)
+    dr3 = -p.tibia * math.sin(q2 + q3)
+    dz2 = p.femur * math.cos(q2) + p.tibia * math.cos(q2 + q3)
+    dz3 = p.tibia * math.cos(q2 + q3)
+    a = p.mount_angle(leg) + q1
+    ca, sa = math.cos(a), math.sin(a)
+    return np.array(
+        [
+            [-r * sa, dr2 * ca, dr3 * ca],
+            [r * ca, dr2 * sa, dr3 * sa],
+            [0.0, dz2, dz3],
+        ]
+    )
+
+
+def leg_link_coms(
+    p: RobotParams, leg: int, q: tuple[float, float, float]
+) -> tuple[tuple[float, float, float], ...]:
+    """Centres of mass (body frame) of coxa, femur and tibia (each at its link midpoint)."""
+    q1, q2, q3 = q
+    a = p.mount_angle(leg) + q1
+    ca, sa = math.cos(a), math.sin(a)
+    hx, hy = p.hip_position(leg)
+    knee_r = p.coxa + p.femur * math.cos(q2)
+    knee_z = p.femur * math.sin(q2)
+    pts = (
+        (0.5 * p.coxa, 0.0),
+        (p.coxa + 0.5 * p.femur * math.cos(q2), 0.5 * p.femur * math.sin(q2)),
+        (knee_r + 0.5 * p.tibia * math.cos(q2 + q3), knee_z + 0.5 * p.tibia * math.sin(q2 + q3)),
+    )
+    return tuple((hx + r * ca, hy + r * sa, z) for r, z in pts)
+
+
+def com_body(p: RobotParams, joints: tuple[tuple[float, float, float], ...]) -> tuple[float, float, float]:
+    """Whole-robot centre of mass in the body frame for the given joint angles of 4 legs."""
+    masses = (p.coxa_mass, p.femur_mass, p.tibia_mass)
+    sx = sy = sz = 0.0
+    for leg in range(N_LEGS):
+        for m, (x, y, z) in zip(masses, leg_link_coms(p, leg, joints[leg]), strict=True):
+            sx += m * x
+            sy += m * y
+            sz += m * z
+    mt = p.total_mass
+    return (sx / mt, sy / mt, sz / mt)
+
+
+def clip_joints(p: RobotParams, q: tuple[float, float, float]) -> tuple[float, float, float]:
+    lim = p.limits.as_tuple()
+    return (
+        min(lim[0][1], max(lim[0][0], q[0])),
+        min(lim[1][1], max(lim[1][0], q[1])),
+        min(lim[2][1], max(lim[2][0], q[2])),
+    )
+
+
+def within_limits(p: RobotParams, q: tuple[float, float, float], slack: float = 0.0) -> bool:
+    lim = p.limits.as_tuple()
+    return all(lo - slack <= v <= hi + slack for v, (lo, hi) in zip(q, lim, strict=True))
+
+
+# ---- URDF -------------------------------------------------------------------------------
+def _inertia_box(m: float, sx: float, sy: float, sz: float) -> str:
+    ixx = m * (sy * sy + sz * sz) / 12.0
+    iyy = m * (sx * sx + sz * sz) / 12.0
+    izz = m * (sx * sx + sy * sy) / 12.0
+    return f'<inertia ixx="{ixx:.8g}" ixy="0" ixz="0" iyy="{iyy:.8g}" iyz="0" izz="{izz:.8g}"/>'
+
+
+def _inertia_rod(m: float, length: float, radius: float) -> str:
+    """A rod along x."""
+    ixx = 0.5 * m * radius * radius
+    iyy = m * (3 * radius * radius + length * length) / 12.0
+    return f'<inertia ixx="{ixx:.8g}" ixy="0" ixz="0" iyy="{iyy:.8g}" iyz="0" izz="{iyy:.8g}"/>'
+
+
+def _rod_link(name: str, length: float, mass: float, radius: float, rgba: str, collide: bool) -> str:
+    geom = (
+        f'<origin xyz="{length / 2:.6g} 0 0" rpy="0 1.5707963267949 0"/>'
+        f'<geometry><cylinder radius="{radius:.6g}" length="{length:.6g}"/></geometry>'
+    )
+    coll = f"<collision>{geom}</collision>" if collide else ""
+    return (
+        f'<link name="{name}"><inertial><origin xyz="{length / 2:.6g} 0 0"/>'
+        f'<mass value="{mass:.6g}"/>{_inertia_rod(mass, length, radius)}</inertial>'
+        f'<visual>{geom}<material name="{name}_mat"><color rgba="{rgba}"/></material></visual>'
+        f"{coll}</link>"
+    )
+
+
+def urdf(p: RobotParams) -> str:
+    """The robot as URDF text. Link order (PyBullet link index): for leg i, 4*i + 0..3 =
+    coxa, femur, tibia, foot. Joint order: the same (the foot joint is fixed)."""
+    bx, by, bz = p.body_size
+    parts = [
+        '<?xml version="1.0"?>',
+        '<robot name="deds_quadruped">',
+        '<link name="body"><inertial><origin xyz="0 0 0"/>'
+        f'<mass value="{p.body_mass:.6g}"/>{_inertia_box(p.body_mass, bx, by, bz)}</inertial>'
+        f'<visual><geometry><box size="{bx:.6g} {by:.6g} {bz:.6g}"/></geometry>'
+        '<material name="body_mat"><color rgba="0.25 0.35 0.7 1"/></material></visual>'
+        f'<collision><geometry><box size="{bx:.6g} {by:.6g} {bz:.6g}"/></geometry></collision>'
+        "</link>",
+    ]
+    lim = p.limits.as_tuple()
+    for leg in range(N_LEGS):
+        hx, hy = p.hip_position(leg)
+        a = p.mount_angle(leg)
+        pre = f"leg{leg}"
+        rgba = "0.85 0.45 0.15 1" if leg in (0, 3) else "0.2 0.65 0.3 1"
+        parts.append(_rod_link(f"{pre}_coxa", p.coxa, p.coxa_mass, p.link_radius, rgba, False))
+        parts.append(_rod_link(f"{pre}_femur", p.femur, p.femur_mass, p.link_radius, rgba, True))
+        parts.append(_rod_link(f"{pre}_tibia", p.tibia, p.tibia_mass, 0.8 * p.link_radius, rgba, True))
+        r = p.foot_radius
+        parts.append(
+            f'<link name="{pre}_foot"><inertial><origin xyz="0 0 0"/><mass value="0.001"/>'
+            '<inertia ixx="1e-7" ixy="0" ixz="0" iyy="1e-7" iyz="0" izz="1e-7"/></inertial>'
+            f'<visual><geometry><sphere radius="{r:.6g}"/></geometry>'
+            '<material name="foot_mat"><color rgba="0.1 0.1 0.1 1"/></material></visual>'
+            f'<collision><geometry><sphere radius="{r:.6g}"/></geometry></collision></link>'
+        )
+        joints = (
+            ("yaw", "body", f"{pre}_coxa", f"{hx:.6g} {hy:.6g} 0", f"0 0 {a:.10g}", "0 0 1", lim[0]),
+            ("pitch", f"{pre}_coxa", f"{pre}_femur", f"{p.coxa:.6g} 0 0", "0 0 0", "0 -1 0", lim[1]),
+            ("knee", f"{pre}_femur", f"{pre}_tibia", f"{p.femur:.6g} 0 0", "0 0 0", "0 -1 0", lim[2]),
+        )
+        for jname, parent, child, xyz, rpy, axis, (lo, hi) in joints:
+            parts.append(
+                f'<joint name="{pre}_{jname}" type="revolute"><parent link="{parent}"/>'
+                f'<child link="{child}"/><origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>'
+                f'<limit lower="{lo:.6g}" upper="{hi:.6g}" effort="{p.max_torque:.6g}" '
+                f'velocity="{p.max_joint_velocity:.6g}"/></joint>'
+            )
+        parts.append(
+            f'<joint name="{pre}_foot_fixed" type="fixed"><parent link="{pre}_tibia"/>'
+            f'<child link="{pre}_foot"/><origin xyz="{p.tibia:.6g} 0 0"/></joint>'
+        )
+    parts.append("</robot>")
+    return "\n".join(parts)
+
+
+def joint_index(leg: int, joint: int) -> int:
+    """PyBullet joint index of joint ``joint`` (0 yaw, 1 pitch, 2 knee) of ``leg``."""
+    return 4 * leg + joint
+
+
+def foot_link(leg: int) -> int:
+    """PyBullet link index of the foot of ``leg``."""
+    return 4 * leg + 3
+
+
+ACTUATED_JOINTS: tuple[int, ...] = tuple(joint_index(leg, j) for leg in range(N_LEGS) for j in range(3))
+FOOT_LINKS: tuple[int, ...] = tuple(foot_link(leg) for leg in range(N_LEGS))

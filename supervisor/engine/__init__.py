@@ -1,0 +1,40 @@
+"""Synthesis engines: a spec in, a :class:`~supervisor.automaton.Supervisor` out.
+
+Every engine implements the same fixpoint semantics (see docs/semantics.md); the
+explicit engine enumerates valuations with numpy, a symbolic (BDD) engine can be
+registered beside it without changing any caller.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+from ..automaton import Supervisor
+from ..errors import SpecError, did_you_mean
+from ..ir import Spec
+
+
+@runtime_checkable
+class Engine(Protocol):
+    """What a synthesis engine provides."""
+
+    name: str
+    max_predicates: int
+
+    def synthesize(self, spec: Spec) -> Supervisor:
+        """The maximally permissive safe (nonblocking when marked) supervisor of ``spec``."""
+        ...
+
+
+def get_engine(name: str = "explicit") -> Engine:
+    """The engine registered under ``name``."""
+    from .explicit import ExplicitEngine
+
+    engines: dict[str, type[Engine]] = {"explicit": ExplicitEngine}
+    if name not in engines:
+        raise SpecError(f"unknown engine {name!r}" + did_you_mean(name, list(engines))
+                        + f"; available: {', '.join(engines)}")
+    return engines[name]()
+
+
+__all__ = ["Engine", "get_engine"]

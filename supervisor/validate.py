@@ -1,0 +1,59 @@
+"""Semantic checks of a spec before synthesis: contradictions are bad input, not empty results.
+
+Satisfiability is decided by sympy's SAT solver on the formulas themselves, so these
+checks do not depend on the number of predicates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from sympy.logic.boolalg import And, Boolean
+from sympy.logic.inference import satisfiable
+
+from .errors import SpecError
+from .ir import Constraint, Spec
+from .syntax import to_text
+
+
+def _sat(exprs: Sequence[Boolean]) -> bool:
+    return satisfiable(And(*exprs)) is not False
+
+
+def minimal_conflict(constraints: Sequence[Constraint]) -> tuple[Constraint, ...]:
+    """A minimal unsatisfiable subset of ``constraints`` (deletion-based; they must conflict)."""
+    core = list(constraints)
+    i = 0
+    while i < len(core):
+        trial = core[:i] + core[i + 1:]
+        if not _sat([c.expr for c in trial]):
+            core = trial
+        else:
+            i += 1
+    return tuple(core)
+
+
+def _describe(cons: Sequence[Constraint]) -> str:
+    return "; ".join(f"{c.label!r}" + (f" ({c.location.prefix()})" if c.location and
+                                        c.location.line else "") for c in cons)
+
+
+def validate_spec(spec: Spec) -> None:
+    """Raise :class:`SpecError` when the spec has no legal state or an impossible action."""
+    legal = (*spec.domain, *spec.safety)
+    if not _sat([c.expr for c in legal]):
+        core = minimal_conflict(legal)
+        raise SpecError(
+            "the constraints admit no legal state; a minimal conflicting set is: "
+            + _describe(core), core[0].location if core else None)
+    domain = [c.expr for c in spec.domain]
+    if spec.initial is not None and not _sat([*domain, spec.initial]):
+        raise SpecError(f"initial {to_text(spec.initial)!r} selects no state the domain allows")
+    for a in spec.actions:
+        for what, expr in (("during", a.during), ("effect", a.effect)):
+            if not _sat([*domain, expr]):
+                core = minimal_conflict(
+                    (*spec.domain, Constraint(expr, f"{a.name}.{what}: {to_text(expr)}")))
+                raise SpecError(
+                    f"action {a.name!r}: {what} {to_text(expr)!r} contradicts the domain; "
+                    "a minimal conflicting set is: " + _describe(core), a.location)

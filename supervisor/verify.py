@@ -1,0 +1,246 @@
+"""An independent checker of compiled supervisors.
+
+It never calls a synthesis engine: it re-evaluates the definitions literally
+(:mod:`supervisor.semantics`, one valuation at a time) against the automaton it
+is given, which may come from a JSON file, and proves:
+
+* soundness — every state and every transient of every allowed action is legal/safe;
+* closure — every successor is a supervised state, and the listed successors are
+  exactly S(s, a);
+* no deadlock — every state has an allowed action;
+* initial coverage — every initial state is supervised or reported unrealizable, and
+  every state is reachable from the initial ones;
+* maximality — every action that is allowed with respect to the safe set is listed,
+  and every removed state's removal is justified by the states removed before it;
+* nonblocking (with ``marked``) — a marked state is reachable from every state.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict, deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from sympy.logic.boolalg import Boolean
+
+from .automaton import Supervisor
+from .semantics import Semantics
+
+
+@dataclass(frozen=True)
+class Finding:
+    check: str
+    state: int | None
+    action: str | None
+    message: str
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """The result of :func:`verify`: ``ok`` when no check failed."""
+
+    spec: str
+    checks: tuple[tuple[str, int], ...]
+    findings: tuple[Finding, ...] = field(default=())
+
+    @property
+    def ok(self) -> bool:
+        return not self.findings
+
+    def to_dict(self) -> dict[str, object]:
+        return {"spec": self.spec, "ok": self.ok,
+                "checks": {name: count for name, count in self.checks},
+                "findings": [f.__dict__ for f in self.findings]}
+
+    def text(self, limit: int = 20) -> str:
+        lines = [f"verify {self.spec}: {'OK' if self.ok else 'FAILED'}"]
+        for name, count in self.checks:
+            bad = sum(1 for f in self.findings if f.check == name)
+            lines.append(f"  {'✗' if bad else '✓'} {name:<14} {count:>8} checked"
+                         + (f", {bad} failed" if bad else ""))
+        for f in self.findings[:limit]:
+            lines.append(f"  - [{f.check}] {f.message}")
+        if len(self.findings) > limit:
+            lines.append(f"  … {len(self.findings) - limit} more findings")
+        return "\n".join(lines)
+
+
+def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
+    """Check ``sup`` against its spec's definitions; see the module docstring."""
+    spec = sup.spec
+    sem = Semantics(spec)
+    fmt = spec.format_state
+    findings: list[Finding] = []
+    counts: dict[str, int] = defaultdict(int)
+
+    def fail(check: str, state: int | None, action: int | None, message: str) -> None:
+        if len(findings) < max_findings:
+            name = None if action is None else spec.actions[action].name
+            findings.append(Finding(check, state, name, message))
+
+    supervised = set(sup.states)
+    removed = {r.state: r for r in sup.removed}
+
+    def in_x(t: int) -> bool:
+        return sem.is_legal(t) and t not in removed
+
+    # soundness, closure, exact outcomes, deadlock freedom
+    for s, edges in zip(sup.states, sup.edges, strict=True):
+        counts["soundness"] += 1
+        if not sem.is_legal(s):
+            fail("soundness", s, None, f"supervised state {fmt(s)} is not legal")
+        if s in removed:
+            fail("soundness", s, None, f"supervised state {fmt(s)} is also listed as removed")
+        counts["deadlock"] += 1
+        if not edges:
+            fail("deadlock", s, None, f"no action is allowed at {fmt(s)}")
+        for a, succ in edges:
+            counts["transients"] += 1
+            if not sem.holds(spec.actions[a].pre, s):
+                fail("transients", s, a, f"allowed at {fmt(s)} although its pre is false")
+            for t in sem.transients(s, a):
+                if not sem.is_safe(t):
+                    fail("transients", s, a, f"transient {fmt(t)} of an allowed action "
+                                             f"at {fmt(s)} is unsafe")
+            counts["closure"] += 1
+            expected = sem.outcomes(s, a)
+            if tuple(sorted(succ)) != expected:
+                fail("closure", s, a, f"listed successors at {fmt(s)} differ from S(s,a): "
+                                      f"{len(succ)} listed, {len(expected)} by definition")
+            if not expected:
+                fail("closure", s, a, f"allowed at {fmt(s)} with no possible outcome")
+            for t in expected:
+                if t not in supervised:
+                    fail("closure", s, a, f"outcome {fmt(t)} at {fmt(s)} is not supervised")
+
+    # maximality of the actions listed at each state
+    listed = {s: {a for a, _ in e} for s, e in zip(sup.states, sup.edges, strict=True)}
+    for s in sup.states:
+        for a in range(len(spec.actions)):
+            if a in listed[s]:
+                continue
+            counts["maximality"] += 1
+            if _allowed_wrt(sem, s, a, in_x):
+                fail("maximality", s, a, f"allowed at {fmt(s)} with respect to the safe set "
+                                         "but not listed")
+
+    # removed states: legal, and removal forced by the states removed before them
+    by_rank: dict[int, list[int]] = defaultdict(list)
+    for r in sup.removed:
+        by_rank[r.rank].append(r.state)
+    for r in sup.removed:
+        counts["maximality"] += 1
+        if not sem.is_legal(r.state):
+            fail("maximality", r.state, None, f"removed state {fmt(r.state)} is not legal")
+            continue
+
+        def before(t: int, rank: int = r.rank) -> bool:
+            rt = removed.get(t)
+            return sem.is_legal(t) and (rt is None or rt.rank >= rank)
+
+        if r.kind == "deadlock":
+            for a in range(len(spec.actions)):
+                if _allowed_wrt(sem, r.state, a, before):
+                    fail("maximality", r.state, a,
+                         f"{fmt(r.state)} was removed in round {r.rank} although this action "
+                         "was still allowed")
+                    break
+    for rank, states in by_rank.items():
+        blocking = [s for s in states if removed[s].kind == "blocking"]
+        if blocking and spec.marked is not None:
+            def alive(t: int, rank: int = rank) -> bool:
+                rt = removed.get(t)
+                return sem.is_legal(t) and (rt is None or rt.rank >= rank)
+
+            can = _coreach(sem, spec.marked, alive, len(spec.actions))
+            for s in blocking:
+                if s in can:
+                    fail("maximality", s, None, f"{fmt(s)} was removed as blocking in round "
+                                                f"{rank} although a marked state is reachable")
+
+    # initial coverage and reachability
+    counts["initial"] += 1
+    initial = set(sup.initial)
+    unreal = set(sup.unrealizable)
+    for s in initial:
+        if s not in supervised:
+            fail("initial", s, None, f"initial state {fmt(s)} is not in the state set")
+        if not sem.is_initial(s):
+            fail("initial", s, None, f"{fmt(s)} is listed as initial but is not")
+    for s in unreal:
+        if in_x(s):
+            fail("initial", s, None, f"{fmt(s)} is reported unrealizable but is in the safe set")
+    for s in range(1 << spec.n) if spec.n <= 20 else ():
+        if sem.is_initial(s) and s not in initial and s not in unreal:
+            counts["initial"] += 1
+            fail("initial", s, None, f"initial state {fmt(s)} is neither supervised nor "
+                                     "reported unrealizable")
+    seen = set(initial)
+    queue = deque(initial)
+    succ_of = {s: [t for _, ts in e for t in ts] for s, e in zip(sup.states, sup.edges,
+                                                                     strict=True)}
+    while queue:
+        s = queue.popleft()
+        for t in succ_of.get(s, ()):
+            if t not in seen:
+                seen.add(t)
+                queue.append(t)
+    counts["reachability"] += len(supervised)
+    for s in supervised - seen:
+        fail("reachability", s, None, f"{fmt(s)} is not reachable from an initial state")
+
+    # nonblocking
+    if spec.marked is not None:
+        marked = {s for s in sup.states if sem.holds(spec.marked, s)}
+        pred: dict[int, list[int]] = defaultdict(list)
+        for s, ts in succ_of.items():
+            for t in ts:
+                pred[t].append(s)
+        co = set(marked)
+        queue = deque(marked)
+        while queue:
+            t = queue.popleft()
+            for s in pred[t]:
+                if s not in co:
+                    co.add(s)
+                    queue.append(s)
+        counts["nonblocking"] += len(supervised)
+        for s in supervised - co:
+            fail("nonblocking", s, None, f"no marked state is reachable from {fmt(s)}")
+
+    order = ("soundness", "transients", "closure", "deadlock", "maximality", "initial",
+             "reachability", "nonblocking")
+    checks = tuple((k, counts[k]) for k in order if k in counts)
+    return VerifyReport(spec.name, checks, tuple(findings))
+
+
+def _allowed_wrt(sem: Semantics, s: int, a: int, member: Callable[[int], bool]) -> bool:
+    """The definition of *allowed* at ``s`` with respect to the set ``member`` (a predicate)."""
+    action = sem.spec.actions[a]
+    if not sem.holds(action.pre, s):
+        return False
+    if any(not sem.is_safe(t) for t in sem.transients(s, a)):
+        return False
+    outs = sem.outcomes(s, a)
+    return bool(outs) and all(member(t) for t in outs)
+
+
+def _coreach(sem: Semantics, marked: Boolean, alive: Callable[[int], bool],
+             n_actions: int) -> set[int]:
+    """States in ``alive`` that reach a marked ``alive`` state via allowed actions."""
+    states = [s for s in range(1 << sem.spec.n) if alive(s)]
+    pred: dict[int, set[int]] = defaultdict(set)
+    for s in states:
+        for a in range(n_actions):
+            if _allowed_wrt(sem, s, a, alive):
+                for t in sem.outcomes(s, a):
+                    pred[t].add(s)
+    co = {s for s in states if sem.holds(marked, s)}
+    queue = deque(co)
+    while queue:
+        t = queue.popleft()
+        for s in pred[t]:
+            if s not in co:
+                co.add(s)
+                queue.append(s)
+    return co
