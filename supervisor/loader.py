@@ -203,7 +203,7 @@ def _expr(ctx: SourceContext, key: str, value: object, names: tuple[str, ...]) -
     try:
         return parse_expr(text, names)
     except ExprError as exc:
-        raise SpecSyntaxError(f"in {key}: {exc.message}",
+        raise SpecSyntaxError(exc.message,
                               ctx.locate(key, text, exc.offset)) from None
 
 

@@ -1,0 +1,197 @@
+"""The kinematic model the controllers reason with, and the measurement the sensors give.
+
+``Reference`` is the commanded configuration (body x, y, yaw at the nominal height, level;
+four foot centres in the world). Joint targets are its inverse kinematics. ``Measurement``
+is what the physics (or the ideal kinematic backend) reports back; predicates and the
+safety monitor only ever look at measurements.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .robot import N_LEGS, IKError, RobotParams, com_body, leg_fk, leg_ik
+
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
+Joints = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Reach:
+    """The region a foot may be commanded to, relative to its hip yaw axis (body frame).
+
+    ``r`` is the horizontal distance from the yaw axis, ``yaw`` the direction relative to the
+    leg's mount direction. Kept inside the joint limits and away from singularities.
+    """
+
+    r_min: float = 0.075
+    r_max: float = 0.205
+    yaw_max: float = 0.85
+
+    def contains(self, p: RobotParams, leg: int, foot_body_xy: Vec2, slack: float = 0.0) -> bool:
+        r, a = self._polar(p, leg, foot_body_xy)
+        return (
+            self.r_min - slack <= r <= self.r_max + slack
+            and abs(a) <= self.yaw_max + slack / max(r, 1e-6)
+        )
+
+    def violation(self, p: RobotParams, leg: int, foot_body_xy: Vec2) -> float:
+        """How far (m, approximately) a foot is outside the region; 0 inside."""
+        r, a = self._polar(p, leg, foot_body_xy)
+        v = max(0.0, self.r_min - r, r - self.r_max)
+        return v + max(0.0, abs(a) - self.yaw_max) * r
+
+    def project(self, p: RobotParams, leg: int, foot_body_xy: Vec2) -> Vec2:
+        """Clamp a body-frame foot position into the region (polar clamping)."""
+        r, a = self._polar(p, leg, foot_body_xy)
+        r = min(self.r_max, max(self.r_min, r))
+        a = min(self.yaw_max, max(-self.yaw_max, a))
+        hx, hy = p.hip_position(leg)
+        m = p.mount_angle(leg) + a
+        return (hx + r * math.cos(m), hy + r * math.sin(m))
+
+    @staticmethod
+    def _polar(p: RobotParams, leg: int, xy: Vec2) -> tuple[float, float]:
+        hx, hy = p.hip_position(leg)
+        dx, dy = xy[0] - hx, xy[1] - hy
+        a = math.atan2(dy, dx) - p.mount_angle(leg)
+        return math.hypot(dx, dy), math.atan2(math.sin(a), math.cos(a))
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """A snapshot of the robot as sensed. Positions in the world frame (m), angles in rad."""
+
+    body: Vec3
+    yaw: float
+    tilt: float
+    joints: tuple[Joints, ...]
+    feet: tuple[Vec3, ...]
+    contacts: tuple[bool, ...]
+    body_contact: bool
+    com: Vec3
+    time: float = 0.0
+
+    @property
+    def com_xy(self) -> Vec2:
+        return (self.com[0], self.com[1])
+
+    def feet_xy(self, legs: tuple[int, ...]) -> list[Vec2]:
+        return [(self.feet[i][0], self.feet[i][1]) for i in legs]
+
+
+@dataclass
+class Reference:
+    """The commanded configuration (mutable work buffer of one activation)."""
+
+    params: RobotParams
+    x: float
+    y: float
+    phi: float
+    feet: list[list[float]]
+    z: float = 0.0
+    _cache: dict[tuple[str, int], Joints] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.z == 0.0:
+            self.z = self.params.stand_height
+
+    @classmethod
+    def neutral(cls, params: RobotParams, x: float = 0.0, y: float = 0.0, phi: float = 0.0) -> Reference:
+        """All feet on the ground in the neutral posture around a body at (x, y, phi)."""
+        ref = cls(params, x, y, phi, [[0.0, 0.0, 0.0] for _ in range(N_LEGS)])
+        for leg in range(N_LEGS):
+            bx, by, _ = params.neutral_foot_body(leg)
+            wx, wy = ref.body_to_world((bx, by))
+            ref.feet[leg] = [wx, wy, params.foot_height()]
+        return ref
+
+    @classmethod
+    def from_measurement(cls, params: RobotParams, m: Measurement) -> Reference:
+        """Resynchronise: body x, y, yaw and foot centres as measured, nominal height."""
+        return cls(params, m.body[0], m.body[1], m.yaw, [list(f) for f in m.feet])
+
+    def copy(self) -> Reference:
+        return Reference(self.params, self.x, self.y, self.phi, [list(f) for f in self.feet], self.z)
+
+    def invalidate(self) -> None:
+        self._cache.clear()
+
+    # ---- frames -----------------------------------------------------------------------
+    def body_to_world(self, xy: Vec2) -> Vec2:
+        c, s = math.cos(self.phi), math.sin(self.phi)
+        return (self.x + c * xy[0] - s * xy[1], self.y + s * xy[0] + c * xy[1])
+
+    def world_to_body(self, xy: Vec2) -> Vec2:
+        c, s = math.cos(self.phi), math.sin(self.phi)
+        dx, dy = xy[0] - self.x, xy[1] - self.y
+        return (c * dx + s * dy, -s * dx + c * dy)
+
+    def foot_body(self, leg: int) -> Vec3:
+        bx, by = self.world_to_body((self.feet[leg][0], self.feet[leg][1]))
+        return (bx, by, self.feet[leg][2] - self.z)
+
+    def ground_foot_body(self, leg: int) -> Vec3:
+        """The foot projected onto the ground, in the body frame (where it will stand)."""
+        bx, by = self.world_to_body((self.feet[leg][0], self.feet[leg][1]))
+        return (bx, by, self.params.foot_height() - self.z)
+
+    # ---- kinematics -------------------------------------------------------------------
+    def joints(self, leg: int) -> Joints:
+        key = ("q", leg)
+        q = self._cache.get(key)
+        if q is None:
+            q = leg_ik(self.params, leg, self.foot_body(leg))
+            self._cache[key] = q
+        return q
+
+    def ground_joints(self, leg: int) -> Joints:
+        key = ("g", leg)
+        q = self._cache.get(key)
+        if q is None:
+            q = leg_ik(self.params, leg, self.ground_foot_body(leg))
+            self._cache[key] = q
+        return q
+
+    def all_joints(self) -> tuple[Joints, ...]:
+        return tuple(self.joints(leg) for leg in range(N_LEGS))
+
+    def com_xy(self) -> Vec2:
+        cx, cy, _ = com_body(self.params, self.all_joints())
+        return self.body_to_world((cx, cy))
+
+    def com(self) -> Vec3:
+        cx, cy, cz = com_body(self.params, self.all_joints())
+        wx, wy = self.body_to_world((cx, cy))
+        return (wx, wy, self.z + cz)
+
+    def feasible(self) -> bool:
+        """True when every foot's inverse kinematics has a solution."""
+        try:
+            self.all_joints()
+        except IKError:
+            return False
+        return True
+
+    def measurement(self, time: float = 0.0, contact_tol: float = 1e-6) -> Measurement:
+        """The measurement an ideal (rigid, kinematic) robot in this configuration gives."""
+        joints = self.all_joints()
+        feet = []
+        for leg in range(N_LEGS):
+            bx, by, bz = leg_fk(self.params, leg, joints[leg])
+            wx, wy = self.body_to_world((bx, by))
+            feet.append((wx, wy, self.z + bz))
+        ground = self.params.foot_height() + contact_tol
+        return Measurement(
+            body=(self.x, self.y, self.z),
+            yaw=self.phi,
+            tilt=0.0,
+            joints=joints,
+            feet=tuple(feet),
+            contacts=tuple(f[2] <= ground for f in feet),
+            body_contact=False,
+            com=self.com(),
+            time=time,
+        )

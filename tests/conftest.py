@@ -1,0 +1,30 @@
+"""Shared test configuration: hypothesis profiles and markers.
+
+Profiles: ``dev`` (fast, the default locally), ``ci`` (derandomized, fixed example count;
+selected automatically when CI is set), ``deep`` (long; run explicitly with
+``--hypothesis-profile=deep``).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+settings.register_profile("dev", max_examples=40, deadline=None)
+settings.register_profile(
+    "ci", max_examples=60, derandomize=True, deadline=None, print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.register_profile(
+    "deep", max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))
+
+
+requires_dot = pytest.mark.skipif(
+    shutil.which("dot") is None,
+    reason="Graphviz 'dot' binary not installed (apt-get install graphviz)",
+)
