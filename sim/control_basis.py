@@ -37,7 +37,7 @@ import sympy
 from supervisor.ir import Action, Binding, Predicate, Spec
 
 from .model import Reference
-from .robot import N_LEGS, RobotParams, leg_jacobian
+from .robot import N_LEGS, RobotParams, leg_ik_gradient
 
 CONTACT = "contact"
 POSTURE = "posture"
@@ -316,52 +316,60 @@ def posture_direction(ref: Reference, ctrl: Controller) -> Direction:
     Gauss–Newton step on the output: leg l → planar foot step, φ → scalar step, xy → 2-step."""
     p = ref.params
     qn = p.neutral_joints()
-    w = np.array(POSTURE_WEIGHTS)
+    w = POSTURE_WEIGHTS
     c, s = math.cos(ref.phi), math.sin(ref.phi)
-    rot = np.array([[c, -s], [s, c]])  # body -> world
     px, py = ref.com_xy()
     g = np.zeros(N_COORDS)
     out = ctrl.output
-    # accumulators for Gauss-Newton on shared outputs
     phi_num = phi_den = 0.0
-    xy_h = np.zeros((2, 2))
-    xy_b = np.zeros(2)
-    leg_step: np.ndarray | None = None
+    hxx = hxy = hyy = bx_acc = by_acc = 0.0
+    step = np.zeros(N_COORDS)
     for leg in ctrl.legs:
         q = ref.ground_joints(leg)
-        e = np.array(q) - np.array(qn)
-        jac = leg_jacobian(p, leg, q)
-        a_mat = np.linalg.inv(jac)[:, :2]  # dq / d(foot_body_xy)
-        b_body = a_mat.T @ (w * e)  # dJ/d(foot_body_xy)
-        gw = rot @ b_body  # dJ/d(foot_world_xy)
+        e = (q[0] - qn[0], q[1] - qn[1], q[2] - qn[2])
+        a = leg_ik_gradient(p, leg, q)  # rows: dq_k / d(foot_body_x, foot_body_y)
+        # dJ/d(foot_body_xy) = Aᵀ W e
+        bbx = sum(w[k] * a[k][0] * e[k] for k in range(3))
+        bby = sum(w[k] * a[k][1] * e[k] for k in range(3))
+        gwx, gwy = c * bbx - s * bby, s * bbx + c * bby  # to the world frame
         ia, ib = leg_idx(leg)
-        g[ia] += gw[0]
-        g[ib] += gw[1]
-        g[0] -= gw[0]
-        g[1] -= gw[1]
+        g[ia] += gwx
+        g[ib] += gwy
+        g[0] -= gwx
+        g[1] -= gwy
+        # rotation about the COM by δ: d(foot_body)/dδ = -R(-φ) Ez (f - pivot)
         vx, vy = ref.feet[leg][0] - px, ref.feet[leg][1] - py
-        dpb = -(rot.T @ np.array([-vy, vx]))  # d(foot_body_xy)/dδφ
-        g[PHI_IDX] += float(b_body @ dpb)
+        ex_, ey_ = -vy, vx
+        dpx, dpy = -(c * ex_ + s * ey_), -(-s * ex_ + c * ey_)
+        g[PHI_IDX] += bbx * dpx + bby * dpy
         if out.kind == "phi":
-            a_phi = a_mat @ dpb
-            phi_num += float(a_phi @ (w * e))
-            phi_den += float(a_phi @ (w * a_phi))
+            ap = [a[k][0] * dpx + a[k][1] * dpy for k in range(3)]
+            phi_num += sum(w[k] * ap[k] * e[k] for k in range(3))
+            phi_den += sum(w[k] * ap[k] * ap[k] for k in range(3))
         elif out.kind == "xy":
-            bm = a_mat @ (-rot.T)
-            xy_h += bm.T @ (w[:, None] * bm)
-            xy_b += bm.T @ (w * e)
+            # d(foot_body)/d(body_xy) = -R(-φ): columns (-c, s), (-s, -c)
+            bm = [(-(a[k][0] * c + a[k][1] * -s), -(a[k][0] * s + a[k][1] * c)) for k in range(3)]
+            hxx += sum(w[k] * bm[k][0] * bm[k][0] for k in range(3))
+            hxy += sum(w[k] * bm[k][0] * bm[k][1] for k in range(3))
+            hyy += sum(w[k] * bm[k][1] * bm[k][1] for k in range(3))
+            bx_acc += sum(w[k] * bm[k][0] * e[k] for k in range(3))
+            by_acc += sum(w[k] * bm[k][1] * e[k] for k in range(3))
         elif out.kind == "leg" and out.leg == leg:
-            h = a_mat.T @ (w[:, None] * a_mat)
-            leg_step = rot @ (-np.linalg.solve(h, b_body))
-    step = np.zeros(N_COORDS)
+            h11 = sum(w[k] * a[k][0] * a[k][0] for k in range(3))
+            h12 = sum(w[k] * a[k][0] * a[k][1] for k in range(3))
+            h22 = sum(w[k] * a[k][1] * a[k][1] for k in range(3))
+            det = h11 * h22 - h12 * h12
+            if det > 1e-18:
+                dbx = -(h22 * bbx - h12 * bby) / det
+                dby = -(-h12 * bbx + h11 * bby) / det
+                step[ia], step[ib] = c * dbx - s * dby, s * dbx + c * dby
     if out.kind == "phi" and phi_den > 1e-12:
         step[PHI_IDX] = -phi_num / phi_den
-    elif out.kind == "xy" and abs(np.linalg.det(xy_h)) > 1e-12:
-        d = -np.linalg.solve(xy_h, xy_b)
-        step[0], step[1] = d[0], d[1]
-    elif out.kind == "leg" and leg_step is not None:
-        ia, ib = leg_idx(out.leg)
-        step[ia], step[ib] = leg_step[0], leg_step[1]
+    elif out.kind == "xy":
+        det = hxx * hyy - hxy * hxy
+        if det > 1e-18:
+            step[0] = -(hyy * bx_acc - hxy * by_acc) / det
+            step[1] = -(-hxy * bx_acc + hxx * by_acc) / det
     return Direction(g, step)
 
 

@@ -26,8 +26,8 @@ class Reach:
     leg's mount direction. Kept inside the joint limits and away from singularities.
     """
 
-    r_min: float = 0.075
-    r_max: float = 0.205
+    r_min: float = 0.05
+    r_max: float = 0.235
     yaw_max: float = 0.85
 
     def contains(self, p: RobotParams, leg: int, foot_body_xy: Vec2, slack: float = 0.0) -> bool:
@@ -93,6 +93,7 @@ class Reference:
     feet: list[list[float]]
     z: float = 0.0
     _cache: dict[tuple[str, int], Joints] = field(default_factory=dict, repr=False)
+    _com: Vec3 | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.z == 0.0:
@@ -117,7 +118,9 @@ class Reference:
         return Reference(self.params, self.x, self.y, self.phi, [list(f) for f in self.feet], self.z)
 
     def invalidate(self) -> None:
+        """Forget cached kinematics; call after changing the body pose or a foot."""
         self._cache.clear()
+        self._com = None
 
     # ---- frames -----------------------------------------------------------------------
     def body_to_world(self, xy: Vec2) -> Vec2:
@@ -159,13 +162,17 @@ class Reference:
         return tuple(self.joints(leg) for leg in range(N_LEGS))
 
     def com_xy(self) -> Vec2:
-        cx, cy, _ = com_body(self.params, self.all_joints())
-        return self.body_to_world((cx, cy))
+        c = self.com()
+        return (c[0], c[1])
 
     def com(self) -> Vec3:
-        cx, cy, cz = com_body(self.params, self.all_joints())
-        wx, wy = self.body_to_world((cx, cy))
-        return (wx, wy, self.z + cz)
+        """Whole-robot centre of mass (world) of the model configuration (cached)."""
+        cached = self._com
+        if cached is None:
+            cx, cy, cz = com_body(self.params, self.all_joints())
+            wx, wy = self.body_to_world((cx, cy))
+            cached = self._com = (wx, wy, self.z + cz)
+        return cached
 
     def feasible(self) -> bool:
         """True when every foot's inverse kinematics has a solution."""

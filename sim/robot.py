@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,8 +61,8 @@ class RobotParams:
     up, feet placed on a circle of radius ~0.21 m around the body.
     """
 
-    body_size: tuple[float, float, float] = (0.16, 0.16, 0.035)
-    body_mass: float = 0.8
+    body_size: tuple[float, float, float] = (0.14, 0.14, 0.035)
+    body_mass: float = 0.796
     hip_offset: float = 0.06  # |x| = |y| of each hip yaw axis in the body frame
     coxa: float = 0.035
     femur: float = 0.11
@@ -70,6 +71,7 @@ class RobotParams:
     coxa_mass: float = 0.04
     femur_mass: float = 0.08
     tibia_mass: float = 0.08
+    foot_mass: float = 0.001
     link_radius: float = 0.01
     limits: JointLimits = field(default_factory=JointLimits)
     max_torque: float = 4.0  # N m, per joint
@@ -81,17 +83,25 @@ class RobotParams:
     # ---- derived geometry -------------------------------------------------------------
     @property
     def total_mass(self) -> float:
-        return self.body_mass + N_LEGS * (self.coxa_mass + self.femur_mass + self.tibia_mass)
+        return self.body_mass + N_LEGS * (
+            self.coxa_mass + self.femur_mass + self.tibia_mass + self.foot_mass
+        )
+
+    @cached_property
+    def _mounts(self) -> tuple[float, ...]:
+        return tuple(math.atan2(sy, sx) for sx, sy in LEG_SIGNS)
+
+    @cached_property
+    def _hips(self) -> tuple[tuple[float, float], ...]:
+        return tuple((sx * self.hip_offset, sy * self.hip_offset) for sx, sy in LEG_SIGNS)
 
     def mount_angle(self, leg: int) -> float:
         """Direction (rad, body frame) in which leg ``leg`` points at zero hip yaw."""
-        sx, sy = LEG_SIGNS[leg]
-        return math.atan2(sy, sx)
+        return self._mounts[leg]
 
     def hip_position(self, leg: int) -> tuple[float, float]:
         """Hip yaw axis (x, y) in the body frame."""
-        sx, sy = LEG_SIGNS[leg]
-        return (sx * self.hip_offset, sy * self.hip_offset)
+        return self._hips[leg]
 
     def foot_height(self) -> float:
         """Height of the foot sphere's centre when it touches flat ground."""
@@ -109,9 +119,11 @@ class RobotParams:
 
     def neutral_joints(self) -> tuple[float, float, float]:
         """Joint angles (yaw, pitch, knee) of the neutral posture (same for every leg)."""
-        return planar_ik(
-            self, self.neutral_reach, self.foot_height() - self.stand_height
-        )
+        return self._neutral
+
+    @cached_property
+    def _neutral(self) -> tuple[float, float, float]:
+        return planar_ik(self, self.neutral_reach, self.foot_height() - self.stand_height)
 
 
 # ---- leg kinematics (pure float math: 3-vectors are faster without numpy) --------------
@@ -171,10 +183,37 @@ def leg_jacobian(p: RobotParams, leg: int, q: tuple[float, float, float]) -> Flo
     )
 
 
+def leg_ik_gradient(
+    p: RobotParams, leg: int, q: tuple[float, float, float]
+) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+    """d(yaw, pitch, knee)/d(foot_body_x, foot_body_y) at fixed foot height (rows per joint).
+
+    The yaw follows the foot's bearing, pitch and knee the horizontal reach ``r`` through
+    the inverse of the planar two-link Jacobian.
+    """
+    q1, q2, q3 = q
+    a = p.mount_angle(leg) + q1
+    ca, sa = math.cos(a), math.sin(a)
+    r = p.coxa + p.femur * math.cos(q2) + p.tibia * math.cos(q2 + q3)
+    # planar Jacobian d(r, z)/d(q2, q3)
+    j11 = -p.femur * math.sin(q2) - p.tibia * math.sin(q2 + q3)
+    j12 = -p.tibia * math.sin(q2 + q3)
+    j21 = p.femur * math.cos(q2) + p.tibia * math.cos(q2 + q3)
+    j22 = p.tibia * math.cos(q2 + q3)
+    det = j11 * j22 - j12 * j21
+    # inverse column for r: d(q2, q3)/dr = (j22, -j21) / det
+    dq2dr, dq3dr = j22 / det, -j21 / det
+    return (
+        (-sa / r, ca / r),
+        (dq2dr * ca, dq2dr * sa),
+        (dq3dr * ca, dq3dr * sa),
+    )
+
+
 def leg_link_coms(
     p: RobotParams, leg: int, q: tuple[float, float, float]
 ) -> tuple[tuple[float, float, float], ...]:
-    """Centres of mass (body frame) of coxa, femur and tibia (each at its link midpoint)."""
+    """Centres of mass (body frame) of coxa, femur, tibia (link midpoints) and the foot."""
     q1, q2, q3 = q
     a = p.mount_angle(leg) + q1
     ca, sa = math.cos(a), math.sin(a)
@@ -185,13 +224,14 @@ def leg_link_coms(
         (0.5 * p.coxa, 0.0),
         (p.coxa + 0.5 * p.femur * math.cos(q2), 0.5 * p.femur * math.sin(q2)),
         (knee_r + 0.5 * p.tibia * math.cos(q2 + q3), knee_z + 0.5 * p.tibia * math.sin(q2 + q3)),
+        (knee_r + p.tibia * math.cos(q2 + q3), knee_z + p.tibia * math.sin(q2 + q3)),
     )
     return tuple((hx + r * ca, hy + r * sa, z) for r, z in pts)
 
 
 def com_body(p: RobotParams, joints: tuple[tuple[float, float, float], ...]) -> tuple[float, float, float]:
     """Whole-robot centre of mass in the body frame for the given joint angles of 4 legs."""
-    masses = (p.coxa_mass, p.femur_mass, p.tibia_mass)
+    masses = (p.coxa_mass, p.femur_mass, p.tibia_mass, p.foot_mass)
     sx = sy = sz = 0.0
     for leg in range(N_LEGS):
         for m, (x, y, z) in zip(masses, leg_link_coms(p, leg, joints[leg]), strict=True):
@@ -270,7 +310,7 @@ def urdf(p: RobotParams) -> str:
         parts.append(_rod_link(f"{pre}_tibia", p.tibia, p.tibia_mass, 0.8 * p.link_radius, rgba, True))
         r = p.foot_radius
         parts.append(
-            f'<link name="{pre}_foot"><inertial><origin xyz="0 0 0"/><mass value="0.001"/>'
+            f'<link name="{pre}_foot"><inertial><origin xyz="0 0 0"/><mass value="{p.foot_mass:.6g}"/>'
             '<inertia ixx="1e-7" ixy="0" ixz="0" iyy="1e-7" iyz="0" izz="1e-7"/></inertial>'
             f'<visual><geometry><sphere radius="{r:.6g}"/></geometry>'
             '<material name="foot_mat"><color rgba="0.1 0.1 0.1 1"/></material></visual>'

@@ -176,7 +176,12 @@ def cmd_dot(args: argparse.Namespace) -> int:
     from .dot import supervisor_dot
 
     sup = load_supervisor_arg(args.target, args.engine)
-    text = supervisor_dot(sup, max_states=args.max_states, rankdir=args.rankdir)
+    project = None
+    if args.project:
+        project = [x for x in args.project.replace(",", " ").split() if x]
+        sup.spec.mask(project)  # unknown names are bad input, with a suggestion
+    text = supervisor_dot(sup, project=project, max_states=args.max_states,
+                          max_edges=args.max_edges, rankdir=args.rankdir)
     if args.render:
         from .render import render_file
 
@@ -259,7 +264,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="output file (default: DOT on stdout)")
     p.add_argument("--render", choices=("svg", "png", "pdf"), help="render with Graphviz")
     p.add_argument("--max-states", type=int, default=400, metavar="N",
-                   help="refuse to draw more than N states (default 400)")
+                   help="refuse to draw more than N nodes (default 400)")
+    p.add_argument("--max-edges", type=int, default=1500, metavar="N",
+                   help="refuse to draw more than N edges (default 1500)")
+    p.add_argument("--project", metavar="P1,P2,...",
+                   help="merge states that agree on these predicates (a readable overview)")
     p.add_argument("--rankdir", default="LR", choices=("LR", "TB", "RL", "BT"))
     _engine_opt(p)
     p.set_defaults(func=cmd_dot)

@@ -12,13 +12,13 @@ import numpy as np
 import numpy.typing as npt
 import sympy
 from sympy.logic.boolalg import (
+    ITE,
     And,
     Boolean,
     BooleanFalse,
     BooleanTrue,
     Equivalent,
     Implies,
-    ITE,
     Not,
     Or,
     Xor,
@@ -62,7 +62,7 @@ class Valuations:
         self.names = names
         self.n = len(names)
         self.size = 1 << self.n
-        index = np.arange(self.size, dtype=np.uint32 if self.n < 32 else np.uint64)
+        index = np.arange(self.size, dtype=np.uint64)
         self._columns: dict[str, BoolArray] = {
             name: ((index >> i) & 1).astype(np.bool_) for i, name in enumerate(names)
         }
@@ -94,19 +94,26 @@ class Valuations:
         args = [self._eval(a) for a in expr.args]
         if isinstance(expr, Not):
             return ~args[0]
+        out: BoolArray
         if isinstance(expr, And):
-            return np.logical_and.reduce(args)
-        if isinstance(expr, Or):
-            return np.logical_or.reduce(args)
-        if isinstance(expr, Xor):
-            return np.logical_xor.reduce(args)
+            out = np.logical_and.reduce(args)
+        elif isinstance(expr, Or):
+            out = np.logical_or.reduce(args)
+        elif isinstance(expr, Xor):
+            out = np.logical_xor.reduce(args)
+        else:
+            return self._eval_other(expr, args)
+        return out
+
+    def _eval_other(self, expr: Boolean, args: list[BoolArray]) -> BoolArray:
         if isinstance(expr, Implies):
             return ~args[0] | args[1]
         if isinstance(expr, Equivalent):
-            all_true = np.logical_and.reduce(args)
-            all_false = ~np.logical_or.reduce(args)
-            return all_true | all_false
+            all_true: BoolArray = np.logical_and.reduce(args)
+            any_true: BoolArray = np.logical_or.reduce(args)
+            return all_true | ~any_true
         if isinstance(expr, ITE):
             c, t, e = args
-            return np.where(c, t, e)
+            picked: BoolArray = np.where(c, t, e)
+            return picked
         raise TypeError(f"not a boolean expression: {expr!r}")

@@ -259,8 +259,9 @@ def _predicates(ctx: SourceContext, table: object) -> list[Predicate]:
     out: list[Predicate] = []
     for pname, value in table.items():
         key = f"predicates.{pname}"
+        inputs: tuple[str, ...] = ()
         if isinstance(value, str):
-            pdoc, controller, inputs = value, None, ()
+            pdoc, controller = value, None
         elif isinstance(value, dict):
             _check_keys(ctx, key, value, PREDICATE_KEYS)
             pdoc = _string(ctx, f"{key}.doc", value.get("doc", ""))

@@ -18,6 +18,7 @@ objects directly.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
@@ -82,7 +83,7 @@ def tokenize(text: str) -> list[Token]:
                 hint = " (negation is '~')"
             elif c == "=" or text.startswith("=>", i):
                 hint = " (implication is '->', equivalence is '<->')"
-            elif c == "-" or c == "<":
+            elif c in {"-", "<"}:
                 hint = " (did you mean '->' or '<->'?)"
             raise ExprError(
                 f"unexpected character {c!r}{hint}; allowed: identifiers, true, false, "
@@ -198,7 +199,10 @@ def parse_expr(text: str, names: Iterable[str] | None = None) -> Boolean:
     """Parse ``text`` into a sympy Boolean; with ``names``, reject any other identifier."""
     if not isinstance(text, str):
         raise SpecError(f"an expression must be a string, got {type(text).__name__}")
-    return _Parser(text, None if names is None else tuple(names)).parse()
+    try:
+        return _Parser(text, None if names is None else tuple(names)).parse()
+    except RecursionError:
+        raise ExprError("expression nested too deeply", text, 0) from None
 
 
 # -- printing -------------------------------------------------------------------------------
@@ -236,7 +240,8 @@ def _print(expr: Boolean) -> tuple[str, int]:
         args = list(expr.args)
         prec = _PREC["iff"]
         if len(args) == 2:
-            return f"{_wrap(_print(args[0]), prec + 1)} <-> {_wrap(_print(args[1]), prec + 1)}", prec
-        pairs = [Equivalent(x, y) for x, y in zip(args, args[1:], strict=False)]
+            left, right = _wrap(_print(args[0]), prec + 1), _wrap(_print(args[1]), prec + 1)
+            return f"{left} <-> {right}", prec
+        pairs = [Equivalent(x, y) for x, y in itertools.pairwise(args)]
         return _print(And(*pairs))
     raise SpecError(f"cannot print {type(expr).__name__} in the spec language: {expr}")

@@ -49,7 +49,7 @@ class VerifyReport:
 
     def to_dict(self) -> dict[str, object]:
         return {"spec": self.spec, "ok": self.ok,
-                "checks": {name: count for name, count in self.checks},
+                "checks": dict(self.checks),
                 "findings": [f.__dict__ for f in self.findings]}
 
     def text(self, limit: int = 20) -> str:

@@ -83,7 +83,7 @@ class _Run:
         """For each frame class (valuations equal outside ``axes``): is any element true?"""
         if not axes:
             return arr.reshape(self.shape)
-        return arr.reshape(self.shape).any(axis=axes, keepdims=True)
+        return np.asarray(arr.reshape(self.shape).any(axis=axes, keepdims=True))
 
     def spread(self, cls: npt.NDArray[np.bool_]) -> BoolArray:
         """A class-level array broadcast back to one value per valuation."""

@@ -14,7 +14,6 @@ import sympy
 
 from supervisor.ir import Spec
 
-
 _TRUTH: dict[tuple[sympy.Basic, tuple[str, ...], int], bool] = {}
 
 

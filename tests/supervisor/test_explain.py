@@ -25,8 +25,7 @@ def test_lifting_leg_0_needs_legs_123(sup: Supervisor) -> None:
     assert r.code == "transient" and r.constraint == "some stance is stable"
     assert r.witness is not None
     # the witness keeps every unmodified predicate and has no stance at all
-    assert not spec.true_in(r.witness)[:5] or all(
-        p not in spec.true_in(r.witness) for p in ("p1", "p2", "p3", "p4", "p5"))
+    assert not set(spec.true_in(r.witness)) & {"p1", "p2", "p3", "p4", "p5"}
     ok = spec.parse_state("p1 p5 p6 p7 p8 p9 p10")
     assert explain_action(sup, ok, spec.action_index("step0")).allowed
 

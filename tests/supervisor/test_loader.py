@@ -114,7 +114,7 @@ def test_effect_contradicting_domain_is_bad_input() -> None:
 
 def test_no_actions_or_predicates() -> None:
     assert "at least one predicate" in str(_error('name = "x"\n'))
-    only_preds = GOOD.split("[[actions]]")[0]
+    only_preds = GOOD.split("[[actions]]", maxsplit=1)[0]
     assert "at least one action" in str(_error(only_preds))
 
 

@@ -1,0 +1,48 @@
+"""Physics side of deds-supervisor: a PyBullet quadruped driven by the control basis.
+
+Public API (imported lazily, so ``sim.control_basis`` works without loading PyBullet)::
+
+    from sim import QuadrupedDedsEnv, SupervisedEnv, run_audit, default_actions
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS: dict[str, str] = {
+    "QuadrupedDedsEnv": "sim.env",
+    "SupervisedEnv": "sim.env",
+    "DisallowedActionError": "sim.env",
+    "StepRecord": "sim.env",
+    "run_audit": "sim.audit",
+    "explore": "sim.audit",
+    "AuditReport": "sim.audit",
+    "HeuristicSupervisor": "sim.audit",
+    "default_actions": "sim.control_basis",
+    "default_predicates": "sim.control_basis",
+    "default_spec": "sim.control_basis",
+    "RobotParams": "sim.robot",
+    "PhysicsParams": "sim.physics",
+    "ControlParams": "sim.activation",
+    "Thresholds": "sim.predicates",
+    "run_gait": "sim.gaits",
+    "TURN_GAIT": "sim.gaits",
+    "WALK_GAIT": "sim.gaits",
+    "render_gif": "sim.render",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    mod = _EXPORTS.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'sim' has no attribute {name!r}")
+    value = getattr(importlib.import_module(mod), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

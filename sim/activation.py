@@ -1,0 +1,455 @@
+"""One activation of a (composite) controller: run to the dominant's convergence or a time-out.
+
+The loop, at the control rate:
+
+1. every controller computes its gradient and Gauss–Newton step on the model (``Reference``);
+2. the dominant's step is taken as is; each subordinate's step is projected into the
+   nullspace of the gradients of all controllers above it (restricted to the coordinates
+   that can move now), so to first order it cannot increase their objectives;
+3. body steps are scaled back until every supporting foot stays inside its reach region;
+   foot targets are clamped into theirs;
+4. a leg output is a swing: lift to the clearance, transfer along the descent, lower until
+   the foot touches the ground (contact is *measured*);
+5. the reference is sent to the backend (physics or the ideal kinematic robot), which
+   returns a measurement for the safety monitor and the caller's tick callback.
+
+The activation ends when the dominant has converged (its step is below tolerance, at a limit
+or its swing is down) and no foot is in the air, followed by a short settling hold. A
+subordinate body motion stops with the dominant; a subordinate swing is completed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from .control_basis import N_COORDS, PHI_IDX, Controller, direction, leg_idx, nullspace_project, objective
+from .model import Measurement, Reach, Reference
+from .robot import N_LEGS
+
+
+@dataclass(frozen=True)
+class ControlParams:
+    """Gains, speeds, tolerances and time limits of the control loop (SI units)."""
+
+    gain: float = 25.0  # 1/s: fraction gain·dt of the remaining Gauss-Newton step per tick
+    body_speed: float = 0.18  # m/s
+    body_rate: float = 1.2  # rad/s
+    foot_speed: float = 0.6  # m/s, planar swing speed
+    lift_speed: float = 0.5  # m/s, vertical swing speed
+    touchdown_speed: float = 0.12  # m/s, lowering speed in the last ``approach`` metres
+    approach: float = 0.008  # m above the contact height
+    clearance: float = 0.025  # m, swing height of the foot above the ground
+    tol_body: float = 0.002  # m, body translation converged
+    tol_phi: float = 0.004  # rad, body rotation converged
+    tol_foot: float = 0.005  # m, a foot that would move less is not lifted / stops
+    max_time: float = 2.5  # s of simulated time before a time-out
+    recover_time: float = 1.0  # s allowed to put lifted feet down after a time-out
+    settle_time: float = 0.05  # s hold after convergence before the predicates are read
+    preload: float = 0.001  # m, a placed foot is commanded this far below the contact height
+    lower_limit: float = 0.02  # m below the contact height at which lowering gives up
+    backtrack: int = 6  # halvings of an infeasible body step / of a disturbing subordinate step
+    priority_slack: float = 1e-7  # allowed rise of the dominant's objective per tick
+    reach: Reach = field(default_factory=Reach)
+
+
+class Backend(Protocol):
+    """Executes a reference for one control tick and reports a measurement."""
+
+    @property
+    def control_dt(self) -> float: ...
+
+    @property
+    def physics_steps(self) -> int: ...
+
+    @property
+    def time(self) -> float: ...
+
+    def command(self, ref: Reference) -> Measurement: ...
+
+    def measure(self) -> Measurement: ...
+
+
+class KinematicBackend:
+    """The ideal robot: the measurement is the reference itself (for planning and tests)."""
+
+    def __init__(self, ref: Reference, control_dt: float = 1.0 / 60.0) -> None:
+        self._dt = control_dt
+        self._ticks = 0
+        self._last = ref.measurement(0.0)
+
+    @property
+    def control_dt(self) -> float:
+        return self._dt
+
+    @property
+    def physics_steps(self) -> int:
+        return self._ticks
+
+    @property
+    def time(self) -> float:
+        return self._ticks * self._dt
+
+    def command(self, ref: Reference) -> Measurement:
+        self._ticks += 1
+        self._last = ref.measurement(self.time)
+        return self._last
+
+    def measure(self) -> Measurement:
+        return self._last
+
+
+STANCE, LIFT, TRANSFER, LOWER, PLACED = "stance", "lift", "transfer", "lower", "placed"
+
+
+@dataclass(frozen=True)
+class ActivationResult:
+    """What one activation did. Objectives are model values at start and end."""
+
+    converged: bool
+    timed_out: bool
+    at_limit: bool
+    fell: bool
+    ticks: int
+    physics_steps: int
+    sim_time: float
+    lifted: tuple[int, ...]
+    objective_start: tuple[float, ...]
+    objective_end: tuple[float, ...]
+    final: Measurement
+    lost_contact: tuple[int, ...] = ()
+
+
+@dataclass
+class _Leg:
+    phase: str = STANCE
+    lifted: bool = False
+
+
+TickCallback = Callable[[Measurement], bool]
+
+
+def run_activation(
+    backend: Backend,
+    ctrls: Sequence[Controller],
+    ref: Reference,
+    cp: ControlParams,
+    on_tick: TickCallback | None = None,
+) -> ActivationResult:
+    """Run controllers ``ctrls`` (dominant first) from ``ref`` to convergence or time-out.
+
+    ``on_tick`` sees every measurement; returning True aborts the activation (a fall).
+    ``ref`` is updated in place and ends as the final command.
+    """
+    dt = backend.control_dt
+    steps0 = backend.physics_steps
+    t0 = backend.time
+    p = ref.params
+    obj_start = tuple(objective(ref, c) for c in ctrls)
+    legs = [_Leg() for _ in range(N_LEGS)]
+    frac = min(1.0, cp.gain * dt)
+    ground = p.foot_height()
+
+    # decide which swings start (a foot that would move less than tol_foot stays down)
+    for c in ctrls:
+        if c.output.kind == "leg":
+            st = direction(ref, c).step
+            a, b = leg_idx(c.output.leg)
+            target = _clamp_foot(ref, c.output.leg, cp, ref.feet[c.output.leg][0] + st[a],
+                                 ref.feet[c.output.leg][1] + st[b])
+            move = math.hypot(target[0] - ref.feet[c.output.leg][0], target[1] - ref.feet[c.output.leg][1])
+            if move >= cp.tol_foot:
+                legs[c.output.leg] = _Leg(LIFT, True)
+
+    fell = False
+    timed_out = False
+    at_limit = False
+    body_converged = [False] * len(ctrls)
+    lost: list[int] = []
+    ticks = 0
+    m = backend.measure()
+    while True:
+        elapsed = backend.time - t0
+        if elapsed > cp.max_time:
+            timed_out = True
+            break
+        ref.invalidate()
+        dirs = [direction(ref, c) for c in ctrls]
+        movable = np.zeros(N_COORDS)
+        for c in ctrls:
+            if c.output.kind != "leg":
+                movable[list(c.output.coords)] = 1.0
+            elif legs[c.output.leg].phase == TRANSFER:
+                movable[list(c.output.coords)] = 1.0
+        steps: list[np.ndarray] = []
+        basis: list[np.ndarray] = []
+        for k, (c, d) in enumerate(zip(ctrls, dirs, strict=True)):
+            s, clamped = _own_step(ref, c, d.step, cp)
+            s = s * movable
+            for g in basis:  # nullspace of every higher-priority controller
+                s = nullspace_project(s, g, movable)
+            body_converged[k] = _step_small(c, s, cp)
+            if clamped and body_converged[k] and movable[c.output.coords[0]]:
+                at_limit = True  # a swing foot converged on the boundary of its reach
+            steps.append(_saturate(c, s * frac, cp, dt))
+            gm = d.gradient * movable
+            for g in basis:
+                gm = gm - g * float(g @ gm)
+            nrm = float(np.linalg.norm(gm))
+            if nrm > 1e-12:
+                basis.append(gm / nrm)
+        total = _prioritise(ref, ctrls[0], steps, cp)
+        limited = _apply_body(ref, total, legs, cp)
+        if limited:
+            at_limit = True
+            for k, c in enumerate(ctrls):
+                if c.output.kind != "leg":
+                    body_converged[k] = True
+        _apply_legs(ref, total, legs, cp, dt, ctrls, body_converged)
+        m = backend.command(ref)
+        ticks += 1
+        _touchdown(ref, m, legs, cp, ground, lost)
+        if on_tick is not None and on_tick(m):
+            fell = True
+            break
+        if _dominant_done(ctrls[0], legs, body_converged[0]) and all(
+            lg.phase in (STANCE, PLACED) for lg in legs
+        ):
+            break
+
+    if timed_out and not fell:
+        fell = _recover(backend, ref, legs, cp, ground, lost, on_tick)
+    if not fell:
+        n_settle = max(1, round(cp.settle_time / dt))
+        for _ in range(n_settle):
+            m = backend.command(ref)
+            ticks += 1
+            if on_tick is not None and on_tick(m):
+                fell = True
+                break
+    ref.invalidate()
+    obj_end = tuple(objective(ref, c) for c in ctrls) if ref.feasible() else tuple(math.nan for _ in ctrls)
+    return ActivationResult(
+        converged=not timed_out and not fell,
+        timed_out=timed_out,
+        at_limit=at_limit,
+        fell=fell,
+        ticks=ticks,
+        physics_steps=backend.physics_steps - steps0,
+        sim_time=backend.time - t0,
+        lifted=tuple(i for i, lg in enumerate(legs) if lg.lifted),
+        objective_start=obj_start,
+        objective_end=obj_end,
+        final=m,
+        lost_contact=tuple(lost),
+    )
+
+
+def _prioritise(ref: Reference, dom: Controller, steps: Sequence[np.ndarray], cp: ControlParams) -> np.ndarray:
+    """Sum the dominant's step and the (already projected) subordinate steps, halving the
+    subordinate part while it would still raise the dominant's objective (the projection
+    removes the first-order effect; this removes the higher-order rest)."""
+    total = steps[0].copy()
+    if len(steps) == 1:
+        return total
+    sub = np.sum(steps[1:], axis=0)
+    if not sub.any():
+        return total
+    base = ref.copy()
+    apply_step(base, total)
+    j_base = objective(base, dom)
+    scale = 1.0
+    for _ in range(cp.backtrack):
+        trial = ref.copy()
+        apply_step(trial, total + scale * sub)
+        if objective(trial, dom) <= j_base + cp.priority_slack:
+            return total + scale * sub
+        scale *= 0.5
+    return total
+
+
+def _clamp_foot(ref: Reference, leg: int, cp: ControlParams, wx: float, wy: float) -> tuple[float, float]:
+    bxy = ref.world_to_body((wx, wy))
+    return ref.body_to_world(cp.reach.project(ref.params, leg, bxy))
+
+
+def _own_step(ref: Reference, c: Controller, step: np.ndarray, cp: ControlParams) -> tuple[np.ndarray, bool]:
+    """The controller's full step, a swing foot's target clamped into its reach region
+    (second value: the clamp was active)."""
+    if c.output.kind != "leg":
+        return step, False
+    leg = c.output.leg
+    a, b = leg_idx(leg)
+    fx, fy = ref.feet[leg][0], ref.feet[leg][1]
+    ux, uy = fx + step[a], fy + step[b]
+    tx, ty = _clamp_foot(ref, leg, cp, ux, uy)
+    out = np.zeros(N_COORDS)
+    out[a], out[b] = tx - fx, ty - fy
+    return out, math.hypot(tx - ux, ty - uy) > 1e-4
+
+
+def _step_small(c: Controller, s: np.ndarray, cp: ControlParams) -> bool:
+    if c.output.kind == "xy":
+        return math.hypot(s[0], s[1]) < cp.tol_body
+    if c.output.kind == "phi":
+        return abs(s[PHI_IDX]) < cp.tol_phi
+    a, b = leg_idx(c.output.leg)
+    return math.hypot(s[a], s[b]) < cp.tol_foot
+
+
+def _saturate(c: Controller, s: np.ndarray, cp: ControlParams, dt: float) -> np.ndarray:
+    if c.output.kind == "xy":
+        lim, mag = cp.body_speed * dt, math.hypot(s[0], s[1])
+    elif c.output.kind == "phi":
+        lim, mag = cp.body_rate * dt, abs(s[PHI_IDX])
+    else:
+        a, b = leg_idx(c.output.leg)
+        lim, mag = cp.foot_speed * dt, math.hypot(s[a], s[b])
+    return s * (lim / mag) if mag > lim else s
+
+
+def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
+    """Body pose after translating by d[0:2] and rotating by d[2] about the COM."""
+    x, y, phi = ref.x, ref.y, ref.phi
+    dphi = float(d[PHI_IDX])
+    if dphi != 0.0:
+        px, py = ref.com_xy()
+        c, s = math.cos(dphi), math.sin(dphi)
+        rx, ry = x - px, y - py
+        x, y = px + c * rx - s * ry, py + s * rx + c * ry
+        phi += dphi
+    return x + float(d[0]), y + float(d[1]), phi
+
+
+def apply_step(ref: Reference, d: np.ndarray) -> None:
+    """Apply an 11-vector step to a reference without any limits: body translation, body
+    rotation about the COM (feet fixed) and planar foot displacements."""
+    ref.x, ref.y, ref.phi = _moved_body(ref, d)
+    for leg in range(N_LEGS):
+        a, b = leg_idx(leg)
+        ref.feet[leg][0] += float(d[a])
+        ref.feet[leg][1] += float(d[b])
+    ref.invalidate()
+
+
+def _apply_body(ref: Reference, total: np.ndarray, legs: list[_Leg], cp: ControlParams) -> bool:
+    """Move the body by the (scaled-back if needed) step; True when it had to be limited."""
+    d = np.zeros(N_COORDS)
+    d[0], d[1], d[PHI_IDX] = total[0], total[1], total[PHI_IDX]
+    if not d.any():
+        return False
+    p = ref.params
+    support = [i for i in range(N_LEGS) if legs[i].phase in (STANCE, PLACED)]
+
+    def violation(x: float, y: float, phi: float) -> float:
+        c, s = math.cos(phi), math.sin(phi)
+        v = 0.0
+        for i in support:
+            dx, dy = ref.feet[i][0] - x, ref.feet[i][1] - y
+            v = max(v, cp.reach.violation(p, i, (c * dx + s * dy, -s * dx + c * dy)))
+        return v
+
+    v0 = violation(ref.x, ref.y, ref.phi)
+    scale = 1.0
+    for _ in range(cp.backtrack + 1):
+        x, y, phi = _moved_body(ref, d * scale)
+        if violation(x, y, phi) <= max(v0, 0.0) + 1e-9:
+            ref.x, ref.y, ref.phi = x, y, phi
+            ref.invalidate()
+            return scale < 1.0
+        scale *= 0.5
+    return True
+
+
+def _apply_legs(
+    ref: Reference,
+    total: np.ndarray,
+    legs: list[_Leg],
+    cp: ControlParams,
+    dt: float,
+    ctrls: Sequence[Controller],
+    converged: list[bool],
+) -> None:
+    ground = ref.params.foot_height()
+    top = ground + cp.clearance
+    for k, c in enumerate(ctrls):
+        if c.output.kind != "leg":
+            continue
+        leg = c.output.leg
+        st = legs[leg]
+        f = ref.feet[leg]
+        if st.phase == LIFT:
+            f[2] = min(top, f[2] + cp.lift_speed * dt)
+            if f[2] >= top - 1e-9:
+                st.phase = TRANSFER
+        elif st.phase == TRANSFER:
+            a, b = leg_idx(leg)
+            tx, ty = _clamp_foot(ref, leg, cp, f[0] + total[a], f[1] + total[b])
+            f[0], f[1] = tx, ty
+            if converged[k]:
+                st.phase = LOWER
+        elif st.phase == LOWER:
+            f[2] -= _lowering(f[2] - ground, cp) * dt
+    # the body may have moved: keep lifted feet inside their reach regions
+    for leg in range(N_LEGS):
+        if legs[leg].phase in (LIFT, TRANSFER, LOWER):
+            f = ref.feet[leg]
+            f[0], f[1] = _clamp_foot(ref, leg, cp, f[0], f[1])
+    ref.invalidate()
+
+
+def _lowering(height: float, cp: ControlParams) -> float:
+    """Lowering speed: fast in the air, slow for the last ``approach`` metres."""
+    return cp.lift_speed if height > cp.approach else cp.touchdown_speed
+
+
+def _touchdown(ref: Reference, m: Measurement, legs: list[_Leg], cp: ControlParams, ground: float,
+               lost: list[int]) -> None:
+    for leg in range(N_LEGS):
+        st = legs[leg]
+        if st.phase != LOWER:
+            continue
+        f = ref.feet[leg]
+        if m.contacts[leg] or f[2] <= ground - cp.lower_limit:
+            if not m.contacts[leg]:
+                lost.append(leg)
+            f[2] = ground - cp.preload
+            st.phase = PLACED
+            ref.invalidate()
+
+
+def _dominant_done(dom: Controller, legs: list[_Leg], converged: bool) -> bool:
+    if dom.output.kind == "leg":
+        return legs[dom.output.leg].phase in (STANCE, PLACED)
+    return converged
+
+
+def _recover(
+    backend: Backend,
+    ref: Reference,
+    legs: list[_Leg],
+    cp: ControlParams,
+    ground: float,
+    lost: list[int],
+    on_tick: TickCallback | None,
+) -> bool:
+    """After a time-out: put every lifted foot down where it is. True on a fall."""
+    for st in legs:
+        if st.phase in (LIFT, TRANSFER):
+            st.phase = LOWER
+    t0 = backend.time
+    dt = backend.control_dt
+    while any(st.phase == LOWER for st in legs) and backend.time - t0 < cp.recover_time:
+        for leg in range(N_LEGS):
+            if legs[leg].phase == LOWER:
+                ref.feet[leg][2] -= _lowering(ref.feet[leg][2] - ground, cp) * dt
+        ref.invalidate()
+        m = backend.command(ref)
+        _touchdown(ref, m, legs, cp, ground, lost)
+        if on_tick is not None and on_tick(m):
+            return True
+    return False

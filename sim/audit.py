@@ -1,0 +1,515 @@
+"""Model audit: does the physics do what the supervisor's model predicts?
+
+:func:`run_audit` executes N supervised activations with random allowed actions and checks
+every observed transition ``(state, action, outcome)`` against ``supervisor.successors``.
+It also records the *empirical semantics* of every action (which predicates change, which
+are false at some time during the activation, which hold on completion), aggregated per
+action *kind* with predicates named by their role relative to the action.
+
+:func:`explore` does the same without a spec-derived supervisor, using
+:class:`HeuristicSupervisor` (the paper's safety rule applied directly: lift a leg only when
+the other three legs hold a stable stance) — the input the spec writers need.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter, defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import sympy
+
+from supervisor.ir import Spec
+
+from .control_basis import CONTACT, POSTURE, Controller, controllers_of
+from .env import QuadrupedDedsEnv, StepRecord, SupervisorLike
+from .predicates import PredicateRule
+
+ALL_LEGS = (0, 1, 2, 3)
+
+
+# ---- roles and kinds ---------------------------------------------------------------------
+def action_kind(ctrls: Sequence[Controller]) -> str:
+    """Structural class of an action, e.g. ``Φ2[φ|4] ◁ Φ1[leg∈S|3]`` (``|n`` = number of
+    input legs; ``leg∈S`` a leg of the stance, ``leg`` another one)."""
+
+    def one(c: Controller) -> str:
+        o = c.output
+        if o.kind == "leg":
+            out = "leg∈S" if o.leg in c.legs else "leg∉S"
+        else:
+            out = o.label
+        return f"{c.symbol}[{out}|{len(c.legs)}]"
+
+    return " ◁ ".join(one(c) for c in reversed(ctrls))
+
+
+def predicate_role(rule: PredicateRule, ctrls: Sequence[Controller]) -> str:
+    """Name of a predicate relative to an action (same role ⇒ same expected behaviour)."""
+    lifted = [c.output.leg for c in ctrls if c.output.kind == "leg"]
+    legs = set(rule.legs)
+    if rule.controller == CONTACT:
+        for k, c in enumerate(ctrls):
+            if c.controller == CONTACT and set(c.legs) == legs:
+                return "contact(input)" if k == 0 else "contact(sub input)"
+        if len(lifted) == 1 and legs == set(ALL_LEGS) - {lifted[0]}:
+            return "contact(support: others of moved leg)"
+        if legs == set(ALL_LEGS):
+            return "contact(all four)"
+        if any(i in legs for i in lifted):
+            return "contact(other, with moved leg)"
+        return "contact(other)"
+    for c in ctrls:
+        if c.controller == POSTURE and set(c.legs) == legs:
+            return "posture(input)"
+    if len(legs) == 1 and next(iter(legs)) in lifted:
+        return "posture(moved leg)"
+    if legs == set(ALL_LEGS):
+        return "posture(all)"
+    return "posture(other)"
+
+
+# ---- report values -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Transition:
+    """An observed transition (with how often it was seen)."""
+
+    state: int
+    action: int
+    outcome: int
+    state_names: tuple[str, ...]
+    action_name: str
+    outcome_names: tuple[str, ...]
+    count: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "state": self.state,
+            "state_names": list(self.state_names),
+            "action": self.action,
+            "action_name": self.action_name,
+            "outcome": self.outcome,
+            "outcome_names": list(self.outcome_names),
+            "count": self.count,
+        }
+
+
+@dataclass(frozen=True)
+class ActionSemantics:
+    """What one action was seen to do over ``runs`` activations."""
+
+    action: str
+    kind: str
+    runs: int
+    changed: tuple[str, ...]
+    false_during: tuple[str, ...]
+    held_throughout: tuple[str, ...]
+    hold_on_completion: tuple[str, ...]
+    completion_rate: dict[str, float]
+    timeouts: int
+    falls: int
+    at_limit: int
+    no_motion: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "action": self.action,
+            "kind": self.kind,
+            "runs": self.runs,
+            "changed": list(self.changed),
+            "false_during": list(self.false_during),
+            "held_throughout": list(self.held_throughout),
+            "hold_on_completion": list(self.hold_on_completion),
+            "completion_rate": dict(self.completion_rate),
+            "timeouts": self.timeouts,
+            "falls": self.falls,
+            "at_limit": self.at_limit,
+            "no_motion": self.no_motion,
+        }
+
+
+@dataclass(frozen=True)
+class RoleStats:
+    """Per role: fraction of runs in which it changed / was false at some tick / held at the end
+    (``start_true`` = fraction of runs where it held at the start)."""
+
+    start_true: float
+    changed: float
+    false_during: float
+    true_at_end: float
+
+    def to_dict(self) -> dict[str, float]:
+        return {
+            "start_true": self.start_true,
+            "changed": self.changed,
+            "false_during": self.false_during,
+            "true_at_end": self.true_at_end,
+        }
+
+
+@dataclass(frozen=True)
+class KindSemantics:
+    kind: str
+    runs: int
+    actions: int
+    roles: dict[str, RoleStats]
+    timeouts: int
+    falls: int
+    no_motion: int
+    mean_physics_steps: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "runs": self.runs,
+            "actions": self.actions,
+            "roles": {k: v.to_dict() for k, v in self.roles.items()},
+            "timeouts": self.timeouts,
+            "falls": self.falls,
+            "no_motion": self.no_motion,
+            "mean_physics_steps": self.mean_physics_steps,
+        }
+
+
+@dataclass(frozen=True)
+class SemanticsReport:
+    actions: tuple[ActionSemantics, ...]
+    kinds: tuple[KindSemantics, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "actions": [a.to_dict() for a in self.actions],
+            "kinds": [k.to_dict() for k in self.kinds],
+        }
+
+
+@dataclass(frozen=True)
+class AuditReport:
+    """Result of :func:`run_audit`. ``predicted + len(unpredicted transitions' counts) ==
+    transitions_observed``."""
+
+    spec: str
+    steps: int
+    seed: int
+    transitions_observed: int
+    distinct_transitions: int
+    predicted: int
+    unpredicted: tuple[Transition, ...]
+    falls: int
+    timeouts: int
+    resets: int
+    dead_ends: int
+    unsupervised_starts: int
+    safety_violations: tuple[Transition, ...]
+    activations_per_second: float
+    physics_steps_per_second: float
+    wall_time: float
+    sim_time: float
+    semantics: SemanticsReport = field(repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return not self.unpredicted and self.falls == 0 and not self.safety_violations
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "spec": self.spec,
+            "steps": self.steps,
+            "seed": self.seed,
+            "ok": self.ok,
+            "transitions_observed": self.transitions_observed,
+            "distinct_transitions": self.distinct_transitions,
+            "predicted": self.predicted,
+            "unpredicted": [t.to_dict() for t in self.unpredicted],
+            "falls": self.falls,
+            "timeouts": self.timeouts,
+            "resets": self.resets,
+            "dead_ends": self.dead_ends,
+            "unsupervised_starts": self.unsupervised_starts,
+            "safety_violations": [t.to_dict() for t in self.safety_violations],
+            "activations_per_second": self.activations_per_second,
+            "physics_steps_per_second": self.physics_steps_per_second,
+            "wall_time": self.wall_time,
+            "sim_time": self.sim_time,
+            "semantics": self.semantics.to_dict(),
+        }
+
+
+# ---- the heuristic supervisor (the paper's safety rule, no spec needed) ---------------------
+class HeuristicSupervisor:
+    """Allows an action when, judged from the current predicates alone,
+
+    * at most one leg is moved, and then the stance of the other three legs holds
+      (so the paper's ``p1|p2|p3|p4|p5`` holds while the foot is in the air);
+    * a body translation while a leg is lifted only heads for that support triangle;
+    * without a moved leg, some stance holds.
+
+    ``successors`` is unknown: every state. Used by :func:`explore`.
+    """
+
+    def __init__(self, spec: Spec) -> None:
+        self.spec = spec
+        self.rules = tuple(PredicateRule.from_predicate(p) for p in spec.predicates)
+        self.ctrls = tuple(controllers_of(a) for a in spec.actions)
+        self._contact_bits = [i for i, r in enumerate(self.rules) if r.controller == CONTACT]
+        self._support_bit: dict[int, int] = {}
+        for i, r in enumerate(self.rules):
+            if r.controller == CONTACT and len(r.legs) == 3:
+                (missing,) = set(ALL_LEGS) - set(r.legs)
+                self._support_bit[missing] = i
+
+    def _ok(self, state: int, ctrls: Sequence[Controller]) -> bool:
+        legs = [c.output.leg for c in ctrls if c.output.kind == "leg"]
+        if len(legs) > 1:
+            return False
+        if not legs:
+            return any(state >> b & 1 for b in self._contact_bits)
+        bit = self._support_bit.get(legs[0])
+        if bit is None or not state >> bit & 1:
+            return False
+        support = set(ALL_LEGS) - {legs[0]}
+        return all(not (c.output.kind == "xy" and set(c.legs) != support) for c in ctrls)
+
+    def allowed(self, state: int) -> tuple[int, ...]:
+        return tuple(a for a, c in enumerate(self.ctrls) if self._ok(state, c))
+
+    def successors(self, state: int, action: int) -> tuple[int, ...]:
+        return tuple(range(1 << self.spec.n))
+
+    def is_supervised(self, state: int) -> bool:
+        return any(state >> b & 1 for b in self._contact_bits)
+
+
+# ---- running -----------------------------------------------------------------------------
+class SafetyChecker:
+    """Evaluates a spec's safety constraints on states (cached per state)."""
+
+    def __init__(self, spec: Spec) -> None:
+        self.spec = spec
+        self._cache: dict[int, bool] = {}
+
+    def ok(self, state: int) -> bool:
+        v = self._cache.get(state)
+        if v is None:
+            val = self.spec.valuation(state)
+            env = {sym: sympy.true if val[str(sym)] else sympy.false
+                   for c in self.spec.safety for sym in c.expr.free_symbols}
+            v = all(bool(c.expr.subs(env)) for c in self.spec.safety)
+            self._cache[state] = v
+        return v
+
+
+
+class _Collector:
+    def __init__(self, env: QuadrupedDedsEnv) -> None:
+        self.env = env
+        self.records: dict[int, list[StepRecord]] = defaultdict(list)
+
+    def add(self, rec: StepRecord) -> None:
+        self.records[rec.action].append(rec)
+
+    def report(self) -> SemanticsReport:
+        env = self.env
+        names = env.evaluator.names
+        n = len(names)
+        acts: list[ActionSemantics] = []
+        kind_recs: dict[str, list[tuple[Sequence[Controller], StepRecord]]] = defaultdict(list)
+        for a in sorted(self.records):
+            recs = self.records[a]
+            ctrls = env.controllers[a]
+            changed = held_all = false_any = end_all = 0
+            held_all = end_all = (1 << n) - 1
+            end_count = Counter[int]()
+            for r in recs:
+                changed |= r.state ^ r.outcome
+                false_any |= ((1 << n) - 1) & ~r.held_throughout
+                held_all &= r.held_throughout
+                end_all &= r.outcome
+                for i in range(n):
+                    if r.outcome >> i & 1:
+                        end_count[i] += 1
+                kind_recs[action_kind(ctrls)].append((ctrls, r))
+
+            def nm(mask: int) -> tuple[str, ...]:
+                return tuple(names[i] for i in range(n) if mask >> i & 1)
+
+            acts.append(
+                ActionSemantics(
+                    action=env.spec_.actions[a].name,
+                    kind=action_kind(ctrls),
+                    runs=len(recs),
+                    changed=nm(changed),
+                    false_during=nm(false_any),
+                    held_throughout=nm(held_all),
+                    hold_on_completion=nm(end_all),
+                    completion_rate={names[i]: end_count[i] / len(recs) for i in range(n)},
+                    timeouts=sum(r.result.timed_out for r in recs),
+                    falls=sum(r.result.fell for r in recs),
+                    at_limit=sum(r.result.at_limit for r in recs),
+                    no_motion=sum(not r.result.lifted and r.result.ticks <= 6 for r in recs),
+                )
+            )
+        kinds: list[KindSemantics] = []
+        rules = env.evaluator.rules
+        for kind in sorted(kind_recs):
+            items = kind_recs[kind]
+            tot: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])
+            for ctrls, r in items:
+                for i, rule in enumerate(rules):
+                    role = predicate_role(rule, ctrls)
+                    t = tot[role]
+                    t[0] += 1
+                    t[1] += r.state >> i & 1
+                    t[2] += (r.state ^ r.outcome) >> i & 1
+                    t[3] += 1 - (r.held_throughout >> i & 1)
+                    t[4] += r.outcome >> i & 1
+            roles = {
+                role: RoleStats(t[1] / t[0], t[2] / t[0], t[3] / t[0], t[4] / t[0])
+                for role, t in sorted(tot.items())
+            }
+            kinds.append(
+                KindSemantics(
+                    kind=kind,
+                    runs=len(items),
+                    actions=len({r.action for _, r in items}),
+                    roles=roles,
+                    timeouts=sum(r.result.timed_out for _, r in items),
+                    falls=sum(r.result.fell for _, r in items),
+                    no_motion=sum(not r.result.lifted and r.result.ticks <= 6 for _, r in items),
+                    mean_physics_steps=float(np.mean([r.result.physics_steps for _, r in items])),
+                )
+            )
+        return SemanticsReport(tuple(acts), tuple(kinds))
+
+
+def run_audit(
+    spec: Spec,
+    supervisor: SupervisorLike,
+    steps: int,
+    seed: int = 0,
+    *,
+    env: QuadrupedDedsEnv | None = None,
+    max_episode_steps: int | None = None,
+    progress: Any = None,
+    **env_kwargs: Any,
+) -> AuditReport:
+    """Run ``steps`` supervised activations choosing uniformly among allowed actions.
+
+    A fall or a state without allowed actions ends the episode (counted) and the robot is
+    reset. ``max_episode_steps`` optionally resets every so many activations.
+    ``progress(i, steps)`` is called after each activation when given.
+    """
+    own = env is None
+    if env is None:
+        env = QuadrupedDedsEnv(spec, **env_kwargs)
+    rng = np.random.default_rng(seed)
+    collector = _Collector(env)
+    checker = SafetyChecker(spec)
+    violations: Counter[tuple[int, int, int]] = Counter()
+    counts: Counter[tuple[int, int, int]] = Counter()
+    predicted = falls = timeouts = resets = dead_ends = unsup = 0
+    phys = 0
+    sim_t = 0.0
+    ep = 0
+    t0 = time.perf_counter()
+    env.reset(seed=seed)
+    if not supervisor.is_supervised(env.state):
+        unsup += 1
+    done = 0
+    while done < steps:
+        s = env.state
+        allowed = tuple(supervisor.allowed(s)) if supervisor.is_supervised(s) else ()
+        if not allowed:
+            dead_ends += 1
+            resets += 1
+            ep += 1
+            env.reset(seed=seed + ep)
+            if not supervisor.is_supervised(env.state):
+                unsup += 1
+                if not tuple(supervisor.allowed(env.state)):
+                    break
+            continue
+        a = int(allowed[int(rng.integers(len(allowed)))])
+        _, _, terminated, _, info = env.step(a)
+        rec = env.last_record
+        assert rec is not None
+        collector.add(rec)
+        done += 1
+        phys += info["physics_steps"]
+        sim_t += info["sim_time"]
+        counts[(s, a, rec.outcome)] += 1
+        for v in rec.visited:
+            if not checker.ok(v):
+                violations[(s, a, v)] += 1
+                break
+        if rec.outcome in tuple(supervisor.successors(s, a)):
+            predicted += 1
+        timeouts += bool(info["timed_out"])
+        if progress is not None:
+            progress(done, steps)
+        if terminated or (max_episode_steps and env._steps >= max_episode_steps):
+            falls += bool(info["fall"])
+            resets += 1
+            ep += 1
+            env.reset(seed=seed + ep)
+            if not supervisor.is_supervised(env.state):
+                unsup += 1
+    wall = time.perf_counter() - t0
+    unpred = tuple(
+        Transition(s, a, o, spec.true_in(s), spec.actions[a].name, spec.true_in(o), c)
+        for (s, a, o), c in sorted(counts.items())
+        if o not in tuple(supervisor.successors(s, a))
+    )
+    report = AuditReport(
+        spec=spec.name,
+        steps=steps,
+        seed=seed,
+        transitions_observed=done,
+        distinct_transitions=len(counts),
+        predicted=predicted,
+        unpredicted=unpred,
+        falls=falls,
+        timeouts=timeouts,
+        resets=resets,
+        dead_ends=dead_ends,
+        unsupervised_starts=unsup,
+        safety_violations=tuple(
+            Transition(s, a, v, spec.true_in(s), spec.actions[a].name, spec.true_in(v), c)
+            for (s, a, v), c in sorted(violations.items())
+        ),
+        activations_per_second=done / wall if wall > 0 else 0.0,
+        physics_steps_per_second=phys / wall if wall > 0 else 0.0,
+        wall_time=wall,
+        sim_time=sim_t,
+        semantics=collector.report(),
+    )
+    if own:
+        env.close()
+    return report
+
+
+def explore(spec: Spec, steps: int, seed: int = 0, **kwargs: Any) -> AuditReport:
+    """Empirical semantics without a spec-derived supervisor (see :class:`HeuristicSupervisor`)."""
+    return run_audit(spec, HeuristicSupervisor(spec), steps, seed, **kwargs)
+
+
+def format_semantics(report: SemanticsReport, min_runs: int = 1) -> str:
+    """A plain-text table of the per-kind role statistics (percentages)."""
+    lines: list[str] = []
+    for k in report.kinds:
+        if k.runs < min_runs:
+            continue
+        lines.append(
+            f"{k.kind}   runs={k.runs} actions={k.actions} timeouts={k.timeouts} falls={k.falls} "
+            f"no-motion={k.no_motion} steps/act={k.mean_physics_steps:.0f}"
+        )
+        lines.append(f"    {'role':40s} {'start':>6s} {'changed':>8s} {'false-during':>13s} {'end':>6s}")
+        for role, st in k.roles.items():
+            lines.append(
+                f"    {role:40s} {100 * st.start_true:5.0f}% {100 * st.changed:7.0f}% "
+                f"{100 * st.false_during:12.0f}% {100 * st.true_at_end:5.0f}%"
+            )
+    return "\n".join(lines)

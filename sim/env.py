@@ -1,0 +1,338 @@
+"""The event-driven DEDS environment: one step = one controller activation to convergence.
+
+Observation: ``{"state": int bitmask, "predicates": 0/1 vector}`` over the spec's
+predicates (bit i = predicate i). Action: an index into ``spec.actions``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from supervisor.errors import DedsError
+from supervisor.ir import Spec
+
+from .activation import ActivationResult, Backend, ControlParams, KinematicBackend, run_activation
+from .control_basis import Controller, controllers_of, default_spec
+from .geometry import wrap_angle
+from .model import Measurement, Reference
+from .physics import PhysicsParams, PyBulletWorld
+from .predicates import PredicateEvaluator, Thresholds, decode, encode
+from .robot import N_LEGS, RobotParams
+from .safety import SafetyMonitor
+
+Obs = dict[str, Any]
+
+
+class DisallowedActionError(DedsError, RuntimeError):
+    """An action the supervisor does not allow in the current state was requested."""
+
+
+class SupervisorLike(Protocol):
+    """The duck-typed interface of a compiled supervisor (state ints are bitmasks)."""
+
+    def allowed(self, state: int) -> tuple[int, ...]: ...
+
+    def successors(self, state: int, action: int) -> tuple[int, ...]: ...
+
+    def is_supervised(self, state: int) -> bool: ...
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One activation as the audit and the gait runner see it."""
+
+    state: int
+    action: int
+    outcome: int
+    held_throughout: int
+    held_sometime: int
+    visited: tuple[int, ...]
+    result: ActivationResult
+    rotation: float
+    translation: tuple[float, float]
+
+
+class QuadrupedDedsEnv(gym.Env[Obs, int]):
+    """Gymnasium environment of the quadruped's DEDS.
+
+    Parameters are grouped in frozen dataclasses (robot geometry, physics, control,
+    thresholds). ``spec`` defaults to :func:`sim.control_basis.default_spec`; any spec whose
+    predicates and actions follow the control-basis conventions is accepted.
+    ``backend="kinematic"`` swaps PyBullet for the ideal rigid robot (fast, for planning).
+    ``task`` selects the reward: ``"none"`` (0), ``"turn"`` (rotation minus translation) or
+    ``"walk"`` (forward progress minus rotation), as in the paper.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 8}
+
+    def __init__(
+        self,
+        spec: Spec | None = None,
+        *,
+        robot: RobotParams | None = None,
+        physics: PhysicsParams | None = None,
+        control: ControlParams | None = None,
+        thresholds: Thresholds | None = None,
+        task: str = "none",
+        init_noise: float = 0.0,
+        max_steps: int | None = None,
+        backend: str = "pybullet",
+        gui: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        super().__init__()
+        self.spec_ = spec if spec is not None else default_spec()
+        self.robot = robot or RobotParams()
+        self.physics = physics or PhysicsParams()
+        self.control = control or ControlParams()
+        self.thresholds = thresholds or Thresholds()
+        if task not in ("none", "turn", "walk"):
+            raise ValueError(f"task must be 'none', 'turn' or 'walk', not {task!r}")
+        if backend not in ("pybullet", "kinematic"):
+            raise ValueError(f"backend must be 'pybullet' or 'kinematic', not {backend!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unsupported render_mode {render_mode!r}")
+        self.task = task
+        self.init_noise = init_noise
+        self.max_steps = max_steps
+        self.backend_kind = backend
+        self.render_mode = render_mode
+        self.evaluator = PredicateEvaluator(self.spec_.predicates, self.robot, self.thresholds)
+        self.controllers: tuple[tuple[Controller, ...], ...] = tuple(
+            controllers_of(a) for a in self.spec_.actions
+        )
+        n = self.spec_.n
+        self.observation_space = spaces.Dict(
+            {"state": spaces.Discrete(1 << n), "predicates": spaces.MultiBinary(n)}
+        )
+        self.action_space = spaces.Discrete(len(self.spec_.actions))
+        self._world: PyBulletWorld | None = None
+        if backend == "pybullet":
+            self._world = PyBulletWorld(
+                self.robot, self.physics, self.thresholds.contact_force, gui=gui,
+                contact_height=self.thresholds.contact_height,
+            )
+        self._backend: Backend | None = None
+        self._monitor = SafetyMonitor(self.thresholds)
+        self._state = 0
+        self._meas: Measurement | None = None
+        self._steps = 0
+        self.falls = 0
+        self.last_record: StepRecord | None = None
+
+    # ---- gymnasium API -------------------------------------------------------------------
+    @property
+    def state(self) -> int:
+        """The current DEDS state (bitmask over the spec's predicates)."""
+        return self._state
+
+    @property
+    def n_actions(self) -> int:
+        return len(self.spec_.actions)
+
+    def action_name(self, action: int) -> str:
+        return self.spec_.actions[action].name
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Obs, dict[str, Any]]:
+        """Start in a stable four-legged stance (neutral posture), optionally perturbed by
+        ``init_noise`` (m of foot offset, a tenth of it in rad of body yaw) from np_random."""
+        super().reset(seed=seed)
+        noise = self.init_noise if options is None else float(options.get("init_noise", self.init_noise))
+        yaw = float(self.np_random.uniform(-0.1, 0.1)) * noise * 10.0 if noise > 0 else 0.0
+        ref = Reference.neutral(self.robot, phi=yaw)
+        if noise > 0:
+            for leg in range(N_LEGS):
+                dx, dy = self.np_random.uniform(-noise, noise, size=2)
+                ref.feet[leg][0] += float(dx)
+                ref.feet[leg][1] += float(dy)
+            ref.invalidate()
+        if self._world is not None:
+            self._meas = self._world.reset(ref)
+            self._backend = self._world
+        else:
+            kb = KinematicBackend(ref, self.physics.time_step * self.physics.substeps)
+            self._meas = kb.measure()
+            self._backend = kb
+        self._monitor.reset()
+        self._state = self.evaluator.state(self._meas)
+        self._steps = 0
+        self.falls = 0
+        self.last_record = None
+        return self._obs(), {"state": self._state, "predicates": self.true_names(self._state)}
+
+    def step(self, action: int) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._backend is None or self._meas is None:
+            raise RuntimeError("call reset() before step()")
+        a = int(action)
+        if not 0 <= a < self.n_actions:
+            raise ValueError(f"action {action!r} is outside 0..{self.n_actions - 1}")
+        before = self._meas
+        s0 = self._state
+        ref = Reference.from_measurement(self.robot, before)
+        self._monitor.reset()
+        n = self.spec_.n
+        all_bits = (1 << n) - 1
+        acc = {"and": all_bits, "or": 0}
+        visited: set[int] = set()
+
+        def on_tick(m: Measurement) -> bool:
+            st = self.evaluator.state(m)
+            acc["and"] &= st
+            acc["or"] |= st
+            visited.add(st)
+            return self._monitor.update(m)
+
+        result = run_activation(self._backend, self.controllers[a], ref, self.control, on_tick)
+        self._meas = result.final
+        self._state = self.evaluator.state(self._meas)
+        self._steps += 1
+        safety = self._monitor.report()
+        if safety.fall:
+            self.falls += 1
+        rot = wrap_angle(self._meas.yaw - before.yaw)
+        dx, dy = self._meas.body[0] - before.body[0], self._meas.body[1] - before.body[1]
+        c, s = math.cos(before.yaw), math.sin(before.yaw)
+        fwd, lat = c * dx + s * dy, -s * dx + c * dy
+        seen = tuple(sorted(visited))
+        self.last_record = StepRecord(
+            s0, a, self._state, acc["and"], acc["or"], seen, result, rot, (dx, dy)
+        )
+        terminated = safety.fall
+        truncated = self.max_steps is not None and self._steps >= self.max_steps and not terminated
+        info: dict[str, Any] = {
+            "state": self._state,
+            "previous_state": s0,
+            "predicates": self.true_names(self._state),
+            "action": a,
+            "action_name": self.spec_.actions[a].name,
+            "rotation": rot,
+            "translation": (dx, dy),
+            "translation_body": (fwd, lat),
+            "physics_steps": result.physics_steps,
+            "sim_time": result.sim_time,
+            "converged": result.converged,
+            "timed_out": result.timed_out,
+            "at_limit": result.at_limit,
+            "lifted": result.lifted,
+            "held_throughout": acc["and"],
+            "held_sometime": acc["or"],
+            "visited": seen,
+            "fall": safety.fall,
+            "safety": safety.to_dict(),
+            "falls": self.falls,
+        }
+        return self._obs(), self._reward(rot, fwd, lat), terminated, truncated, info
+
+    def action_masks(self) -> np.ndarray:
+        """Every action is executable without a supervisor (see :class:`SupervisedEnv`)."""
+        return np.ones(self.n_actions, dtype=bool)
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        if self.render_mode != "rgb_array":
+            return None
+        return self.render_rgb()
+
+    def render_rgb(self, width: int = 320, height: int = 240) -> np.ndarray:
+        """An RGB frame of the current world (PyBullet TinyRenderer)."""
+        if self._world is None:
+            raise RuntimeError("rendering needs the pybullet backend")
+        return self._world.render(width, height)
+
+    def close(self) -> None:
+        if self._world is not None:
+            self._world.close()
+            self._world = None
+        super().close()
+
+    # ---- helpers -------------------------------------------------------------------------
+    @property
+    def measurement(self) -> Measurement:
+        if self._meas is None:
+            raise RuntimeError("call reset() first")
+        return self._meas
+
+    def true_names(self, state: int) -> tuple[str, ...]:
+        return tuple(nm for i, nm in enumerate(self.evaluator.names) if state >> i & 1)
+
+    def _obs(self) -> Obs:
+        n = self.spec_.n
+        return {
+            "state": self._state,
+            "predicates": np.array(decode(self._state, n), dtype=np.int8),
+        }
+
+    def _reward(self, rot: float, fwd: float, lat: float) -> float:
+        if self.task == "turn":
+            return float(rot - 2.0 * math.hypot(fwd, lat))
+        if self.task == "walk":
+            return float(fwd - 0.02 * abs(rot))
+        return 0.0
+
+
+class SupervisedEnv(gym.Wrapper[Obs, int, Obs, int]):
+    """Only actions the supervisor allows can be executed; a disallowed one raises
+    :class:`DisallowedActionError` (it is never silently run).
+
+    ``info`` gains ``predicted`` (outcome ∈ supervisor.successors(state, action)),
+    ``supervised`` (the new state is in the supervisor) and ``allowed``. An episode is
+    truncated when the new state allows no action.
+    """
+
+    def __init__(self, env: QuadrupedDedsEnv, supervisor: SupervisorLike) -> None:
+        super().__init__(env)
+        self.supervisor = supervisor
+        self.deds: QuadrupedDedsEnv = env
+
+    def allowed(self) -> tuple[int, ...]:
+        return tuple(self.supervisor.allowed(self.deds.state))
+
+    def action_masks(self) -> np.ndarray:
+        mask = np.zeros(self.deds.n_actions, dtype=bool)
+        for a in self.allowed():
+            mask[a] = True
+        return mask
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Obs, dict[str, Any]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        s = self.deds.state
+        info["supervised"] = bool(self.supervisor.is_supervised(s))
+        info["allowed"] = self.allowed() if info["supervised"] else ()
+        return obs, info
+
+    def step(self, action: int) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
+        s = self.deds.state
+        a = int(action)
+        if not self.supervisor.is_supervised(s):
+            raise DisallowedActionError(
+                f"state {self._fmt(s)} is not in the supervisor: no action is allowed"
+            )
+        allowed = self.allowed()
+        if a not in allowed:
+            raise DisallowedActionError(
+                f"action {a} ({self.deds.action_name(a) if 0 <= a < self.deds.n_actions else '?'}) "
+                f"is not allowed in state {self._fmt(s)}"
+            )
+        obs, reward, terminated, truncated, info = self.env.step(a)
+        s2 = self.deds.state
+        info["predicted"] = s2 in tuple(self.supervisor.successors(s, a))
+        info["supervised"] = bool(self.supervisor.is_supervised(s2))
+        nxt = self.allowed() if info["supervised"] else ()
+        info["allowed"] = nxt
+        if not nxt and not terminated:
+            truncated = True
+        return obs, reward, terminated, truncated, info
+
+    def _fmt(self, state: int) -> str:
+        return "{" + ", ".join(self.deds.true_names(state)) + "}"
+
+
+def state_of(values: Sequence[bool]) -> int:
+    """Bitmask of a predicate vector."""
+    return encode(values)

@@ -1,0 +1,176 @@
+"""Hand-written gaits: cycles of control-basis actions that turn in place or walk.
+
+Every action of a gait is only taken when the paper's safety rule allows it (checked with
+:class:`~sim.audit.HeuristicSupervisor`: a leg is lifted only while the other three legs hold
+a stable stance), and every control tick of every activation is checked for
+``p1 | p2 | p3 | p4 | p5`` (some stance stable).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from .audit import HeuristicSupervisor
+from .control_basis import CONTACT
+from .env import QuadrupedDedsEnv
+from .geometry import wrap_angle
+
+
+@dataclass(frozen=True)
+class Gait:
+    """``prelude`` runs once from the start stance, then ``cycle`` repeats."""
+
+    name: str
+    prelude: tuple[str, ...]
+    cycle: tuple[str, ...]
+    doc: str = ""
+
+
+#: Counter-clockwise turning in place: each activation lifts one leg (in the order 0, 3, 2, 1)
+#: and places it so that the *next* support triangle is centred on the COM (Φ1), while the
+#: body turns to balance the posture of all four legs (Φ2 on φ in Φ1's nullspace).
+TURN_GAIT = Gait(
+    "turn",
+    prelude=("phi1[xy|123]",),
+    cycle=(
+        "phi2[phi|0123]<phi1[0|012]",
+        "phi2[phi|0123]<phi1[3|013]",
+        "phi2[phi|0123]<phi1[2|023]",
+        "phi2[phi|0123]<phi1[1|123]",
+    ),
+    doc="paper's composite Φ2[φ|0123] ◁ Φ1[i|S] around the body; ~90° per cycle",
+)
+
+#: Walking (see docs/sim.md for how it was found and what it achieves).
+WALK_GAIT = Gait(
+    "walk",
+    prelude=(),
+    cycle=(
+        "phi2[0|0]<phi1[xy|123]",
+        "phi1[xy|013]<phi2[0|0]",
+        "phi1[xy|023]",
+        "phi2[phi|2]",
+    ),
+    doc="placeholder, replaced below",
+)
+
+
+@dataclass(frozen=True)
+class CycleStats:
+    rotation: float  # rad, body yaw change over the cycle
+    translation: tuple[float, float]  # m, world frame
+    forward: float  # m, along the body x axis at the cycle's start
+    lateral: float  # m, along the body y axis at the cycle's start
+    physics_steps: int
+
+
+@dataclass(frozen=True)
+class GaitReport:
+    gait: str
+    cycles: tuple[CycleStats, ...]
+    activations: int
+    falls: int
+    timeouts: int
+    unsafe_ticks: int  # activations with a control tick where no stance predicate held
+    disallowed: int  # actions the paper's safety rule would not have allowed
+    wall_time: float
+
+    @property
+    def mean_rotation(self) -> float:
+        return sum(c.rotation for c in self.cycles) / max(1, len(self.cycles))
+
+    @property
+    def mean_translation(self) -> float:
+        return sum(math.hypot(*c.translation) for c in self.cycles) / max(1, len(self.cycles))
+
+    @property
+    def mean_forward(self) -> float:
+        return sum(c.forward for c in self.cycles) / max(1, len(self.cycles))
+
+    @property
+    def mean_lateral(self) -> float:
+        return sum(c.lateral for c in self.cycles) / max(1, len(self.cycles))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "gait": self.gait,
+            "activations": self.activations,
+            "falls": self.falls,
+            "timeouts": self.timeouts,
+            "unsafe_ticks": self.unsafe_ticks,
+            "disallowed": self.disallowed,
+            "mean_rotation_deg": math.degrees(self.mean_rotation),
+            "mean_translation_m": self.mean_translation,
+            "mean_forward_m": self.mean_forward,
+            "mean_lateral_m": self.mean_lateral,
+            "wall_time": self.wall_time,
+            "cycles": [
+                {
+                    "rotation_deg": math.degrees(c.rotation),
+                    "translation_m": list(c.translation),
+                    "forward_m": c.forward,
+                    "lateral_m": c.lateral,
+                    "physics_steps": c.physics_steps,
+                }
+                for c in self.cycles
+            ],
+        }
+
+
+def run_gait(gait: Gait, cycles: int = 4, *, env: QuadrupedDedsEnv | None = None, seed: int = 0,
+             **env_kwargs: Any) -> GaitReport:
+    """Reset, run the prelude, then ``cycles`` cycles; stop at a fall."""
+    own = env is None
+    if env is None:
+        env = QuadrupedDedsEnv(**env_kwargs)
+    spec = env.spec_
+    heuristic = HeuristicSupervisor(spec)
+    contact_bits = [i for i, r in enumerate(env.evaluator.rules) if r.controller == CONTACT]
+    stance_mask = sum(1 << b for b in contact_bits)
+    t0 = time.perf_counter()
+    env.reset(seed=seed)
+    falls = timeouts = unsafe = disallowed = n = 0
+
+    def do(name: str) -> tuple[bool, int]:
+        nonlocal falls, timeouts, unsafe, disallowed, n
+        a = spec.action_index(name)
+        if a not in heuristic.allowed(env.state):
+            disallowed += 1
+        _, _, terminated, _, info = env.step(a)
+        n += 1
+        falls += bool(info["fall"])
+        timeouts += bool(info["timed_out"])
+        if any(not v & stance_mask for v in info["visited"]):
+            unsafe += 1
+        return terminated, int(info["physics_steps"])
+
+    stats: list[CycleStats] = []
+    stop = False
+    for name in gait.prelude:
+        stop, _ = do(name)
+        if stop:
+            break
+    for _ in range(cycles if not stop else 0):
+        m0 = env.measurement
+        steps = 0
+        for name in gait.cycle:
+            stop, k = do(name)
+            steps += k
+            if stop:
+                break
+        if stop:
+            break
+        m1 = env.measurement
+        dx, dy = m1.body[0] - m0.body[0], m1.body[1] - m0.body[1]
+        c, s = math.cos(m0.yaw), math.sin(m0.yaw)
+        stats.append(
+            CycleStats(wrap_angle(m1.yaw - m0.yaw), (dx, dy), c * dx + s * dy, -s * dx + c * dy, steps)
+        )
+    report = GaitReport(gait.name, tuple(stats), n, falls, timeouts, unsafe, disallowed,
+                        time.perf_counter() - t0)
+    if own:
+        env.close()
+    return report

@@ -1,0 +1,174 @@
+"""Control basis: naming conventions, the default catalogue, descent and nullspace properties."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from supervisor.ir import Action, Binding, Spec
+from sim.activation import ControlParams, KinematicBackend, apply_step, run_activation
+from sim.control_basis import (
+    CONTACT,
+    N_COORDS,
+    POSTURE,
+    Controller,
+    Output,
+    composite_name,
+    controllers_of,
+    default_actions,
+    default_predicates,
+    default_spec,
+    direction,
+    nullspace_project,
+    objective,
+    primitive_controllers,
+)
+from sim.model import Reference
+from sim.robot import RobotParams
+
+P = RobotParams()
+CP = ControlParams()
+PAPER = [Controller(CONTACT, (0, 1, 2), Output("leg", 0)), Controller(POSTURE, (0, 1, 2, 3), Output("phi"))]
+
+
+def test_names_follow_the_convention() -> None:
+    assert composite_name(PAPER) == "Φ2[φ|0123] ◁ Φ1[0|012]"
+    assert composite_name(PAPER, ascii=True) == "phi2[phi|0123]<phi1[0|012]"
+    assert Controller(CONTACT, (1, 2, 3), Output("xy")).name == "Φ1[xy|123]"
+
+
+def test_default_catalogue() -> None:
+    acts = default_actions()
+    assert len(acts) == 30 + 2 * (21 * 9 - 16)
+    assert len(default_actions("none")) == 30
+    spec = default_spec()
+    assert isinstance(spec, Spec) and spec.n == 10
+    a = acts[spec.action_index("Φ2[φ|0123] ◁ Φ1[0|012]")]
+    assert a.alias == "phi2[phi|0123]<phi1[0|012]"
+    assert a.bindings == (
+        Binding("contact", "Φ1", ("0", "1", "2"), ("0",)),
+        Binding("posture", "Φ2", ("0", "1", "2", "3"), ("phi",)),
+    )
+    xy = acts[spec.action_index("phi1[xy|123]")]
+    assert xy.bindings[0].outputs == ("x", "y")
+    for act in acts:
+        ctrls = controllers_of(act)
+        outs = [set(c.output.coords) for c in ctrls]
+        assert len(ctrls) <= 2 and (len(outs) == 1 or not outs[0] & outs[1])
+    preds = default_predicates()
+    assert [p.name for p in preds] == [f"p{i}" for i in range(1, 11)]
+    assert preds[0].inputs == ("1", "2", "3") and preds[0].controller == "contact"
+    assert preds[9].inputs == ("0", "1", "2", "3") and preds[9].controller == "posture"
+
+
+def test_bad_bindings_are_rejected() -> None:
+    with pytest.raises(ValueError):
+        Controller.from_binding(Binding("contact", "Φ2", ("0", "1", "2"), ("0",)))
+    with pytest.raises(ValueError):
+        Controller.from_binding(Binding("contact", "Φ1", ("0", "1"), ("0",)))
+    with pytest.raises(ValueError):
+        Controller.from_binding(Binding("posture", "Φ2", ("0",), ("z",)))
+    with pytest.raises(ValueError):
+        controllers_of(Action("plain"))
+
+
+def _start_poses() -> list[Reference]:
+    """Stable, non-trivial stances: body shifted/turned relative to perturbed feet."""
+    rng = np.random.default_rng(7)
+    out = []
+    for _ in range(4):
+        ref = Reference.neutral(P)
+        for leg in range(4):
+            ref.feet[leg][0] += float(rng.uniform(-0.02, 0.02))
+            ref.feet[leg][1] += float(rng.uniform(-0.02, 0.02))
+        ref.x, ref.y = (float(v) for v in rng.uniform(-0.03, 0.03, 2))
+        ref.phi = float(rng.uniform(-0.15, 0.15))
+        ref.invalidate()
+        out.append(ref)
+    return out
+
+
+@pytest.mark.parametrize("ctrl", primitive_controllers(), ids=lambda c: c.ascii_name)
+def test_each_controller_decreases_its_objective(ctrl: Controller) -> None:
+    for ref in _start_poses():
+        j0 = objective(ref, ctrl)
+        backend = KinematicBackend(ref)
+        res = run_activation(backend, [ctrl], ref, CP)
+        assert not res.timed_out
+        j1 = objective(ref, ctrl)
+        assert j1 <= j0 + 1e-9, (ctrl.name, j0, j1)
+        if res.at_limit:
+            continue
+        if ctrl.output.kind == "phi":  # one DOF: converges to the minimum over φ, not to 0
+            assert abs(direction(ref, ctrl).step[2]) < 2 * CP.tol_phi
+        elif j0 > 1e-3:
+            assert j1 < 0.5 * j0
+
+
+def test_body_controllers_descend_monotonically() -> None:
+    for ctrl in (Controller(CONTACT, (1, 2, 3), Output("xy")), Controller(POSTURE, (0, 1, 2, 3), Output("phi"))):
+        ref = _start_poses()[1]
+        values: list[float] = []
+        backend = KinematicBackend(ref)
+
+        def tick(_m: object) -> bool:
+            values.append(objective(ref, ctrl))
+            return False
+
+        run_activation(backend, [ctrl], ref, CP, tick)
+        assert all(b <= a + 1e-9 for a, b in zip(values, values[1:], strict=False))
+
+
+def test_projection_is_orthogonal_to_the_gradient() -> None:
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        g, s = rng.normal(size=N_COORDS), rng.normal(size=N_COORDS)
+        mov = (rng.uniform(size=N_COORDS) > 0.3).astype(float)
+        ps = nullspace_project(s, g, mov)
+        assert abs(float(ps @ (g * mov))) < 1e-10
+        assert np.all(ps[mov == 0] == 0)
+
+
+COMPOSITES = [
+    (Controller(CONTACT, (1, 2, 3), Output("xy")), Controller(POSTURE, (0, 1, 2, 3), Output("phi"))),
+    (Controller(POSTURE, (0, 1, 2, 3), Output("phi")), Controller(CONTACT, (1, 2, 3), Output("xy"))),
+    (Controller(CONTACT, (0, 1, 2, 3), Output("xy")), Controller(POSTURE, (2,), Output("leg", 2))),
+    (Controller(POSTURE, (1,), Output("phi")), Controller(CONTACT, (0, 1, 2, 3), Output("leg", 1))),
+    (Controller(CONTACT, (0, 1, 2), Output("leg", 0)), Controller(POSTURE, (0, 1, 2, 3), Output("phi"))),
+]
+
+
+@pytest.mark.parametrize("pair", COMPOSITES, ids=lambda p: composite_name(p, ascii=True))
+def test_nullspace_step_does_not_increase_the_dominant(pair: tuple[Controller, Controller]) -> None:
+    dom, sub = pair
+    mov = np.zeros(N_COORDS)
+    for c in pair:
+        mov[list(c.output.coords)] = 1.0
+    for ref in _start_poses():
+        gd = direction(ref, dom).gradient
+        s = direction(ref, sub).step
+        ps = nullspace_project(s, gd, mov)
+        for eps in (1e-3, 1e-2):
+            a = ref.copy()
+            apply_step(a, eps * ps)
+            dj = objective(a, dom) - objective(ref, dom)
+            # first order zero: the change is quadratic in eps (model COM moves slightly with legs)
+            assert dj <= 5.0 * eps**2 * max(1.0, float(ps @ ps)) + 1e-9
+        # and the whole composite activation still makes the dominant converge
+        r = ref.copy()
+        j0 = objective(r, dom)
+        res = run_activation(KinematicBackend(r), [dom, sub], r, CP)
+        assert not res.timed_out
+        assert objective(r, dom) <= j0 + 1e-6
+
+
+def test_unprojected_subordinate_would_disturb() -> None:
+    """Sanity check of the test above: without projection the first-order change is visible."""
+    dom, sub = COMPOSITES[1]
+    ref = _start_poses()[0]
+    gd = direction(ref, dom).gradient
+    s = direction(ref, sub).step
+    assert abs(float(gd @ s)) > 1e-6
+    assert math.isfinite(objective(ref, dom))

@@ -1,0 +1,128 @@
+"""The gymnasium environment and the supervised wrapper."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from supervisor.ir import Action, Predicate, Spec
+from sim.control_basis import default_predicates, make_action, Controller, Output, CONTACT, POSTURE
+from sim.env import DisallowedActionError, QuadrupedDedsEnv, SupervisedEnv
+
+from .conftest import FakeSupervisor
+
+TURN = ["phi1[xy|123]", "phi2[phi|0123]<phi1[0|012]", "phi2[phi|0123]<phi1[3|013]"]
+
+
+def test_env_checker_passes() -> None:
+    env = QuadrupedDedsEnv()
+    check_env(env, skip_render_check=True)
+    env.close()
+
+
+def test_start_state_and_info(env: QuadrupedDedsEnv) -> None:
+    obs, info = env.reset(seed=0)
+    assert info["predicates"] == ("p5", "p6", "p7", "p8", "p9", "p10")
+    assert obs["state"] == env.state and obs["predicates"].tolist() == [0, 0, 0, 0, 1, 1, 1, 1, 1, 1]
+    a = env.spec_.action_index(TURN[0])
+    obs, reward, term, trunc, info = env.step(a)
+    assert not term and not trunc and reward == 0.0
+    for key in ("rotation", "translation", "physics_steps", "converged", "timed_out", "fall",
+                "safety", "held_throughout", "visited", "sim_time"):
+        assert key in info
+    assert info["converged"] and not info["timed_out"] and not info["fall"]
+    assert info["predicates"] == ("p1", "p5")
+    assert math.hypot(*info["translation"]) > 0.05
+    assert info["state"] in info["visited"]
+    obs, _, _, _, info = env.step(env.spec_.action_index(TURN[1]))
+    assert info["rotation"] > 0.05 and math.hypot(*info["translation"]) < 0.01
+    assert info["lifted"] == (0,)
+    assert {"p1", "p4", "p5"} <= set(info["predicates"])
+    assert info["held_throughout"] & 1  # p1 held while leg 0 was in the air
+
+
+def _trajectory(seed: int) -> list[tuple[object, ...]]:
+    env = QuadrupedDedsEnv(init_noise=0.004)
+    out: list[tuple[object, ...]] = []
+    _, info = env.reset(seed=seed)
+    out.append((info["state"], env.measurement))
+    for name in TURN:
+        _, r, _, _, info = env.step(env.spec_.action_index(name))
+        out.append((info["state"], env.measurement, info["physics_steps"], r))
+    env.close()
+    return out
+
+
+def test_same_seed_same_trajectory() -> None:
+    a, b = _trajectory(5), _trajectory(5)
+    assert a == b
+    c = _trajectory(6)
+    assert c[0][1] != a[0][1]
+
+
+def test_unsafe_unsupervised_action_is_a_fall(env: QuadrupedDedsEnv) -> None:
+    env.reset(seed=0)
+    env.step(env.spec_.action_index("phi1[xy|012]"))  # COM 7 cm on leg 1 side of diagonal 0-2
+    falls = env.falls
+    _, _, terminated, _, info = env.step(env.spec_.action_index("phi2[1|1]"))  # lift leg 1
+    assert terminated and info["fall"] and env.falls == falls + 1
+    assert info["safety"]["reason"]
+
+
+def test_supervised_env_raises_on_disallowed(env: QuadrupedDedsEnv) -> None:
+    ok = env.spec_.action_index(TURN[0])
+    sup = FakeSupervisor(default=(ok,))
+    wrapped = SupervisedEnv(env, sup)
+    wrapped.reset(seed=0)
+    mask = wrapped.action_masks()
+    assert mask.dtype == bool and mask.sum() == 1 and mask[ok]
+    before = env.measurement
+    with pytest.raises(DisallowedActionError):
+        wrapped.step(ok + 1)
+    assert env.measurement == before  # nothing ran
+    _, _, _, trunc, info = wrapped.step(ok)
+    assert info["predicted"] and info["supervised"]
+    assert not trunc
+
+
+def test_supervised_env_reports_unpredicted_and_dead_ends(env: QuadrupedDedsEnv) -> None:
+    ok = env.spec_.action_index(TURN[0])
+    wrapped = SupervisedEnv(env, FakeSupervisor(allowed={1008: (ok,)}, successors={}))
+    _, info = wrapped.reset(seed=0)
+    assert info["allowed"] == (ok,)
+    _, _, _, trunc, info = wrapped.step(ok)
+    assert not info["predicted"] and info["allowed"] == () and trunc
+    unsupervised = SupervisedEnv(env, FakeSupervisor(default=(ok,), supervised=False))
+    unsupervised.reset(seed=0)
+    with pytest.raises(DisallowedActionError):
+        unsupervised.step(ok)
+
+
+def test_env_accepts_a_spec_using_the_conventions() -> None:
+    c = Controller(CONTACT, (1, 2, 3), Output("xy"))
+    p = Controller(POSTURE, (0,), Output("leg", 0))
+    spec = Spec("mini", default_predicates()[:6], (make_action([c]), make_action([p])))
+    env = QuadrupedDedsEnv(spec, backend="kinematic")
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space["state"].n == 64 and env.action_space.n == 2
+    obs, _, _, _, info = env.step(0)
+    assert info["predicates"] == ("p1", "p5")
+    env.close()
+    bad = Spec("bad", (Predicate("q", controller="path", inputs=("0",)),), (make_action([c]),))
+    with pytest.raises(ValueError):
+        QuadrupedDedsEnv(bad, backend="kinematic")
+    with pytest.raises(ValueError):
+        QuadrupedDedsEnv(Spec("plain", default_predicates(), (Action("noop"),)), backend="kinematic")
+
+
+def test_rewards_follow_the_task() -> None:
+    env = QuadrupedDedsEnv(task="turn")
+    env.reset(seed=0)
+    env.step(env.spec_.action_index(TURN[0]))
+    _, r, _, _, info = env.step(env.spec_.action_index(TURN[1]))
+    assert r == pytest.approx(info["rotation"] - 2 * math.hypot(*info["translation_body"]))
+    assert np.isfinite(r)
+    env.close()

@@ -1,0 +1,30 @@
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from sim.geometry import centroid, convex_hull, stability_margin, tilt_from_quaternion, wrap_angle
+
+SQUARE = [(1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0)]
+
+
+def test_hull_drops_interior_points() -> None:
+    assert len(convex_hull([*SQUARE, (0.0, 0.0), (0.5, 0.2)])) == 4
+
+
+def test_margin_inside_outside_and_degenerate() -> None:
+    assert stability_margin((0.0, 0.0), SQUARE) == pytest.approx(1.0)
+    assert stability_margin((0.5, 0.0), SQUARE) == pytest.approx(0.5)
+    assert stability_margin((2.0, 0.0), SQUARE) == pytest.approx(-1.0)
+    assert stability_margin((0.0, 1.0), [(-1.0, 0.0), (1.0, 0.0)]) == pytest.approx(-1.0)
+    tri = [(1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)]
+    assert stability_margin((0.0, 0.0), tri) == pytest.approx(0.0, abs=1e-12)
+    assert stability_margin(centroid(tri), tri) > 0
+
+
+def test_angles() -> None:
+    assert wrap_angle(3 * math.pi) == pytest.approx(math.pi)
+    assert tilt_from_quaternion((0.0, 0.0, 0.0, 1.0)) == pytest.approx(0.0)
+    s = math.sin(0.25)
+    assert tilt_from_quaternion((s, 0.0, 0.0, math.cos(0.25))) == pytest.approx(0.5)

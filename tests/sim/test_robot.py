@@ -1,0 +1,118 @@
+"""Robot geometry: IK/FK round trip, Jacobians, URDF against PyBullet."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim.model import Reach, Reference
+from sim.robot import (
+    IKError,
+    RobotParams,
+    com_body,
+    leg_fk,
+    leg_ik,
+    leg_ik_gradient,
+    leg_jacobian,
+    urdf,
+)
+
+P = RobotParams()
+
+
+def test_mass_and_size_match_the_paper_robot() -> None:
+    assert P.total_mass == pytest.approx(1.6)
+    q = P.neutral_joints()
+    top = P.stand_height + P.femur * math.sin(q[1]) + P.link_radius
+    assert 0.15 < top < 0.25
+
+
+@pytest.mark.parametrize("leg", range(4))
+def test_ik_fk_round_trip(leg: int) -> None:
+    rng = np.random.default_rng(leg)
+    reach = Reach()
+    n = 0
+    while n < 200:
+        r = rng.uniform(reach.r_min, reach.r_max)
+        a = P.mount_angle(leg) + rng.uniform(-reach.yaw_max, reach.yaw_max)
+        hx, hy = P.hip_position(leg)
+        z = rng.uniform(-0.095, -0.05)
+        target = (hx + r * math.cos(a), hy + r * math.sin(a), z)
+        q = leg_ik(P, leg, target)
+        assert np.allclose(leg_fk(P, leg, q), target, atol=1e-9)
+        n += 1
+
+
+@pytest.mark.parametrize("leg", range(4))
+def test_fk_ik_round_trip_on_joint_samples(leg: int) -> None:
+    rng = np.random.default_rng(10 + leg)
+    for _ in range(200):
+        q = (rng.uniform(-0.8, 0.8), rng.uniform(-0.2, 1.0), rng.uniform(-2.5, -0.5))
+        p = leg_fk(P, leg, q)
+        assert np.allclose(leg_ik(P, leg, p), q, atol=1e-9)
+
+
+def test_ik_rejects_unreachable() -> None:
+    with pytest.raises(IKError):
+        leg_ik(P, 0, (0.6, 0.6, -0.09))
+
+
+@pytest.mark.parametrize("leg", range(4))
+def test_jacobians_match_finite_differences(leg: int) -> None:
+    q = (0.2, 0.5, -1.9)
+    jac = leg_jacobian(P, leg, q)
+    h = 1e-6
+    for k in range(3):
+        dq = list(q)
+        dq[k] += h
+        fd = (np.array(leg_fk(P, leg, tuple(dq))) - np.array(leg_fk(P, leg, q))) / h  # type: ignore[arg-type]
+        assert np.allclose(jac[:, k], fd, atol=1e-5)
+    grad = np.array(leg_ik_gradient(P, leg, q))
+    assert np.allclose(grad, np.linalg.inv(jac)[:, :2], atol=1e-9)
+
+
+def test_urdf_matches_model_kinematics_and_com() -> None:
+    pb = pytest.importorskip("pybullet")
+    from sim.physics import urdf_path
+
+    assert "<robot" in urdf(P)
+    cid = pb.connect(pb.DIRECT)
+    try:
+        rob = pb.loadURDF(urdf_path(P), (0, 0, 0.5), useFixedBase=True,
+                          flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        assert pb.getNumJoints(rob, physicsClientId=cid) == 16
+        rng = np.random.default_rng(3)
+        joints = tuple(
+            (rng.uniform(-0.5, 0.5), rng.uniform(0, 1), rng.uniform(-2.4, -1)) for _ in range(4)
+        )
+        for leg in range(4):
+            for j in range(3):
+                pb.resetJointState(rob, 4 * leg + j, joints[leg][j], physicsClientId=cid)
+        # a fixed base reports mass 0: take the body's from the parameters
+        masses = [P.body_mass] + [
+            pb.getDynamicsInfo(rob, k, physicsClientId=cid)[0] for k in range(16)
+        ]
+        states = pb.getLinkStates(rob, list(range(16)), computeForwardKinematics=True,
+                                  physicsClientId=cid)
+        for leg in range(4):
+            foot = states[4 * leg + 3][0]
+            model = leg_fk(P, leg, joints[leg])
+            assert np.allclose(foot, (model[0], model[1], model[2] + 0.5), atol=1e-6)
+        com = np.array([0.0, 0.0, 0.5]) * masses[0]
+        for k in range(16):
+            com += masses[k + 1] * np.array(states[k][0])
+        com /= sum(masses)
+        cx, cy, cz = com_body(P, joints)
+        assert np.allclose(com, (cx, cy, cz + 0.5), atol=1e-6)
+    finally:
+        pb.disconnect(cid)
+
+
+def test_neutral_reference_is_consistent() -> None:
+    ref = Reference.neutral(P, 0.1, -0.2, 0.3)
+    for leg in range(4):
+        assert np.allclose(ref.joints(leg), P.neutral_joints(), atol=1e-9)
+    m = ref.measurement()
+    assert all(m.contacts)
