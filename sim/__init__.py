@@ -32,7 +32,27 @@ _EXPORTS: dict[str, str] = {
     "render_gif": "sim.render",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "TURN_GAIT",
+    "WALK_GAIT",
+    "AuditReport",
+    "ControlParams",
+    "DisallowedActionError",
+    "HeuristicSupervisor",
+    "PhysicsParams",
+    "QuadrupedDedsEnv",
+    "RobotParams",
+    "StepRecord",
+    "SupervisedEnv",
+    "Thresholds",
+    "default_actions",
+    "default_predicates",
+    "default_spec",
+    "explore",
+    "render_gif",
+    "run_audit",
+    "run_gait",
+]
 
 
 def __getattr__(name: str) -> Any:

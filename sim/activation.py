@@ -27,7 +27,15 @@ from typing import Protocol
 
 import numpy as np
 
-from .control_basis import N_COORDS, PHI_IDX, Controller, direction, leg_idx, nullspace_project, objective
+from .control_basis import (
+    N_COORDS,
+    PHI_IDX,
+    Controller,
+    direction,
+    leg_idx,
+    nullspace_project,
+    objective,
+)
 from .model import Measurement, Reach, Reference
 from .robot import N_LEGS
 
@@ -37,10 +45,10 @@ class ControlParams:
     """Gains, speeds, tolerances and time limits of the control loop (SI units)."""
 
     gain: float = 25.0  # 1/s: fraction gain·dt of the remaining Gauss-Newton step per tick
-    body_speed: float = 0.18  # m/s
+    body_speed: float = 0.25  # m/s
     body_rate: float = 1.2  # rad/s
-    foot_speed: float = 0.6  # m/s, planar swing speed
-    lift_speed: float = 0.5  # m/s, vertical swing speed
+    foot_speed: float = 0.9  # m/s, planar swing speed
+    lift_speed: float = 0.6  # m/s, vertical swing speed
     touchdown_speed: float = 0.12  # m/s, lowering speed in the last ``approach`` metres
     approach: float = 0.008  # m above the contact height
     clearance: float = 0.025  # m, swing height of the foot above the ground
@@ -159,9 +167,16 @@ def run_activation(
         if c.output.kind == "leg":
             st = direction(ref, c).step
             a, b = leg_idx(c.output.leg)
-            target = _clamp_foot(ref, c.output.leg, cp, ref.feet[c.output.leg][0] + st[a],
-                                 ref.feet[c.output.leg][1] + st[b])
-            move = math.hypot(target[0] - ref.feet[c.output.leg][0], target[1] - ref.feet[c.output.leg][1])
+            target = _clamp_foot(
+                ref,
+                c.output.leg,
+                cp,
+                ref.feet[c.output.leg][0] + st[a],
+                ref.feet[c.output.leg][1] + st[b],
+            )
+            move = math.hypot(
+                target[0] - ref.feet[c.output.leg][0], target[1] - ref.feet[c.output.leg][1]
+            )
             if move >= cp.tol_foot:
                 legs[c.output.leg] = _Leg(LIFT, True)
 
@@ -181,9 +196,7 @@ def run_activation(
         dirs = [direction(ref, c) for c in ctrls]
         movable = np.zeros(N_COORDS)
         for c in ctrls:
-            if c.output.kind != "leg":
-                movable[list(c.output.coords)] = 1.0
-            elif legs[c.output.leg].phase == TRANSFER:
+            if c.output.kind != "leg" or legs[c.output.leg].phase == TRANSFER:
                 movable[list(c.output.coords)] = 1.0
         steps: list[np.ndarray] = []
         basis: list[np.ndarray] = []
@@ -232,7 +245,11 @@ def run_activation(
                 fell = True
                 break
     ref.invalidate()
-    obj_end = tuple(objective(ref, c) for c in ctrls) if ref.feasible() else tuple(math.nan for _ in ctrls)
+    obj_end = (
+        tuple(objective(ref, c) for c in ctrls)
+        if ref.feasible()
+        else tuple(math.nan for _ in ctrls)
+    )
     return ActivationResult(
         converged=not timed_out and not fell,
         timed_out=timed_out,
@@ -249,16 +266,18 @@ def run_activation(
     )
 
 
-def _prioritise(ref: Reference, dom: Controller, steps: Sequence[np.ndarray], cp: ControlParams) -> np.ndarray:
+def _prioritise(
+    ref: Reference, dom: Controller, steps: Sequence[np.ndarray], cp: ControlParams
+) -> np.ndarray:
     """Sum the dominant's step and the (already projected) subordinate steps, halving the
     subordinate part while it would still raise the dominant's objective (the projection
     removes the first-order effect; this removes the higher-order rest)."""
     total = steps[0].copy()
     if len(steps) == 1:
         return total
-    sub = np.sum(steps[1:], axis=0)
-    if not sub.any():
-        return total
+    sub: np.ndarray = np.sum(steps[1:], axis=0)
+    if float(np.abs(sub).max()) < 1e-7:
+        return np.asarray(total + sub)
     base = ref.copy()
     apply_step(base, total)
     j_base = objective(base, dom)
@@ -267,17 +286,21 @@ def _prioritise(ref: Reference, dom: Controller, steps: Sequence[np.ndarray], cp
         trial = ref.copy()
         apply_step(trial, total + scale * sub)
         if objective(trial, dom) <= j_base + cp.priority_slack:
-            return total + scale * sub
+            return np.asarray(total + scale * sub)
         scale *= 0.5
     return total
 
 
-def _clamp_foot(ref: Reference, leg: int, cp: ControlParams, wx: float, wy: float) -> tuple[float, float]:
+def _clamp_foot(
+    ref: Reference, leg: int, cp: ControlParams, wx: float, wy: float
+) -> tuple[float, float]:
     bxy = ref.world_to_body((wx, wy))
     return ref.body_to_world(cp.reach.project(ref.params, leg, bxy))
 
 
-def _own_step(ref: Reference, c: Controller, step: np.ndarray, cp: ControlParams) -> tuple[np.ndarray, bool]:
+def _own_step(
+    ref: Reference, c: Controller, step: np.ndarray, cp: ControlParams
+) -> tuple[np.ndarray, bool]:
     """The controller's full step, a swing foot's target clamped into its reach region
     (second value: the clamp was active)."""
     if c.output.kind != "leg":
@@ -296,9 +319,9 @@ def _step_small(c: Controller, s: np.ndarray, cp: ControlParams) -> bool:
     if c.output.kind == "xy":
         return math.hypot(s[0], s[1]) < cp.tol_body
     if c.output.kind == "phi":
-        return abs(s[PHI_IDX]) < cp.tol_phi
+        return bool(abs(s[PHI_IDX]) < cp.tol_phi)
     a, b = leg_idx(c.output.leg)
-    return math.hypot(s[a], s[b]) < cp.tol_foot
+    return bool(math.hypot(s[a], s[b]) < cp.tol_foot)
 
 
 def _saturate(c: Controller, s: np.ndarray, cp: ControlParams, dt: float) -> np.ndarray:
@@ -407,8 +430,14 @@ def _lowering(height: float, cp: ControlParams) -> float:
     return cp.lift_speed if height > cp.approach else cp.touchdown_speed
 
 
-def _touchdown(ref: Reference, m: Measurement, legs: list[_Leg], cp: ControlParams, ground: float,
-               lost: list[int]) -> None:
+def _touchdown(
+    ref: Reference,
+    m: Measurement,
+    legs: list[_Leg],
+    cp: ControlParams,
+    ground: float,
+    lost: list[int],
+) -> None:
     for leg in range(N_LEGS):
         st = legs[leg]
         if st.phase != LOWER:

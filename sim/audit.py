@@ -34,14 +34,11 @@ ALL_LEGS = (0, 1, 2, 3)
 # ---- roles and kinds ---------------------------------------------------------------------
 def action_kind(ctrls: Sequence[Controller]) -> str:
     """Structural class of an action, e.g. ``Φ2[φ|4] ◁ Φ1[leg∈S|3]`` (``|n`` = number of
-    input legs; ``leg∈S`` a leg of the stance, ``leg`` another one)."""
+    input legs; ``leg∈S`` a leg of the stance, ``leg∉S`` another one)."""
 
     def one(c: Controller) -> str:
         o = c.output
-        if o.kind == "leg":
-            out = "leg∈S" if o.leg in c.legs else "leg∉S"
-        else:
-            out = o.label
+        out = o.label if o.kind != "leg" else ("leg∈S" if o.leg in c.legs else "leg∉S")
         return f"{c.symbol}[{out}|{len(c.legs)}]"
 
     return " ◁ ".join(one(c) for c in reversed(ctrls))
@@ -295,12 +292,14 @@ class SafetyChecker:
         v = self._cache.get(state)
         if v is None:
             val = self.spec.valuation(state)
-            env = {sym: sympy.true if val[str(sym)] else sympy.false
-                   for c in self.spec.safety for sym in c.expr.free_symbols}
+            env = {
+                sym: sympy.true if val[str(sym)] else sympy.false
+                for c in self.spec.safety
+                for sym in c.expr.free_symbols
+            }
             v = all(bool(c.expr.subs(env)) for c in self.spec.safety)
             self._cache[state] = v
         return v
-
 
 
 class _Collector:
@@ -357,9 +356,9 @@ class _Collector:
         for kind in sorted(kind_recs):
             items = kind_recs[kind]
             tot: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])
-            for ctrls, r in items:
+            for kctrls, r in items:
                 for i, rule in enumerate(rules):
-                    role = predicate_role(rule, ctrls)
+                    role = predicate_role(rule, kctrls)
                     t = tot[role]
                     t[0] += 1
                     t[1] += r.state >> i & 1
@@ -506,7 +505,9 @@ def format_semantics(report: SemanticsReport, min_runs: int = 1) -> str:
             f"{k.kind}   runs={k.runs} actions={k.actions} timeouts={k.timeouts} falls={k.falls} "
             f"no-motion={k.no_motion} steps/act={k.mean_physics_steps:.0f}"
         )
-        lines.append(f"    {'role':40s} {'start':>6s} {'changed':>8s} {'false-during':>13s} {'end':>6s}")
+        lines.append(
+            f"    {'role':40s} {'start':>6s} {'changed':>8s} {'false-during':>13s} {'end':>6s}"
+        )
         for role, st in k.roles.items():
             lines.append(
                 f"    {role:40s} {100 * st.start_true:5.0f}% {100 * st.changed:7.0f}% "

@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from itertools import combinations
 
 import numpy as np
 import sympy
@@ -117,9 +116,13 @@ class Controller:
     @classmethod
     def from_binding(cls, b: Binding) -> Controller:
         if b.controller not in SYMBOL:
-            raise ValueError(f"unknown controller {b.controller!r} (expected 'contact' or 'posture')")
+            raise ValueError(
+                f"unknown controller {b.controller!r} (expected 'contact' or 'posture')"
+            )
         if b.symbol != SYMBOL[b.controller]:
-            raise ValueError(f"controller {b.controller!r} must have symbol {SYMBOL[b.controller]!r}")
+            raise ValueError(
+                f"controller {b.controller!r} must have symbol {SYMBOL[b.controller]!r}"
+            )
         legs = _parse_legs(b.inputs)
         if b.controller == CONTACT and len(legs) < 3:
             raise ValueError(f"a contact stance needs 3 or 4 legs, got {b.inputs!r}")
@@ -127,7 +130,9 @@ class Controller:
 
     def binding(self) -> Binding:
         return Binding(
-            self.controller, SYMBOL[self.controller], tuple(str(i) for i in self.legs),
+            self.controller,
+            SYMBOL[self.controller],
+            tuple(str(i) for i in self.legs),
             self.output.resources,
         )
 
@@ -141,7 +146,9 @@ class Controller:
 
     @property
     def ascii_name(self) -> str:
-        return f"{ASCII_SYMBOL[self.symbol]}[{self.output.ascii_label}|{''.join(map(str, self.legs))}]"
+        return (
+            f"{ASCII_SYMBOL[self.symbol]}[{self.output.ascii_label}|{''.join(map(str, self.legs))}]"
+        )
 
 
 def _parse_legs(inputs: Iterable[str]) -> tuple[int, ...]:
@@ -188,7 +195,9 @@ def default_predicates() -> tuple[Predicate, ...]:
         for k, s in enumerate(STANCES)
     ]
     preds += [
-        Predicate(f"p{6 + leg}", f"leg {leg} in a good posture", controller=POSTURE, inputs=(str(leg),))
+        Predicate(
+            f"p{6 + leg}", f"leg {leg} in a good posture", controller=POSTURE, inputs=(str(leg),)
+        )
         for leg in range(N_LEGS)
     ]
     preds.append(Predicate("p10", "all legs in a good posture", controller=POSTURE, inputs=LEGS))
@@ -261,7 +270,9 @@ def posture_cost(params: RobotParams, q: Sequence[float]) -> float:
     return 0.5 * sum(w * (a - b) ** 2 for w, a, b in zip(POSTURE_WEIGHTS, q, qn, strict=True))
 
 
-def contact_objective_xy(com_xy: tuple[float, float], feet_xy: Sequence[tuple[float, float]]) -> float:
+def contact_objective_xy(
+    com_xy: tuple[float, float], feet_xy: Sequence[tuple[float, float]]
+) -> float:
     n = len(feet_xy)
     gx = sum(f[0] for f in feet_xy) / n
     gy = sum(f[1] for f in feet_xy) / n
@@ -271,7 +282,9 @@ def contact_objective_xy(com_xy: tuple[float, float], feet_xy: Sequence[tuple[fl
 def objective(ref: Reference, ctrl: Controller) -> float:
     """The controller's objective evaluated on the model (reference) configuration."""
     if ctrl.controller == CONTACT:
-        return contact_objective_xy(ref.com_xy(), [(ref.feet[i][0], ref.feet[i][1]) for i in ctrl.legs])
+        return contact_objective_xy(
+            ref.com_xy(), [(ref.feet[i][0], ref.feet[i][1]) for i in ctrl.legs]
+        )
     return sum(posture_cost(ref.params, ref.ground_joints(leg)) for leg in ctrl.legs)
 
 
@@ -382,9 +395,10 @@ def direction(ref: Reference, ctrl: Controller) -> Direction:
 def nullspace_project(step: np.ndarray, gradient: np.ndarray, movable: np.ndarray) -> np.ndarray:
     """Project ``step`` onto the nullspace of ``gradient`` within the movable coordinates:
     ``(I − ĝ ĝᵀ) step`` with ĝ the normalised gradient restricted to ``movable``."""
-    gm = gradient * movable
-    sm = step * movable
+    gm: np.ndarray = gradient * movable
+    sm: np.ndarray = step * movable
     nn = float(gm @ gm)
     if nn < 1e-18:
         return sm
-    return sm - gm * (float(gm @ sm) / nn)
+    out: np.ndarray = sm - gm * (float(gm @ sm) / nn)
+    return out

@@ -70,7 +70,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
     ``"walk"`` (forward progress minus rotation), as in the paper.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 8}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 8}  # noqa: RUF012
 
     def __init__(
         self,
@@ -112,11 +112,14 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         self.observation_space = spaces.Dict(
             {"state": spaces.Discrete(1 << n), "predicates": spaces.MultiBinary(n)}
         )
-        self.action_space = spaces.Discrete(len(self.spec_.actions))
+        self.action_space = spaces.Discrete(len(self.spec_.actions))  # type: ignore[assignment]
         self._world: PyBulletWorld | None = None
         if backend == "pybullet":
             self._world = PyBulletWorld(
-                self.robot, self.physics, self.thresholds.contact_force, gui=gui,
+                self.robot,
+                self.physics,
+                self.thresholds.contact_force,
+                gui=gui,
                 contact_height=self.thresholds.contact_height,
             )
         self._backend: Backend | None = None
@@ -140,11 +143,17 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
     def action_name(self, action: int) -> str:
         return self.spec_.actions[action].name
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Obs, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Obs, dict[str, Any]]:
         """Start in a stable four-legged stance (neutral posture), optionally perturbed by
         ``init_noise`` (m of foot offset, a tenth of it in rad of body yaw) from np_random."""
         super().reset(seed=seed)
-        noise = self.init_noise if options is None else float(options.get("init_noise", self.init_noise))
+        noise = (
+            self.init_noise
+            if options is None
+            else float(options.get("init_noise", self.init_noise))
+        )
         yaw = float(self.np_random.uniform(-0.1, 0.1)) * noise * 10.0 if noise > 0 else 0.0
         ref = Reference.neutral(self.robot, phi=yaw)
         if noise > 0:
@@ -234,7 +243,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         """Every action is executable without a supervisor (see :class:`SupervisedEnv`)."""
         return np.ones(self.n_actions, dtype=bool)
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
         return self.render_rgb()
@@ -299,7 +308,9 @@ class SupervisedEnv(gym.Wrapper[Obs, int, Obs, int]):
             mask[a] = True
         return mask
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Obs, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Obs, dict[str, Any]]:
         obs, info = self.env.reset(seed=seed, options=options)
         s = self.deds.state
         info["supervised"] = bool(self.supervisor.is_supervised(s))

@@ -44,17 +44,26 @@ TURN_GAIT = Gait(
     doc="paper's composite Φ2[φ|0123] ◁ Φ1[i|S] around the body; ~90° per cycle",
 )
 
-#: Walking (see docs/sim.md for how it was found and what it achieves).
+#: Walking forward (+x), a creep gait that keeps the paper's safety rule. Per side (left
+#: half, then the mirrored right half): the body shifts towards the support triangle of the
+#: back leg (Φ1 on xy, Φ2 re-balancing the posture by φ in its nullspace); the back leg swings
+#: forward and is placed so that the *front* leg's support triangle is centred on the COM
+#: (Φ1 on that leg, the same rule as in the turning gait); the front leg swings to its neutral
+#: position relative to the advanced body (Φ2); the back leg returns to neutral (Φ2).
 WALK_GAIT = Gait(
     "walk",
     prelude=(),
     cycle=(
-        "phi2[0|0]<phi1[xy|123]",
-        "phi1[xy|013]<phi2[0|0]",
-        "phi1[xy|023]",
-        "phi2[phi|2]",
+        "phi2[phi|0123]<phi1[xy|012]",
+        "phi1[3|123]",
+        "phi2[0|0]",
+        "phi2[3|3]",
+        "phi2[phi|0123]<phi1[xy|013]",
+        "phi1[2|023]",
+        "phi2[1|1]",
+        "phi2[2|2]",
     ),
-    doc="placeholder, replaced below",
+    doc="creep gait, legs 3-0-3 then 2-1-2; ~7.5 cm forward per cycle, < 1 deg rotation",
 )
 
 
@@ -120,8 +129,14 @@ class GaitReport:
         }
 
 
-def run_gait(gait: Gait, cycles: int = 4, *, env: QuadrupedDedsEnv | None = None, seed: int = 0,
-             **env_kwargs: Any) -> GaitReport:
+def run_gait(
+    gait: Gait,
+    cycles: int = 4,
+    *,
+    env: QuadrupedDedsEnv | None = None,
+    seed: int = 0,
+    **env_kwargs: Any,
+) -> GaitReport:
     """Reset, run the prelude, then ``cycles`` cycles; stop at a fall."""
     own = env is None
     if env is None:
@@ -167,10 +182,13 @@ def run_gait(gait: Gait, cycles: int = 4, *, env: QuadrupedDedsEnv | None = None
         dx, dy = m1.body[0] - m0.body[0], m1.body[1] - m0.body[1]
         c, s = math.cos(m0.yaw), math.sin(m0.yaw)
         stats.append(
-            CycleStats(wrap_angle(m1.yaw - m0.yaw), (dx, dy), c * dx + s * dy, -s * dx + c * dy, steps)
+            CycleStats(
+                wrap_angle(m1.yaw - m0.yaw), (dx, dy), c * dx + s * dy, -s * dx + c * dy, steps
+            )
         )
-    report = GaitReport(gait.name, tuple(stats), n, falls, timeouts, unsafe, disallowed,
-                        time.perf_counter() - t0)
+    report = GaitReport(
+        gait.name, tuple(stats), n, falls, timeouts, unsafe, disallowed, time.perf_counter() - t0
+    )
     if own:
         env.close()
     return report

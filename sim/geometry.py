@@ -83,6 +83,6 @@ def yaw_from_quaternion(q: Sequence[float]) -> float:
 
 def tilt_from_quaternion(q: Sequence[float]) -> float:
     """Angle between the body's z axis and the world's z axis."""
-    x, y, _z, w = q
+    x, y = q[0], q[1]
     cz = 1.0 - 2.0 * (x * x + y * y)  # (R e_z) . e_z
     return math.acos(max(-1.0, min(1.0, cz)))

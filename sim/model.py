@@ -32,10 +32,9 @@ class Reach:
 
     def contains(self, p: RobotParams, leg: int, foot_body_xy: Vec2, slack: float = 0.0) -> bool:
         r, a = self._polar(p, leg, foot_body_xy)
-        return (
-            self.r_min - slack <= r <= self.r_max + slack
-            and abs(a) <= self.yaw_max + slack / max(r, 1e-6)
-        )
+        return self.r_min - slack <= r <= self.r_max + slack and abs(
+            a
+        ) <= self.yaw_max + slack / max(r, 1e-6)
 
     def violation(self, p: RobotParams, leg: int, foot_body_xy: Vec2) -> float:
         """How far (m, approximately) a foot is outside the region; 0 inside."""
@@ -100,7 +99,9 @@ class Reference:
             self.z = self.params.stand_height
 
     @classmethod
-    def neutral(cls, params: RobotParams, x: float = 0.0, y: float = 0.0, phi: float = 0.0) -> Reference:
+    def neutral(
+        cls, params: RobotParams, x: float = 0.0, y: float = 0.0, phi: float = 0.0
+    ) -> Reference:
         """All feet on the ground in the neutral posture around a body at (x, y, phi)."""
         ref = cls(params, x, y, phi, [[0.0, 0.0, 0.0] for _ in range(N_LEGS)])
         for leg in range(N_LEGS):
@@ -115,7 +116,9 @@ class Reference:
         return cls(params, m.body[0], m.body[1], m.yaw, [list(f) for f in m.feet])
 
     def copy(self) -> Reference:
-        return Reference(self.params, self.x, self.y, self.phi, [list(f) for f in self.feet], self.z)
+        return Reference(
+            self.params, self.x, self.y, self.phi, [list(f) for f in self.feet], self.z
+        )
 
     def invalidate(self) -> None:
         """Forget cached kinematics; call after changing the body pose or a foot."""

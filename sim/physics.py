@@ -6,6 +6,7 @@ its own physics client, so several can coexist in one process.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
 import os
@@ -26,7 +27,7 @@ class PhysicsParams:
     feet do not creep at rest (friction anchors), bodies settle within a few ticks."""
 
     time_step: float = 1.0 / 240.0
-    substeps: int = 4  # physics steps per control tick (control at 60 Hz)
+    substeps: int = 6  # physics steps per control tick (control at 40 Hz)
     solver_iterations: int = 10
     position_gain: float = 0.3
     velocity_gain: float = 1.0
@@ -126,10 +127,9 @@ class PyBulletWorld:
             yaw=yaw_from_quaternion(orn),
             tilt=tilt_from_quaternion(orn),
             joints=tuple((q[3 * i], q[3 * i + 1], q[3 * i + 2]) for i in range(N_LEGS)),
-            feet=tuple(tuple(links[f][0]) for f in FOOT_LINKS),  # type: ignore[misc]
+            feet=tuple((links[f][0][0], links[f][0][1], links[f][0][2]) for f in FOOT_LINKS),
             contacts=tuple(
-                force[f] >= self.contact_force
-                or links[f][0][2] <= rest + self.contact_height
+                force[f] >= self.contact_force or links[f][0][2] <= rest + self.contact_height
                 for f in FOOT_LINKS
             ),
             body_contact=body_contact,
@@ -154,7 +154,9 @@ class PyBulletWorld:
         )
         plane_shape = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
         self.plane = pb.createMultiBody(0.0, plane_shape, physicsClientId=c)
-        pb.changeDynamics(self.plane, -1, lateralFriction=self.params.foot_friction, physicsClientId=c)
+        pb.changeDynamics(
+            self.plane, -1, lateralFriction=self.params.foot_friction, physicsClientId=c
+        )
         orn = pb.getQuaternionFromEuler((0.0, 0.0, ref.phi))
         self.robot = pb.loadURDF(
             urdf_path(self.params),
@@ -165,7 +167,10 @@ class PyBulletWorld:
         )
         for f in FOOT_LINKS:
             pb.changeDynamics(
-                self.robot, f, lateralFriction=self.params.foot_friction, frictionAnchor=1,
+                self.robot,
+                f,
+                lateralFriction=self.params.foot_friction,
+                frictionAnchor=1,
                 physicsClientId=c,
             )
         self._masses = [pb.getDynamicsInfo(self.robot, -1, physicsClientId=c)[0]] + [
@@ -176,9 +181,8 @@ class PyBulletWorld:
                 pb.resetJointState(self.robot, 4 * leg + j, v, physicsClientId=c)
         self._steps = 0
         n = max(1, round(ph.settle_time / self.control_dt))
-        meas = self.measure()
         for _ in range(n):
-            meas = self.command(ref)
+            self.command(ref)
         self._steps = 0
         return self.measure()
 
@@ -195,8 +199,14 @@ class PyBulletWorld:
             physicsClientId=self.client,
         )
 
-    def render(self, width: int = 320, height: int = 240, distance: float = 0.75,
-               yaw: float = 35.0, pitch: float = -35.0) -> np.ndarray:
+    def render(
+        self,
+        width: int = 320,
+        height: int = 240,
+        distance: float = 0.75,
+        yaw: float = 35.0,
+        pitch: float = -35.0,
+    ) -> np.ndarray:
         """An RGB image (height x width x 3, uint8) from TinyRenderer, camera on the robot."""
         c = self.client
         pos, _ = pb.getBasePositionAndOrientation(self.robot, physicsClientId=c)
@@ -212,17 +222,13 @@ class PyBulletWorld:
 
     def close(self) -> None:
         if self.client >= 0:
-            try:
+            with contextlib.suppress(pb.error):
                 pb.disconnect(physicsClientId=self.client)
-            except pb.error:
-                pass
             self.client = -1
 
     def __del__(self) -> None:  # pragma: no cover - best effort
-        try:
+        with contextlib.suppress(Exception):
             self.close()
-        except Exception:
-            pass
 
 
 def heading_delta(a: float, b: float) -> float:

@@ -93,7 +93,9 @@ def holds(rule: PredicateRule, m: Measurement, params: RobotParams, th: Threshol
 class PredicateEvaluator:
     """Evaluates a spec's predicates (in declaration order) on measurements."""
 
-    def __init__(self, predicates: Sequence[Predicate], params: RobotParams, thresholds: Thresholds) -> None:
+    def __init__(
+        self, predicates: Sequence[Predicate], params: RobotParams, thresholds: Thresholds
+    ) -> None:
         self.rules = tuple(PredicateRule.from_predicate(p) for p in predicates)
         self.params = params
         self.thresholds = thresholds

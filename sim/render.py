@@ -57,7 +57,9 @@ def record_frames(
     return frames
 
 
-def save_frames(frames: Sequence[np.ndarray], directory: str, prefix: str = "frame") -> tuple[str, ...]:
+def save_frames(
+    frames: Sequence[np.ndarray], directory: str, prefix: str = "frame"
+) -> tuple[str, ...]:
     os.makedirs(directory, exist_ok=True)
     paths = []
     for i, f in enumerate(frames):
@@ -72,7 +74,11 @@ def save_gif(frames: Sequence[np.ndarray], path: str, fps: float = 15.0) -> str:
         raise ValueError("no frames to save")
     images = [Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE) for f in frames]
     images[0].save(
-        path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0,
+        path,
+        save_all=True,
+        append_images=images[1:],
+        duration=int(1000 / fps),
+        loop=0,
         optimize=False,
     )
     return path

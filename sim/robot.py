@@ -141,7 +141,9 @@ def planar_ik(p: RobotParams, r: float, z: float) -> tuple[float, float, float]:
     return (0.0, q2, q3)
 
 
-def leg_ik(p: RobotParams, leg: int, foot_body: tuple[float, float, float]) -> tuple[float, float, float]:
+def leg_ik(
+    p: RobotParams, leg: int, foot_body: tuple[float, float, float]
+) -> tuple[float, float, float]:
     """Analytic inverse kinematics: foot centre in the body frame -> (yaw, pitch, knee)."""
     hx, hy = p.hip_position(leg)
     dx, dy, dz = foot_body[0] - hx, foot_body[1] - hy, foot_body[2]
@@ -229,7 +231,9 @@ def leg_link_coms(
     return tuple((hx + r * ca, hy + r * sa, z) for r, z in pts)
 
 
-def com_body(p: RobotParams, joints: tuple[tuple[float, float, float], ...]) -> tuple[float, float, float]:
+def com_body(
+    p: RobotParams, joints: tuple[tuple[float, float, float], ...]
+) -> tuple[float, float, float]:
     """Whole-robot centre of mass in the body frame for the given joint angles of 4 legs."""
     masses = (p.coxa_mass, p.femur_mass, p.tibia_mass, p.foot_mass)
     sx = sy = sz = 0.0
@@ -271,7 +275,9 @@ def _inertia_rod(m: float, length: float, radius: float) -> str:
     return f'<inertia ixx="{ixx:.8g}" ixy="0" ixz="0" iyy="{iyy:.8g}" iyz="0" izz="{iyy:.8g}"/>'
 
 
-def _rod_link(name: str, length: float, mass: float, radius: float, rgba: str, collide: bool) -> str:
+def _rod_link(
+    name: str, length: float, mass: float, radius: float, rgba: str, collide: bool
+) -> str:
     geom = (
         f'<origin xyz="{length / 2:.6g} 0 0" rpy="0 1.5707963267949 0"/>'
         f'<geometry><cylinder radius="{radius:.6g}" length="{length:.6g}"/></geometry>'
@@ -307,19 +313,46 @@ def urdf(p: RobotParams) -> str:
         rgba = "0.85 0.45 0.15 1" if leg in (0, 3) else "0.2 0.65 0.3 1"
         parts.append(_rod_link(f"{pre}_coxa", p.coxa, p.coxa_mass, p.link_radius, rgba, False))
         parts.append(_rod_link(f"{pre}_femur", p.femur, p.femur_mass, p.link_radius, rgba, True))
-        parts.append(_rod_link(f"{pre}_tibia", p.tibia, p.tibia_mass, 0.8 * p.link_radius, rgba, True))
+        parts.append(
+            _rod_link(f"{pre}_tibia", p.tibia, p.tibia_mass, 0.8 * p.link_radius, rgba, True)
+        )
         r = p.foot_radius
         parts.append(
-            f'<link name="{pre}_foot"><inertial><origin xyz="0 0 0"/><mass value="{p.foot_mass:.6g}"/>'
+            f'<link name="{pre}_foot"><inertial><origin xyz="0 0 0"/>'
+            f'<mass value="{p.foot_mass:.6g}"/>'
             '<inertia ixx="1e-7" ixy="0" ixz="0" iyy="1e-7" iyz="0" izz="1e-7"/></inertial>'
             f'<visual><geometry><sphere radius="{r:.6g}"/></geometry>'
             '<material name="foot_mat"><color rgba="0.1 0.1 0.1 1"/></material></visual>'
             f'<collision><geometry><sphere radius="{r:.6g}"/></geometry></collision></link>'
         )
         joints = (
-            ("yaw", "body", f"{pre}_coxa", f"{hx:.6g} {hy:.6g} 0", f"0 0 {a:.10g}", "0 0 1", lim[0]),
-            ("pitch", f"{pre}_coxa", f"{pre}_femur", f"{p.coxa:.6g} 0 0", "0 0 0", "0 -1 0", lim[1]),
-            ("knee", f"{pre}_femur", f"{pre}_tibia", f"{p.femur:.6g} 0 0", "0 0 0", "0 -1 0", lim[2]),
+            (
+                "yaw",
+                "body",
+                f"{pre}_coxa",
+                f"{hx:.6g} {hy:.6g} 0",
+                f"0 0 {a:.10g}",
+                "0 0 1",
+                lim[0],
+            ),
+            (
+                "pitch",
+                f"{pre}_coxa",
+                f"{pre}_femur",
+                f"{p.coxa:.6g} 0 0",
+                "0 0 0",
+                "0 -1 0",
+                lim[1],
+            ),
+            (
+                "knee",
+                f"{pre}_femur",
+                f"{pre}_tibia",
+                f"{p.femur:.6g} 0 0",
+                "0 0 0",
+                "0 -1 0",
+                lim[2],
+            ),
         )
         for jname, parent, child, xyz, rpy, axis, (lo, hi) in joints:
             parts.append(
@@ -346,5 +379,7 @@ def foot_link(leg: int) -> int:
     return 4 * leg + 3
 
 
-ACTUATED_JOINTS: tuple[int, ...] = tuple(joint_index(leg, j) for leg in range(N_LEGS) for j in range(3))
+ACTUATED_JOINTS: tuple[int, ...] = tuple(
+    joint_index(leg, j) for leg in range(N_LEGS) for j in range(3)
+)
 FOOT_LINKS: tuple[int, ...] = tuple(foot_link(leg) for leg in range(N_LEGS))

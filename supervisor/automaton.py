@@ -39,16 +39,17 @@ class Supervisor:
     """Maximally permissive safe (and, with ``marked``, nonblocking) supervisor of a spec.
 
     ``states`` are the supervised states reachable from the initial ones, sorted.
-    ``edges[i]`` lists, for ``states[i]``, each allowed action index with its
-    possible successors. ``removed`` are the legal states outside the greatest
-    safe set; ``unrealizable`` are initial states (allowed by the domain) from
-    which no supervisor exists.
+    ``allowed_masks[i]`` has bit ``a`` set when action ``a`` is allowed at
+    ``states[i]`` (the control pattern). Successors are not stored: S(s, a) is fixed
+    by the spec's definitions and computed on demand (:meth:`successors`, :attr:`edges`).
+    ``removed`` are the legal states outside the greatest safe set; ``unrealizable``
+    are initial states (allowed by the domain) from which no supervisor exists.
     """
 
     spec: Spec
     states: tuple[int, ...]
     initial: tuple[int, ...]
-    edges: tuple[tuple[tuple[int, tuple[int, ...]], ...], ...]
+    allowed_masks: tuple[int, ...]
     removed: tuple[Removal, ...]
     unrealizable: tuple[int, ...]
     legal_count: int
@@ -57,8 +58,8 @@ class Supervisor:
     elapsed: float = field(default=0.0, compare=False)
 
     def __post_init__(self) -> None:
-        if len(self.states) != len(self.edges):
-            raise AssertionError("states and edges must align")
+        if len(self.states) != len(self.allowed_masks):
+            raise AssertionError("states and allowed_masks must align")
 
     # -- queries ---------------------------------------------------------------------------
     @cached_property
@@ -66,12 +67,18 @@ class Supervisor:
         return {s: i for i, s in enumerate(self.states)}
 
     @cached_property
-    def _table(self) -> dict[int, dict[int, tuple[int, ...]]]:
-        return {s: dict(e) for s, e in zip(self.states, self.edges, strict=True)}
+    def _allowed(self) -> dict[int, tuple[int, ...]]:
+        return {s: _bits(m) for s, m in zip(self.states, self.allowed_masks, strict=True)}
 
     @cached_property
-    def _allowed(self) -> dict[int, tuple[int, ...]]:
-        return {s: tuple(a for a, _ in e) for s, e in zip(self.states, self.edges, strict=True)}
+    def _outcomes(self) -> Outcomes:
+        return Outcomes(self.spec)
+
+    @cached_property
+    def edges(self) -> tuple[tuple[tuple[int, tuple[int, ...]], ...], ...]:
+        """For each of :attr:`states`: its allowed actions with their possible successors."""
+        out = self._outcomes
+        return tuple(tuple((a, out(s, a)) for a in self._allowed[s]) for s in self.states)
 
     @cached_property
     def _removed(self) -> dict[int, Removal]:
@@ -93,13 +100,11 @@ class Supervisor:
         return tuple(self.spec.actions[a].name for a in self.allowed(state))
 
     def successors(self, state: int, action: int) -> tuple[int, ...]:
-        """Possible outcomes of an allowed action; raises for a disallowed one."""
-        try:
-            return self._table[state][action]
-        except KeyError:
+        """Possible outcomes S(s, a) of an allowed action; raises for a disallowed one."""
+        if action not in self._allowed.get(state, ()):
             raise UnknownStateError(
-                f"action {action} is not allowed at state {self.spec.format_state(state)}"
-            ) from None
+                f"action {action} is not allowed at state {self.spec.format_state(state)}")
+        return self._outcomes(state, action)
 
     def removal(self, state: int) -> Removal | None:
         return self._removed.get(state)
@@ -118,7 +123,7 @@ class Supervisor:
     @property
     def n_allowed(self) -> int:
         """Number of allowed (state, action) pairs."""
-        return sum(len(e) for e in self.edges)
+        return sum(m.bit_count() for m in self.allowed_masks)
 
     @property
     def n_transitions(self) -> int:
@@ -150,9 +155,74 @@ class Supervisor:
             "initial_states": len(self.initial),
             "actions": len(self.spec.actions),
             "allowed_pairs": self.n_allowed,
-            "transitions": self.n_transitions,
             "removed_states": len(self.removed),
             "unrealizable_initial": len(self.unrealizable),
             "realizable": self.realizable,
             "engine": self.engine,
         }
+
+
+def _bits(mask: int) -> tuple[int, ...]:
+    out = []
+    while mask:
+        low = mask & -mask
+        out.append(low.bit_length() - 1)
+        mask ^= low
+    return tuple(out)
+
+
+class Outcomes:
+    """S(s, a) for a spec: valuations satisfying domain ∧ effect in the frame of ``s``.
+
+    Vectorised per action with numpy truth tables for up to 20 predicates (built on
+    first use), memoised per frame class, since every state of a class has the same
+    outcomes.
+    """
+
+    TABLE_LIMIT = 20
+
+    def __init__(self, spec: Spec) -> None:
+        self.spec = spec
+        self.masks = [spec.modifies_mask(a) for a in spec.actions]
+        self._tables: dict[int, object] = {}
+        self._memo: dict[tuple[int, int], tuple[int, ...]] = {}
+        self._valuations: object = None
+
+    def __call__(self, state: int, action: int) -> tuple[int, ...]:
+        mask = self.masks[action]
+        key = (state & ~mask, action)
+        hit = self._memo.get(key)
+        if hit is None:
+            hit = self._compute(state & ~mask, action, mask)
+            self._memo[key] = hit
+        return hit
+
+    def _compute(self, base: int, action: int, mask: int) -> tuple[int, ...]:
+        import numpy as np
+
+        from .evaluate import Valuations, evaluate
+
+        a = self.spec.actions[action]
+        subs = [0]
+        for b in range(self.spec.n):
+            if mask >> b & 1:
+                subs += [x | 1 << b for x in subs]
+        cands = sorted(base | x for x in subs)
+        if self.spec.n > self.TABLE_LIMIT:
+            def ok(t: int) -> bool:
+                val = self.spec.valuation(t)
+                return all(evaluate(c.expr, val) for c in self.spec.domain) and evaluate(
+                    a.effect, val)
+            return tuple(t for t in cands if ok(t))
+        table = self._tables.get(action)
+        if table is None:
+            if self._valuations is None:
+                self._valuations = Valuations(self.spec.predicate_names)
+            v: Valuations = self._valuations  # type: ignore[assignment]
+            arr = v(a.effect).copy()
+            for c in self.spec.domain:
+                arr &= v(c.expr)
+            table = arr
+            self._tables[action] = table
+        idx = np.asarray(cands, dtype=np.int64)
+        return tuple(int(t) for t in idx[table[idx]])  # type: ignore[index]

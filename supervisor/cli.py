@@ -105,7 +105,6 @@ def cmd_compile(args: argparse.Namespace) -> int:
             ("initial states", len(sup.initial)),
             ("actions", len(spec.actions)),
             ("allowed pairs", sup.n_allowed),
-            ("transitions", sup.n_transitions),
             ("removed states", len(sup.removed)),
             ("time", f"{elapsed * 1000:.1f} ms"),
         ]))

@@ -63,7 +63,7 @@ SUB_SYMBOL = " ◁ "  # "subject to": the left binding acts in the nullspace of 
 SUB_ASCII = "<"
 VARIANT_SYMBOL = " @ "
 VARIANT_ASCII = "@"
-BRUTE_FORCE_MAX = 20  # up to this many predicates, satisfiability is decided by enumeration
+BRUTE_FORCE_MAX = 14  # up to this many predicates, satisfiability is decided by enumeration
 
 Resources = tuple[str, ...]
 PreserveMode = Literal["self", "supersets", "none"]

@@ -126,7 +126,10 @@ def supervisor_to_dict(sup: Supervisor) -> dict[str, Any]:
 
 
 def supervisor_from_dict(data: Any, where: str = "supervisor") -> Supervisor:
-    """Rebuild a Supervisor from :func:`supervisor_to_dict` output, without recompiling."""
+    """Rebuild a Supervisor from :func:`supervisor_to_dict` output, without recompiling.
+
+    The listed successors are informative: S(s, a) is fixed by the IR and recomputed.
+    """
     if not isinstance(data, dict) or data.get("format") != SUPERVISOR_FORMAT:
         raise SpecError(f"{where}: not a {SUPERVISOR_FORMAT} document")
     if data.get("version") != VERSION:
@@ -134,18 +137,21 @@ def supervisor_from_dict(data: Any, where: str = "supervisor") -> Supervisor:
     spec = spec_from_dict(data.get("ir"), f"{where}.ir")
     try:
         states = tuple(int(s["state"]) for s in data["states"])
-        edges = tuple(tuple((int(a["index"]), tuple(int(t) for t in a["successors"]))
-                            for a in s["allowed"]) for s in data["states"])
+        masks = []
+        for s in data["states"]:
+            m = 0
+            for a in s["allowed"]:
+                index = int(a["index"])
+                if not 0 <= index < len(spec.actions):
+                    raise SpecError(f"{where}: action index {index} out of range")
+                m |= 1 << index
+            masks.append(m)
         initial = tuple(int(s["state"]) for s in data["states"] if s["initial"])
         removed = tuple(Removal(int(r["state"]), int(r["rank"]), r["kind"])
                         for r in data["removed"])
         unreal = tuple(int(u["state"]) for u in data["unrealizable"])
         counts = data["counts"]
-        for _, e in zip(states, edges, strict=True):
-            for a, _ts in e:
-                if not 0 <= a < len(spec.actions):
-                    raise SpecError(f"{where}: action index {a} out of range")
-        return Supervisor(spec, states, initial, edges, removed, unreal,
+        return Supervisor(spec, states, initial, tuple(masks), removed, unreal,
                           int(counts["legal"]), int(counts["safe"]),
                           engine=str(data.get("summary", {}).get("engine", "explicit")))
     except (KeyError, TypeError, ValueError) as exc:

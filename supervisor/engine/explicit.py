@@ -1,10 +1,11 @@
 """The explicit engine: every valuation at once, as numpy boolean arrays of length ``2**n``.
 
-Frames are handled with a reshape: the ``2**n`` array is viewed as an
-``n``-dimensional ``(2, …, 2)`` array whose axis ``n-1-i`` is predicate ``i``;
-"some valuation that agrees with ``s`` outside the modified predicates ``M``"
-is then ``any`` over the axes of ``M``, broadcast back. No per-state Python loop
-runs until the (reachable) automaton is extracted.
+Frames are handled with bit tricks on the index: "some valuation that agrees with
+``s`` outside the modified predicates ``M``" is an OR over each bit ``b`` of ``M``,
+done as a contiguous ``reshape(-1, 2, 2**b)`` reduction (highest bit first), which
+leaves one entry per *frame class*; spreading a class value back inserts the bits
+again (lowest first) with a broadcast. No per-state Python loop runs until the
+(reachable) automaton is extracted.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ MAX_WORK = 2**35  # valuations × actions; beyond this the explicit engine is no
 class _ActionData:
     index: int
     mask: int
-    axes: tuple[int, ...]
+    bits: tuple[int, ...]
     candidate: BoolArray  # pre ∧ legal ∧ transients safe ∧ some outcome, per valuation
     outcome: BoolArray  # domain ∧ effect, per valuation
 
@@ -64,14 +65,17 @@ class _Run:
         self.spec = spec
         self.n = n
         self.size = 1 << n
-        self.shape = (2,) * n
         self.v = Valuations(spec.predicate_names)
         self.domain = self._all(c.expr for c in spec.domain)
         self.safe = self._all(c.expr for c in spec.safety)
         self.legal = self.domain & self.safe
-        self.actions = [a for a in (self._action(i) for i in range(len(spec.actions)))
-                        if a is not None]
-        self.v.clear()
+        self.unsafe_domain = self.domain & ~self.safe
+        self.actions: list[_ActionData] = []
+        for i in range(len(spec.actions)):
+            act = self._action(i)
+            if act is not None:
+                self.actions.append(act)
+            self.v.clear()  # per-action formulas are not shared: bound the cache
 
     def _all(self, exprs: object) -> BoolArray:
         out = np.ones(self.size, dtype=np.bool_)
@@ -79,33 +83,48 @@ class _Run:
             out &= self.v(e)
         return out
 
-    def any_class(self, arr: BoolArray, axes: tuple[int, ...]) -> npt.NDArray[np.bool_]:
-        """For each frame class (valuations equal outside ``axes``): is any element true?"""
-        if not axes:
-            return arr.reshape(self.shape)
-        return np.asarray(arr.reshape(self.shape).any(axis=axes, keepdims=True))
+    @staticmethod
+    def any_class(arr: BoolArray, bits: tuple[int, ...]) -> BoolArray:
+        """For each frame class (valuations equal outside ``bits``): is any element true?
 
-    def spread(self, cls: npt.NDArray[np.bool_]) -> BoolArray:
-        """A class-level array broadcast back to one value per valuation."""
-        return np.broadcast_to(cls, self.shape).reshape(self.size)
+        The result is indexed by the valuation with ``bits`` deleted.
+        """
+        x = arr
+        for b in reversed(bits):  # highest bit first keeps lower positions intact
+            lo = 1 << b
+            y = x.reshape(-1, 2, lo)
+            x = (y[:, 0, :] | y[:, 1, :]).reshape(-1)
+        return x
+
+    @staticmethod
+    def spread(cls: BoolArray, bits: tuple[int, ...]) -> BoolArray:
+        """A class-level array (from :meth:`any_class`) back to one value per valuation."""
+        x = cls
+        for b in bits:  # lowest bit first
+            lo = 1 << b
+            x = np.broadcast_to(x.reshape(-1, 1, lo), (x.size // lo, 2, lo)).reshape(-1)
+        return x
 
     def _action(self, i: int) -> _ActionData | None:
         a = self.spec.actions[i]
         mask = self.spec.modifies_mask(a)
-        axes = tuple(self.n - 1 - b for b in range(self.n) if mask >> b & 1)
-        during = self.v(a.during) if a.during is not TRUE else None
-        bad_t = self.domain & ~self.safe if during is None else self.domain & during & ~self.safe
-        outcome = self.domain & self.v(a.effect)
-        ok = ~self.any_class(bad_t, axes) & self.any_class(outcome, axes)
-        candidate = self.legal & self.v(a.pre) & self.spread(ok)
+        bits = tuple(b for b in range(self.n) if mask >> b & 1)
+        bad_t = self.unsafe_domain if a.during is TRUE else self.unsafe_domain & self.v(a.during)
+        outcome = self.domain if a.effect is TRUE else self.domain & self.v(a.effect)
+        ok = ~self.any_class(bad_t, bits) & self.any_class(outcome, bits)
+        if not ok.any():
+            return None
+        candidate = self.legal & self.spread(ok, bits)
+        if a.pre is not TRUE:
+            candidate &= self.v(a.pre)
         if not candidate.any():
             return None
-        return _ActionData(i, mask, axes, candidate, outcome)
+        return _ActionData(i, mask, bits, candidate, outcome)
 
     def allowed_in(self, act: _ActionData, x: BoolArray) -> BoolArray:
         """Where ``act`` is allowed with respect to the set ``x``."""
-        leaves = self.any_class(act.outcome & ~x, act.axes)
-        return act.candidate & ~self.spread(leaves)
+        leaves = self.any_class(act.outcome & ~x, act.bits)
+        return act.candidate & ~self.spread(leaves, act.bits)
 
     # -- fixpoints -------------------------------------------------------------------------
     def safe_set(self, x: BoolArray, rank: npt.NDArray[np.int32], kind: npt.NDArray[np.int8],
@@ -126,16 +145,20 @@ class _Run:
 
     def coreachable(self, x: BoolArray, target: BoolArray) -> BoolArray:
         """States of ``x`` from which ``target`` can be reached through allowed actions."""
-        allowed = [(act, self.allowed_in(act, x)) for act in self.actions]
+        allowed = [(act, ok) for act in self.actions if (ok := self.allowed_in(act, x)).any()]
         reach = x & target
-        while True:
-            pre = np.zeros(self.size, dtype=np.bool_)
+        changed = True
+        while changed:
+            changed = False
             for act, ok in allowed:
-                pre |= ok & self.spread(self.any_class(act.outcome & reach, act.axes))
-            new = x & pre & ~reach
-            if not new.any():
-                return reach
-            reach = reach | new
+                hit = self.any_class(act.outcome & reach, act.bits)
+                if not hit.any():
+                    continue
+                new = ok & self.spread(hit, act.bits) & ~reach
+                if new.any():
+                    reach |= new
+                    changed = True
+        return reach
 
     def supervisor(self) -> Supervisor:
         spec = self.spec
@@ -158,38 +181,31 @@ class _Run:
         if spec.initial is None:
             init &= self.safe
         start = init & x
-        allowed = [(act, self.allowed_in(act, x)) for act in self.actions]
+        allowed = [(act, ok) for act in self.actions if (ok := self.allowed_in(act, x)).any()]
         reach = start.copy()
-        frontier = start
-        while frontier.any():
-            img = np.zeros(self.size, dtype=np.bool_)
+        changed = bool(reach.any())
+        while changed:  # chaotic iteration: each action sees what the previous ones added
+            changed = False
             for act, ok in allowed:
-                img |= act.outcome & self.spread(self.any_class(frontier & ok, act.axes))
-            frontier = img & ~reach
-            reach |= frontier
+                src = self.any_class(reach & ok, act.bits)
+                if not src.any():
+                    continue
+                img = act.outcome & self.spread(src, act.bits)
+                if (img & ~reach).any():
+                    reach |= img
+                    changed = True
         return self._extract(x, reach, start, init & ~x, allowed, rank, kind)
 
     def _extract(self, x: BoolArray, reach: BoolArray, start: BoolArray, unreal: BoolArray,
                  allowed: list[tuple[_ActionData, BoolArray]], rank: npt.NDArray[np.int32],
                  kind: npt.NDArray[np.int8]) -> Supervisor:
         states = np.flatnonzero(reach)
-        per_state: dict[int, list[tuple[int, tuple[int, ...]]]] = {int(s): [] for s in states}
+        n_actions = len(self.spec.actions)
+        matrix = np.zeros((states.size, max(n_actions, 1)), dtype=np.bool_)
         for act, ok in allowed:
-            idx = np.flatnonzero(ok & reach)
-            if idx.size == 0:
-                continue
-            subs = _submasks(act.mask)
-            base = idx & ~act.mask
-            cand = base[:, None] | subs[None, :]
-            hit = act.outcome[cand]
-            intern: dict[int, tuple[int, ...]] = {}
-            for row, s in enumerate(idx.tolist()):
-                b = int(base[row])
-                succ = intern.get(b)
-                if succ is None:
-                    succ = tuple(sorted(int(t) for t in cand[row][hit[row]]))
-                    intern[b] = succ
-                per_state[s].append((act.index, succ))
+            matrix[:, act.index] = ok[states]
+        packed = np.packbits(matrix, axis=1, bitorder="little")
+        masks = tuple(int.from_bytes(row.tobytes(), "little") for row in packed)
         removed_idx = np.flatnonzero(self.legal & ~x)
         kinds: tuple[RemovalKind, RemovalKind] = ("deadlock", "blocking")
         removed = tuple(Removal(int(s), int(rank[s]), kinds[int(kind[s])])
@@ -198,19 +214,10 @@ class _Run:
             spec=self.spec,
             states=tuple(int(s) for s in states),
             initial=tuple(int(s) for s in np.flatnonzero(start)),
-            edges=tuple(tuple(per_state[int(s)]) for s in states),
+            allowed_masks=masks,
             removed=removed,
             unrealizable=tuple(int(s) for s in np.flatnonzero(unreal)),
             legal_count=int(self.legal.sum()),
             safe_count=int(x.sum()),
             engine="explicit",
         )
-
-
-def _submasks(mask: int) -> npt.NDArray[np.int64]:
-    """Every submask of ``mask`` (including 0 and ``mask``), ascending."""
-    bits = [1 << b for b in range(mask.bit_length()) if mask >> b & 1]
-    subs = np.zeros(1, dtype=np.int64)
-    for b in bits:
-        subs = np.concatenate([subs, subs | b])
-    return np.sort(subs)

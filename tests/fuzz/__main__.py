@@ -62,7 +62,7 @@ def build_corpus(n: int, seed: int) -> list[str]:
 
     from supervisor.strategies import specs
 
-    out = [p.read_text(encoding="utf-8") for p in sorted((ROOT / "specs").glob("*.toml"))]
+    out = [p.read_text(encoding="utf-8") for p in sorted((ROOT / "specs").rglob("*.toml"))]
 
     @hypothesis_seed(seed)
     @settings(max_examples=n, database=None, phases=[Phase.generate], deadline=None,

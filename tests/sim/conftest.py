@@ -10,9 +10,13 @@ from sim.env import QuadrupedDedsEnv
 class FakeSupervisor:
     """The duck-typed supervisor interface: ``allowed`` from a function of the state."""
 
-    def __init__(self, allowed: dict[int, tuple[int, ...]] | None = None,
-                 default: tuple[int, ...] = (), successors: dict[tuple[int, int], tuple[int, ...]] | None = None,
-                 supervised: bool = True) -> None:
+    def __init__(
+        self,
+        allowed: dict[int, tuple[int, ...]] | None = None,
+        default: tuple[int, ...] = (),
+        successors: dict[tuple[int, int], tuple[int, ...]] | None = None,
+        supervised: bool = True,
+    ) -> None:
         self._allowed = allowed or {}
         self._default = default
         self._succ = successors

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from supervisor.ir import Action, Predicate, Spec
-from sim.control_basis import default_predicates, make_action, Controller, Output, CONTACT, POSTURE
+from sim.control_basis import CONTACT, POSTURE, Controller, Output, default_predicates, make_action
 from sim.env import DisallowedActionError, QuadrupedDedsEnv, SupervisedEnv
+from supervisor.ir import Action, Predicate, Spec
 
 from .conftest import FakeSupervisor
 
@@ -26,12 +26,33 @@ def test_env_checker_passes() -> None:
 def test_start_state_and_info(env: QuadrupedDedsEnv) -> None:
     obs, info = env.reset(seed=0)
     assert info["predicates"] == ("p5", "p6", "p7", "p8", "p9", "p10")
-    assert obs["state"] == env.state and obs["predicates"].tolist() == [0, 0, 0, 0, 1, 1, 1, 1, 1, 1]
+    assert obs["state"] == env.state and obs["predicates"].tolist() == [
+        0,
+        0,
+        0,
+        0,
+        1,
+        1,
+        1,
+        1,
+        1,
+        1,
+    ]
     a = env.spec_.action_index(TURN[0])
     obs, reward, term, trunc, info = env.step(a)
     assert not term and not trunc and reward == 0.0
-    for key in ("rotation", "translation", "physics_steps", "converged", "timed_out", "fall",
-                "safety", "held_throughout", "visited", "sim_time"):
+    for key in (
+        "rotation",
+        "translation",
+        "physics_steps",
+        "converged",
+        "timed_out",
+        "fall",
+        "safety",
+        "held_throughout",
+        "visited",
+        "sim_time",
+    ):
         assert key in info
     assert info["converged"] and not info["timed_out"] and not info["fall"]
     assert info["predicates"] == ("p1", "p5")
@@ -106,16 +127,18 @@ def test_env_accepts_a_spec_using_the_conventions() -> None:
     p = Controller(POSTURE, (0,), Output("leg", 0))
     spec = Spec("mini", default_predicates()[:6], (make_action([c]), make_action([p])))
     env = QuadrupedDedsEnv(spec, backend="kinematic")
-    obs, _ = env.reset(seed=0)
+    env.reset(seed=0)
     assert env.observation_space["state"].n == 64 and env.action_space.n == 2
-    obs, _, _, _, info = env.step(0)
+    _, _, _, _, info = env.step(0)
     assert info["predicates"] == ("p1", "p5")
     env.close()
     bad = Spec("bad", (Predicate("q", controller="path", inputs=("0",)),), (make_action([c]),))
     with pytest.raises(ValueError):
         QuadrupedDedsEnv(bad, backend="kinematic")
     with pytest.raises(ValueError):
-        QuadrupedDedsEnv(Spec("plain", default_predicates(), (Action("noop"),)), backend="kinematic")
+        QuadrupedDedsEnv(
+            Spec("plain", default_predicates(), (Action("noop"),)), backend="kinematic"
+        )
 
 
 def test_rewards_follow_the_task() -> None:

@@ -80,8 +80,13 @@ def test_urdf_matches_model_kinematics_and_com() -> None:
     assert "<robot" in urdf(P)
     cid = pb.connect(pb.DIRECT)
     try:
-        rob = pb.loadURDF(urdf_path(P), (0, 0, 0.5), useFixedBase=True,
-                          flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        rob = pb.loadURDF(
+            urdf_path(P),
+            (0, 0, 0.5),
+            useFixedBase=True,
+            flags=pb.URDF_USE_INERTIA_FROM_FILE,
+            physicsClientId=cid,
+        )
         assert pb.getNumJoints(rob, physicsClientId=cid) == 16
         rng = np.random.default_rng(3)
         joints = tuple(
@@ -94,8 +99,9 @@ def test_urdf_matches_model_kinematics_and_com() -> None:
         masses = [P.body_mass] + [
             pb.getDynamicsInfo(rob, k, physicsClientId=cid)[0] for k in range(16)
         ]
-        states = pb.getLinkStates(rob, list(range(16)), computeForwardKinematics=True,
-                                  physicsClientId=cid)
+        states = pb.getLinkStates(
+            rob, list(range(16)), computeForwardKinematics=True, physicsClientId=cid
+        )
         for leg in range(4):
             foot = states[4 * leg + 3][0]
             model = leg_fk(P, leg, joints[leg])

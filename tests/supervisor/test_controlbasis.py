@@ -9,6 +9,7 @@ written here independently of the generator.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 from pathlib import Path
@@ -99,6 +100,11 @@ def tri(contact_extra: str = "", posture_extra: str = "", max_concurrent: int = 
 
 def two(preserves: str = "self", extra: str = "") -> Spec:
     return loads_spec(TWO % {"preserves": preserves, "extra": extra})
+
+
+@functools.lru_cache(maxsize=1)
+def quadruped() -> Spec:
+    return load_spec(SPECS / "quadruped.toml")
 
 
 def act(spec: Spec, name: str) -> Action:
@@ -238,7 +244,7 @@ def test_rule_pre_guard_enters_the_forced_check() -> None:
 
 
 def test_composition_priority_order_and_names() -> None:
-    spec = load_spec(SPECS / "quadruped.toml")
+    spec = quadruped()
     a = act(spec, "Φ2[φ|0123] ◁ Φ1[0|012]")
     assert a.alias == "phi2[phi|0123]<phi1[0|012]"
     assert a.bindings == (Binding("contact", "Φ1", ("0", "1", "2"), ("0",)),
@@ -410,14 +416,14 @@ def test_encoding_is_exact_on_the_three_leg_example() -> None:
 
 
 def test_encoding_is_exact_on_the_quadruped() -> None:
-    spec = load_spec(SPECS / "quadruped.toml")
+    spec = quadruped()
     legs = {"0", "1", "2", "3"}
     o = Oracle(spec,
                {"p1": {"1", "2", "3"}, "p2": {"0", "2", "3"}, "p3": {"0", "1", "3"},
                 "p4": {"0", "1", "2"}, "p5": set(legs)},
                {"p6": {"0"}, "p7": {"1"}, "p8": {"2"}, "p9": {"3"}, "p10": set(legs)},
                {"x", "y"}, {"x", "y", "phi"}, legs, "supersets")
-    assert o.check() == 288 * 204  # legal states x composites (26 primitives + 178 pairs)
+    assert o.check() == 288 * 376  # legal states x composites (30 primitives + 346 pairs)
 
 
 # -- names -----------------------------------------------------------------------------------------
@@ -503,9 +509,13 @@ def test_expand_json_and_text(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert a["modifies"] == ["p2", "p3", "p4", "p5", "p6", "p7", "p8", "p9", "p10"]
     assert a["bindings"][0]["controller"] == "contact"
     assert data["counts"]["actions"] == len(data["actions"])
-    assert main(["expand", str(SPECS / "quadruped.toml")]) == 0
+    small = tmp_path / "tri.toml"
+    small.write_text(TRI % {"contact_extra": "", "posture_extra": "", "max_concurrent": 2,
+                            "outputs": "disjoint", "same": "false"}, encoding="utf-8")
+    assert main(["expand", str(small)]) == 0
     text = capsys.readouterr().out
-    assert "Φ2[φ|0123] ◁ Φ1[0|012]" in text and "phi2[phi|0123]<phi1[0|012]" in text
+    assert "P[2|2] ◁ C[x|01] @ s01" in text and "P[2|2]<C[x|01]@s01" in text
+    assert "~s012 & ~s02 & ~s12" in text
 
 
 def test_expand_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -513,3 +523,35 @@ def test_expand_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[
 
     assert main(["expand", str(tmp_path / "missing.toml")]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_sat_by_dpll_gives_the_same_ir(monkeypatch: pytest.MonkeyPatch) -> None:
+    import supervisor.controlbasis as cb
+
+    want = [quadruped().actions, tri().actions, two("supersets").actions]
+    monkeypatch.setattr(cb, "BRUTE_FORCE_MAX", 0)
+    got = [load_spec(SPECS / "quadruped.toml", validate=False).actions,
+           tri(validate=False).actions, two("supersets").actions]
+    assert got == want
+
+
+def test_dpll_against_enumeration() -> None:
+    from supervisor.controlbasis import Logic
+
+    names = tuple(f"v{i}" for i in range(6))
+    syms = [sympy.Symbol(n) for n in names]
+    rng = np.random.default_rng(7)
+
+    def rnd(depth: int) -> sympy.Basic:
+        if depth == 0 or rng.random() < 0.3:
+            s = syms[int(rng.integers(len(syms)))]
+            return s if rng.random() < 0.5 else sympy.Not(s)
+        ops = (sympy.And, sympy.Or, sympy.Implies, sympy.Xor, sympy.Equivalent)
+        op = ops[int(rng.integers(len(ops)))]
+        return op(rnd(depth - 1), rnd(depth - 1))
+
+    for _ in range(200):
+        exprs = [rnd(3) for _ in range(int(rng.integers(1, 4)))]
+        enum, dp = Logic(names, [], []), Logic(names, [], [])
+        dp._vals = None
+        assert enum.sat(*exprs) == dp.sat(*exprs), exprs

@@ -66,13 +66,13 @@ def test_initial_state_and_realizable() -> None:
 
 def test_primitive_and_composite_counts_by_hand() -> None:
     # contact: 4 triangles x (3 legs + xy) + all legs x (4 legs + xy) = 21;
-    # posture: 4 single legs (the leg) + all legs (phi) = 5
+    # posture: 4 single legs x (the leg, phi) + all legs (phi) = 9
     prims = [a for a in spec().actions if len(a.bindings) == 1]
-    assert len(prims) == 21 + 5
-    # composites: contact x posture, either order, outputs disjoint: the contact
-    # primitives that move leg i clash with posture of leg i (4 per leg)
+    assert len(prims) == 21 + 9
+    # composites: contact x posture, either order, outputs disjoint: the 4 contact
+    # primitives that move leg i clash with Φ2[i|i]
     pairs = {a.bindings for a in spec().actions if len(a.bindings) == 2}
-    assert len(pairs) == 2 * (21 * 5 - 4 * 4)
+    assert len(pairs) == 2 * (21 * 9 - 4 * 4)
 
 
 def allowed(s: int, name: str) -> bool:
@@ -116,14 +116,15 @@ def test_body_shift_from_the_initial_stance() -> None:
 
 
 def test_rotation_keeps_the_stances() -> None:
-    # worked explanation 3: Φ2[φ|0123] rotates about the centre of mass; contact
-    # predicates do not depend on φ, so every successor has the same stances
+    # Φ2[φ|…] rotates about the centre of mass; contact predicates do not depend on φ,
+    # so every successor has the same stances, and the posture objective holds
     stances = state("p1", "p2", "p3", "p4", "p5")
-    a = spec().action_index("Φ2[φ|0123]")
-    for s in legal_states():
-        for t in sup().successors(s, a):
-            assert t & stances == s & stances
-            assert t & state("p10")
+    for name, goal in (("Φ2[φ|0123]", "p10"), ("Φ2[φ|0]", "p6"), ("Φ2[φ|3]", "p9")):
+        a = spec().action_index(name)
+        for s in legal_states():
+            for t in sup().successors(s, a):
+                assert t & stances == s & stances
+                assert t & state(goal)
 
 
 def moves(a: Action) -> set[str]:

@@ -91,8 +91,8 @@ def test_stance_counts_by_hand() -> None:
 
 
 def test_radial4_is_the_quadruped() -> None:
-    r = load_spec(SPECS / "radial" / "radial4.toml")
-    q = load_spec(SPECS / "quadruped.toml")
+    r = load_spec(SPECS / "radial" / "radial4.toml", validate=False)
+    q = load_spec(SPECS / "quadruped.toml", validate=False)
     assert [(p.name, p.controller, p.inputs) for p in r.predicates] == \
         [(p.name, p.controller, p.inputs) for p in q.predicates]
     assert [c.expr for c in r.domain] == [c.expr for c in q.domain]
@@ -106,10 +106,18 @@ def test_committed_specs_are_fresh(n: int) -> None:
     assert (SPECS / "radial" / f"radial{n}.toml").read_text(encoding="utf-8") == radial_toml(n)
 
 
-def test_radial5_loads_with_the_expected_predicates() -> None:
+def test_radial5_loads_with_the_expected_predicates_and_composites() -> None:
     spec = load_spec(SPECS / "radial" / "radial5.toml", validate=False)
     assert spec.n == 11 + 5 + 1
     assert sum(1 for p in spec.predicates if p.controller == "contact") == 11
+    # by hand: contact primitives = sum over stances of (legs + 1 body shift); posture =
+    # N legs x (leg, φ) + all legs (φ); pairs in both orders, minus Φ1[i|S] with Φ2[i|i]
+    st = stances(5)
+    contact = sum(len(s) + 1 for s in st)
+    posture = 2 * 5 + 1
+    clash = sum(len(s) for s in st)
+    composites = {a.bindings for a in spec.actions}
+    assert len(composites) == contact + posture + 2 * (contact * posture - clash)
 
 
 def test_bad_leg_counts() -> None:

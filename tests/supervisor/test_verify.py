@@ -25,10 +25,10 @@ def test_engine_output_verifies(sup: Supervisor) -> None:
     assert dict(report.checks)["closure"] == sup.n_allowed
 
 
-def _replace_edges(sup: Supervisor, i: int, edges: tuple) -> Supervisor:  # type: ignore[type-arg]
-    new = list(sup.edges)
-    new[i] = edges
-    return dataclasses.replace(sup, edges=tuple(new))
+def _replace_mask(sup: Supervisor, i: int, mask: int) -> Supervisor:
+    new = list(sup.allowed_masks)
+    new[i] = mask
+    return dataclasses.replace(sup, allowed_masks=tuple(new))
 
 
 def _checks_failed(sup: Supervisor) -> set[str]:
@@ -36,29 +36,31 @@ def _checks_failed(sup: Supervisor) -> set[str]:
 
 
 def test_dropping_an_allowed_action_breaks_maximality(sup: Supervisor) -> None:
-    i = next(i for i, e in enumerate(sup.edges) if len(e) > 1)
-    assert "maximality" in _checks_failed(_replace_edges(sup, i, sup.edges[i][1:]))
+    i = next(i for i, m in enumerate(sup.allowed_masks) if m.bit_count() > 1)
+    m = sup.allowed_masks[i]
+    assert "maximality" in _checks_failed(_replace_mask(sup, i, m & (m - 1)))
 
 
 def test_an_unsafe_action_is_caught(sup: Supervisor) -> None:
     spec = sup.spec
     hop = spec.action_index("hop01")
-    s = sup.states[0]
-    succ = sup.successors(s, sup.allowed(s)[0])
-    tampered = _replace_edges(sup, 0, (*sup.edges[0], (hop, succ)))
-    failed = _checks_failed(tampered)
-    assert "transients" in failed  # lifting two legs passes through an unsafe state
-    assert "closure" in failed  # and the listed successors are not S(s, hop01)
+    tampered = _replace_mask(sup, 0, sup.allowed_masks[0] | 1 << hop)
+    assert "transients" in _checks_failed(tampered)  # lifting two legs is never safe
 
 
-def test_a_missing_successor_is_caught(sup: Supervisor) -> None:
-    i = next(i for i, e in enumerate(sup.edges) if any(len(ts) > 1 for _, ts in e))
-    edges = tuple((a, ts[1:]) if len(ts) > 1 else (a, ts) for a, ts in sup.edges[i])
-    assert "closure" in _checks_failed(_replace_edges(sup, i, edges))
+def test_an_outcome_outside_the_states_is_caught(sup: Supervisor) -> None:
+    i = sup.states.index(sup.initial[0])
+    s = sup.states[i]
+    t = next(t for t in sup.successors(s, sup.allowed(s)[0]) if t != s)
+    j = sup.states.index(t)
+    tampered = dataclasses.replace(
+        sup, states=sup.states[:j] + sup.states[j + 1:],
+        allowed_masks=sup.allowed_masks[:j] + sup.allowed_masks[j + 1:])
+    assert "closure" in _checks_failed(tampered)
 
 
 def test_a_deadlock_is_caught(sup: Supervisor) -> None:
-    assert "deadlock" in _checks_failed(_replace_edges(sup, 3, ()))
+    assert "deadlock" in _checks_failed(_replace_mask(sup, 3, 0))
 
 
 def test_an_unjustified_removal_is_caught() -> None:

@@ -1,0 +1,1 @@
+"""Benchmarks: repeatable measurements printed as tables (never timed tests)."""

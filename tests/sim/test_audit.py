@@ -1,0 +1,79 @@
+"""Model audit and empirical semantics (short runs; the long ones are marked slow)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from sim.audit import (
+    HeuristicSupervisor,
+    action_kind,
+    explore,
+    format_semantics,
+    predicate_role,
+    run_audit,
+)
+from sim.control_basis import controllers_of, default_spec
+from sim.predicates import PredicateRule
+
+SPEC = default_spec()
+
+
+class Everything(HeuristicSupervisor):
+    """Heuristic safety, and every outcome predicted."""
+
+
+class Nothing(HeuristicSupervisor):
+    def successors(self, state: int, action: int) -> tuple[int, ...]:
+        return ()
+
+
+def test_audit_counts_predicted_transitions() -> None:
+    rep = run_audit(SPEC, Everything(SPEC), steps=12, seed=1)
+    assert rep.transitions_observed == 12 == rep.predicted
+    assert rep.unpredicted == () and rep.falls == 0 and rep.ok
+    assert rep.activations_per_second > 0
+    d = rep.to_dict()
+    json.dumps(d)
+    assert d["semantics"]["actions"] and d["semantics"]["kinds"]
+
+
+def test_audit_lists_unpredicted_transitions() -> None:
+    rep = run_audit(SPEC, Nothing(SPEC), steps=6, seed=2)
+    assert rep.predicted == 0
+    assert sum(t.count for t in rep.unpredicted) == 6
+    t = rep.unpredicted[0]
+    assert t.action_name == SPEC.actions[t.action].name
+    assert set(t.state_names) == set(SPEC.true_in(t.state))
+    assert not rep.ok
+
+
+def test_roles_and_kinds() -> None:
+    a = SPEC.actions[SPEC.action_index("phi2[phi|0123]<phi1[0|012]")]
+    ctrls = controllers_of(a)
+    assert action_kind(ctrls) == "Φ2[φ|4] ◁ Φ1[leg∈S|3]"
+    rules = [PredicateRule.from_predicate(p) for p in SPEC.predicates]
+    roles = [predicate_role(r, ctrls) for r in rules]
+    assert roles[3] == "contact(input)"  # p4 = contact{0,1,2}
+    assert roles[0] == "contact(support: others of moved leg)"  # p1 = contact{1,2,3}
+    assert roles[4] == "contact(all four)"
+    assert roles[5] == "posture(moved leg)" and roles[9] == "posture(input)"
+
+
+def test_heuristic_supervisor_applies_the_paper_safety_rule() -> None:
+    h = HeuristicSupervisor(SPEC)
+    start = SPEC.mask(["p5", "p6", "p7", "p8", "p9", "p10"])
+    names = {SPEC.actions[a].name for a in h.allowed(start)}
+    assert "Φ1[xy|123]" in names
+    assert not any("Φ1[0|" in n or "Φ2[0|0]" in n for n in names)  # no leg may be lifted
+    p1 = SPEC.mask(["p1", "p5"])
+    names = {SPEC.actions[a].name for a in h.allowed(p1)}
+    assert "Φ2[φ|0123] ◁ Φ1[0|012]" in names and "Φ2[1|1]" not in names
+
+
+@pytest.mark.slow
+def test_heuristic_exploration_never_falls() -> None:
+    rep = explore(SPEC, steps=600, seed=3)
+    assert rep.falls == 0
+    assert format_semantics(rep.semantics)
