@@ -28,7 +28,6 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 from sim.audit import explore
 from sim.control_basis import default_spec
-from sim.env import QuadrupedDedsEnv
 from sim.gaits import TURN_GAIT, WALK_GAIT, run_gait
 from sim.model import Reference
 from sim.physics import PhysicsParams, PyBulletWorld
@@ -79,19 +78,8 @@ def raw_physics(n: int = 5000) -> tuple[int, int]:
 
 def gait(which: str, cycles: int) -> Callable[[], tuple[int, int]]:
     def run() -> tuple[int, int]:
-        env = QuadrupedDedsEnv()
-        steps = {"n": 0}
-        orig = env.step
-
-        def counting(a: int):  # type: ignore[no-untyped-def]
-            out = orig(a)
-            steps["n"] += int(out[4]["physics_steps"])
-            return out
-
-        env.step = counting  # type: ignore[method-assign]
-        rep = run_gait(TURN_GAIT if which == "turn" else WALK_GAIT, cycles, env=env)
-        env.close()
-        return rep.activations, steps["n"]
+        rep = run_gait(TURN_GAIT if which == "turn" else WALK_GAIT, cycles)
+        return rep.activations, rep.physics_steps
 
     return run
 

@@ -86,6 +86,7 @@ class GaitReport:
     unsafe_ticks: int  # activations with a control tick where no stance predicate held
     disallowed: int  # actions the paper's safety rule would not have allowed
     wall_time: float
+    physics_steps: int = 0
 
     @property
     def mean_rotation(self) -> float:
@@ -116,6 +117,7 @@ class GaitReport:
             "mean_forward_m": self.mean_forward,
             "mean_lateral_m": self.mean_lateral,
             "wall_time": self.wall_time,
+            "physics_steps": self.physics_steps,
             "cycles": [
                 {
                     "rotation_deg": math.degrees(c.rotation),
@@ -147,10 +149,10 @@ def run_gait(
     stance_mask = sum(1 << b for b in contact_bits)
     t0 = time.perf_counter()
     env.reset(seed=seed)
-    falls = timeouts = unsafe = disallowed = n = 0
+    falls = timeouts = unsafe = disallowed = n = total_steps = 0
 
     def do(name: str) -> tuple[bool, int]:
-        nonlocal falls, timeouts, unsafe, disallowed, n
+        nonlocal falls, timeouts, unsafe, disallowed, n, total_steps
         a = spec.action_index(name)
         if a not in heuristic.allowed(env.state):
             disallowed += 1
@@ -160,6 +162,7 @@ def run_gait(
         timeouts += bool(info["timed_out"])
         if any(not v & stance_mask for v in info["visited"]):
             unsafe += 1
+        total_steps += int(info["physics_steps"])
         return terminated, int(info["physics_steps"])
 
     stats: list[CycleStats] = []
@@ -187,7 +190,15 @@ def run_gait(
             )
         )
     report = GaitReport(
-        gait.name, tuple(stats), n, falls, timeouts, unsafe, disallowed, time.perf_counter() - t0
+        gait.name,
+        tuple(stats),
+        n,
+        falls,
+        timeouts,
+        unsafe,
+        disallowed,
+        time.perf_counter() - t0,
+        total_steps,
     )
     if own:
         env.close()

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
+from gymnasium import spaces
 from gymnasium.utils.env_checker import check_env
 
 from sim.control_basis import CONTACT, POSTURE, Controller, Output, default_predicates, make_action
@@ -128,7 +128,10 @@ def test_env_accepts_a_spec_using_the_conventions() -> None:
     spec = Spec("mini", default_predicates()[:6], (make_action([c]), make_action([p])))
     env = QuadrupedDedsEnv(spec, backend="kinematic")
     env.reset(seed=0)
-    assert env.observation_space["state"].n == 64 and env.action_space.n == 2
+    assert isinstance(env.observation_space, spaces.Dict)
+    state_space = env.observation_space["state"]
+    assert isinstance(state_space, spaces.Discrete) and state_space.n == 64
+    assert isinstance(env.action_space, spaces.Discrete) and env.action_space.n == 2
     _, _, _, _, info = env.step(0)
     assert info["predicates"] == ("p1", "p5")
     env.close()
@@ -147,5 +150,5 @@ def test_rewards_follow_the_task() -> None:
     env.step(env.spec_.action_index(TURN[0]))
     _, r, _, _, info = env.step(env.spec_.action_index(TURN[1]))
     assert r == pytest.approx(info["rotation"] - 2 * math.hypot(*info["translation_body"]))
-    assert np.isfinite(r)
+    assert math.isfinite(float(r))
     env.close()

@@ -42,6 +42,6 @@ def test_render_png_and_gif(tmp_path: Path) -> None:
     )
     assert res.frames >= 3 and len(res.png_paths) == res.frames
     with Image.open(tmp_path / "a.gif") as im:
-        assert im.n_frames == res.frames
+        assert getattr(im, "n_frames", 1) == res.frames
     with Image.open(res.png_paths[0]) as im:
         assert im.size == (96, 72)
