@@ -36,6 +36,7 @@ from .control_basis import (
     nullspace_project,
     objective,
 )
+from .geometry import stability_margin
 from .model import Measurement, Reach, Reference
 from .robot import N_LEGS
 
@@ -47,6 +48,8 @@ class ControlParams:
     gain: float = 25.0  # 1/s: fraction gain·dt of the remaining Gauss-Newton step per tick
     body_speed: float = 0.25  # m/s
     body_rate: float = 1.2  # rad/s
+    body_accel: float = 1.5  # m/s², quasi-static ramp of body translation
+    body_ang_accel: float = 8.0  # rad/s², ramp of body rotation
     foot_speed: float = 0.9  # m/s, planar swing speed
     lift_speed: float = 0.6  # m/s, vertical swing speed
     touchdown_speed: float = 0.12  # m/s, lowering speed in the last ``approach`` metres
@@ -62,6 +65,9 @@ class ControlParams:
     lower_limit: float = 0.02  # m below the contact height at which lowering gives up
     backtrack: int = 6  # halvings of an infeasible body step / of a disturbing subordinate step
     priority_slack: float = 1e-7  # allowed rise of the dominant's objective per tick
+    blocked_ticks: int = 3  # ticks of fully rejected subordinate steps = subordinate converged
+    support_margin: float = 0.016  # m, a foot in the air may not bring the COM closer to the
+    # edge of the supporting feet than this (the leg's own mass moves the COM)
     reach: Reach = field(default_factory=Reach)
 
 
@@ -184,6 +190,8 @@ def run_activation(
     timed_out = False
     at_limit = False
     body_converged = [False] * len(ctrls)
+    blocked_ticks = 0
+    prev_rate = (0.0, 0.0)  # body speed (m/s) and yaw rate (rad/s) of the previous tick
     lost: list[int] = []
     ticks = 0
     m = backend.measure()
@@ -215,7 +223,17 @@ def run_activation(
             nrm = float(np.linalg.norm(gm))
             if nrm > 1e-12:
                 basis.append(gm / nrm)
-        total = _prioritise(ref, ctrls[0], steps, cp)
+        total, blocked = _prioritise(ref, ctrls[0], steps, cp)
+        blocked_ticks = blocked_ticks + 1 if blocked else 0
+        if blocked_ticks >= cp.blocked_ticks:
+            # the dominant admits no subordinate motion: the subordinates have converged on
+            # the boundary of the dominant's nullspace (a swing is then put down)
+            for k in range(1, len(ctrls)):
+                body_converged[k] = True
+        prev_rate = _ramp(total, prev_rate, cp, dt)
+        airborne = any(lg.phase in (LIFT, TRANSFER, LOWER) for lg in legs)
+        before = _planar(ref) if airborne else None
+        margin0 = _support_margin(ref, legs) if airborne else 0.0
         limited = _apply_body(ref, total, legs, cp)
         if limited:
             at_limit = True
@@ -223,6 +241,17 @@ def run_activation(
                 if c.output.kind != "leg":
                     body_converged[k] = True
         _apply_legs(ref, total, legs, cp, dt, ctrls, body_converged)
+        if before is not None:
+            margin1 = _support_margin(ref, legs)
+            if margin1 < cp.support_margin and margin1 < margin0 - 1e-6:
+                # the motion would tip the COM towards the edge of the tripod: undo the planar
+                # part of this tick; every controller has converged at this limit
+                _restore_planar(ref, before)
+                at_limit = True
+                body_converged = [True] * len(ctrls)
+                for lg in legs:
+                    if lg.phase == TRANSFER:
+                        lg.phase = LOWER
         m = backend.command(ref)
         ticks += 1
         _touchdown(ref, m, legs, cp, ground, lost)
@@ -268,16 +297,17 @@ def run_activation(
 
 def _prioritise(
     ref: Reference, dom: Controller, steps: Sequence[np.ndarray], cp: ControlParams
-) -> np.ndarray:
+) -> tuple[np.ndarray, bool]:
     """Sum the dominant's step and the (already projected) subordinate steps, halving the
     subordinate part while it would still raise the dominant's objective (the projection
-    removes the first-order effect; this removes the higher-order rest)."""
+    removes the first-order effect; this removes the higher-order rest). Second value: the
+    subordinate part had to be dropped entirely."""
     total = steps[0].copy()
     if len(steps) == 1:
-        return total
+        return total, False
     sub: np.ndarray = np.sum(steps[1:], axis=0)
     if float(np.abs(sub).max()) < 1e-7:
-        return np.asarray(total + sub)
+        return np.asarray(total + sub), False
     base = ref.copy()
     apply_step(base, total)
     j_base = objective(base, dom)
@@ -286,9 +316,9 @@ def _prioritise(
         trial = ref.copy()
         apply_step(trial, total + scale * sub)
         if objective(trial, dom) <= j_base + cp.priority_slack:
-            return np.asarray(total + scale * sub)
+            return np.asarray(total + scale * sub), False
         scale *= 0.5
-    return total
+    return total, True
 
 
 def _clamp_foot(
@@ -359,6 +389,44 @@ def apply_step(ref: Reference, d: np.ndarray) -> None:
     ref.invalidate()
 
 
+def _planar(ref: Reference) -> tuple[float, ...]:
+    return (ref.x, ref.y, ref.phi, *(v for f in ref.feet for v in f[:2]))
+
+
+def _restore_planar(ref: Reference, s: tuple[float, ...]) -> None:
+    ref.x, ref.y, ref.phi = s[0], s[1], s[2]
+    for leg in range(N_LEGS):
+        ref.feet[leg][0], ref.feet[leg][1] = s[3 + 2 * leg], s[4 + 2 * leg]
+    ref.invalidate()
+
+
+def _support_margin(ref: Reference, legs: list[_Leg]) -> float:
+    """Stability margin of the model COM w.r.t. the feet that are down."""
+    support = [
+        (ref.feet[i][0], ref.feet[i][1]) for i in range(N_LEGS) if legs[i].phase in (STANCE, PLACED)
+    ]
+    return stability_margin(ref.com_xy(), support)
+
+
+def _ramp(
+    total: np.ndarray, prev: tuple[float, float], cp: ControlParams, dt: float
+) -> tuple[float, float]:
+    """Limit the body's acceleration (in place) so the motion stays quasi-static: the
+    zero-moment point moves at most ``h·a/g`` (~1.5 cm at 1.5 m/s²) from the COM."""
+    v = math.hypot(total[0], total[1]) / dt
+    w = abs(total[PHI_IDX]) / dt
+    v_max = prev[0] + cp.body_accel * dt
+    w_max = prev[1] + cp.body_ang_accel * dt
+    if v > v_max:
+        total[0] *= v_max / v
+        total[1] *= v_max / v
+        v = v_max
+    if w > w_max:
+        total[PHI_IDX] *= w_max / w
+        w = w_max
+    return v, w
+
+
 def _apply_body(ref: Reference, total: np.ndarray, legs: list[_Leg], cp: ControlParams) -> bool:
     """Move the body by the (scaled-back if needed) step; True when it had to be limited."""
     d = np.zeros(N_COORDS)
@@ -405,8 +473,8 @@ def _apply_legs(
         leg = c.output.leg
         st = legs[leg]
         f = ref.feet[leg]
-        if st.phase == LIFT:
-            f[2] = min(top, f[2] + cp.lift_speed * dt)
+        if st.phase == LIFT:  # unload gently, then lift fast (symmetric to the touchdown)
+            f[2] = min(top, f[2] + _lowering(f[2] - ground, cp) * dt)
             if f[2] >= top - 1e-9:
                 st.phase = TRANSFER
         elif st.phase == TRANSFER:
@@ -426,7 +494,7 @@ def _apply_legs(
 
 
 def _lowering(height: float, cp: ControlParams) -> float:
-    """Lowering speed: fast in the air, slow for the last ``approach`` metres."""
+    """Vertical swing speed: fast in the air, slow within ``approach`` of the ground."""
     return cp.lift_speed if height > cp.approach else cp.touchdown_speed
 
 

@@ -130,13 +130,15 @@ class ActionSemantics:
 
 @dataclass(frozen=True)
 class RoleStats:
-    """Per role: fraction of runs in which it changed / was false at some tick / held at the end
-    (``start_true`` = fraction of runs where it held at the start)."""
+    """Per role: fraction of runs in which it held at the start / changed / was false at some
+    tick / held at the end; ``broke_during``: of the runs where it held at the start, the
+    fraction in which it was false at some tick (a violated ``during``)."""
 
     start_true: float
     changed: float
     false_during: float
     true_at_end: float
+    broke_during: float = 0.0
 
     def to_dict(self) -> dict[str, float]:
         return {
@@ -144,6 +146,7 @@ class RoleStats:
             "changed": self.changed,
             "false_during": self.false_during,
             "true_at_end": self.true_at_end,
+            "broke_during": self.broke_during,
         }
 
 
@@ -201,6 +204,7 @@ class AuditReport:
     dead_ends: int
     unsupervised_starts: int
     safety_violations: tuple[Transition, ...]
+    fall_details: tuple[tuple[str, str, str], ...]  # (state, action, monitor's reason)
     activations_per_second: float
     physics_steps_per_second: float
     wall_time: float
@@ -227,6 +231,7 @@ class AuditReport:
             "dead_ends": self.dead_ends,
             "unsupervised_starts": self.unsupervised_starts,
             "safety_violations": [t.to_dict() for t in self.safety_violations],
+            "fall_details": [list(f) for f in self.fall_details],
             "activations_per_second": self.activations_per_second,
             "physics_steps_per_second": self.physics_steps_per_second,
             "wall_time": self.wall_time,
@@ -355,7 +360,7 @@ class _Collector:
         rules = env.evaluator.rules
         for kind in sorted(kind_recs):
             items = kind_recs[kind]
-            tot: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])
+            tot: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0, 0])
             for kctrls, r in items:
                 for i, rule in enumerate(rules):
                     role = predicate_role(rule, kctrls)
@@ -365,8 +370,11 @@ class _Collector:
                     t[2] += (r.state ^ r.outcome) >> i & 1
                     t[3] += 1 - (r.held_throughout >> i & 1)
                     t[4] += r.outcome >> i & 1
+                    t[5] += (r.state >> i & 1) & (1 - (r.held_throughout >> i & 1))
             roles = {
-                role: RoleStats(t[1] / t[0], t[2] / t[0], t[3] / t[0], t[4] / t[0])
+                role: RoleStats(
+                    t[1] / t[0], t[2] / t[0], t[3] / t[0], t[4] / t[0], t[5] / max(1, t[1])
+                )
                 for role, t in sorted(tot.items())
             }
             kinds.append(
@@ -410,6 +418,7 @@ def run_audit(
     violations: Counter[tuple[int, int, int]] = Counter()
     counts: Counter[tuple[int, int, int]] = Counter()
     predicted = falls = timeouts = resets = dead_ends = unsup = 0
+    fall_details: list[tuple[str, str, str]] = []
     phys = 0
     sim_t = 0.0
     ep = 0
@@ -450,7 +459,11 @@ def run_audit(
         if progress is not None:
             progress(done, steps)
         if terminated or (max_episode_steps and env._steps >= max_episode_steps):
-            falls += bool(info["fall"])
+            if info["fall"]:
+                falls += 1
+                fall_details.append(
+                    (spec.format_state(s), spec.actions[a].name, str(info["safety"]["reason"]))
+                )
             resets += 1
             ep += 1
             env.reset(seed=seed + ep)
@@ -475,6 +488,7 @@ def run_audit(
         resets=resets,
         dead_ends=dead_ends,
         unsupervised_starts=unsup,
+        fall_details=tuple(fall_details),
         safety_violations=tuple(
             Transition(s, a, v, spec.true_in(s), spec.actions[a].name, spec.true_in(v), c)
             for (s, a, v), c in sorted(violations.items())
@@ -507,10 +521,12 @@ def format_semantics(report: SemanticsReport, min_runs: int = 1) -> str:
         )
         lines.append(
             f"    {'role':40s} {'start':>6s} {'changed':>8s} {'false-during':>13s} {'end':>6s}"
+            f" {'broke':>6s}"
         )
         for role, st in k.roles.items():
             lines.append(
                 f"    {role:40s} {100 * st.start_true:5.0f}% {100 * st.changed:7.0f}% "
-                f"{100 * st.false_during:12.0f}% {100 * st.true_at_end:5.0f}%"
+                f"{100 * st.false_during:12.0f}% {100 * st.true_at_end:5.0f}% "
+                f"{100 * st.broke_during:5.0f}%"
             )
     return "\n".join(lines)

@@ -192,7 +192,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         visited: set[int] = set()
 
         def on_tick(m: Measurement) -> bool:
-            st = self.evaluator.state(m)
+            st = self.evaluator.state(m, during=True)
             acc["and"] &= st
             acc["or"] |= st
             visited.add(st)

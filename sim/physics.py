@@ -57,7 +57,7 @@ class PyBulletWorld:
         physics: PhysicsParams | None = None,
         contact_force: float = 0.2,
         gui: bool = False,
-        contact_height: float = 0.002,
+        contact_height: float = 0.003,
     ) -> None:
         self.params = params
         self.physics = physics or PhysicsParams()

@@ -28,6 +28,9 @@ class Thresholds:
     contact_margin
         min. distance (m) of the COM projection inside the support polygon for p(contact, S).
         Larger than 0, so two opposing triangles (sharing a diagonal) are never both stable.
+    contact_margin_hold
+        hysteresis: while an activation runs, a contact predicate keeps holding down to this
+        margin (m), so millimetre wobble of a stance near the threshold is not an event.
     contact_force, contact_height
         a foot touches the ground when its contact normal force is at least ``contact_force``
         (N) or its centre is within ``contact_height`` (m) of its resting height on the plane
@@ -42,8 +45,9 @@ class Thresholds:
     """
 
     contact_margin: float = 0.02
+    contact_margin_hold: float = 0.01
     contact_force: float = 0.2
-    contact_height: float = 0.002
+    contact_height: float = 0.003
     posture_tol_leg: float = 0.02
     posture_tol_all: float = 0.05
     tilt_max: float = 0.10
@@ -81,11 +85,16 @@ def posture_of(params: RobotParams, m: Measurement, legs: Sequence[int]) -> floa
     return sum(posture_cost(params, m.joints[leg]) for leg in legs)
 
 
-def holds(rule: PredicateRule, m: Measurement, params: RobotParams, th: Thresholds) -> bool:
+def holds(
+    rule: PredicateRule, m: Measurement, params: RobotParams, th: Thresholds, during: bool = False
+) -> bool:
+    """The predicate's value; ``during`` an activation the contact margin is the (lower)
+    hold margin (hysteresis)."""
     if rule.controller == CONTACT:
         if not all(m.contacts[i] for i in rule.legs):
             return False
-        return contact_margin_of(m, rule.legs) >= th.contact_margin
+        margin = th.contact_margin_hold if during else th.contact_margin
+        return contact_margin_of(m, rule.legs) >= margin
     tol = th.posture_tol_leg if len(rule.legs) == 1 else th.posture_tol_all
     return posture_of(params, m, rule.legs) <= tol
 
@@ -104,11 +113,12 @@ class PredicateEvaluator:
     def names(self) -> tuple[str, ...]:
         return tuple(r.name for r in self.rules)
 
-    def values(self, m: Measurement) -> tuple[bool, ...]:
-        return tuple(holds(r, m, self.params, self.thresholds) for r in self.rules)
+    def values(self, m: Measurement, during: bool = False) -> tuple[bool, ...]:
+        return tuple(holds(r, m, self.params, self.thresholds, during) for r in self.rules)
 
-    def state(self, m: Measurement) -> int:
-        return encode(self.values(m))
+    def state(self, m: Measurement, during: bool = False) -> int:
+        """Bitmask of the predicates; ``during=True`` for ticks inside an activation."""
+        return encode(self.values(m, during))
 
 
 def encode(values: Sequence[bool]) -> int:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import sympy
@@ -156,15 +157,19 @@ class Spec:
     def n(self) -> int:
         return len(self.predicates)
 
-    @property
+    @cached_property
     def predicate_names(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.predicates)
+
+    @cached_property
+    def _bit_of(self) -> dict[str, int]:
+        return {p.name: 1 << i for i, p in enumerate(self.predicates)}
 
     def bit(self, name: str) -> int:
         """The bitmask of one predicate."""
         try:
-            return 1 << self.predicate_names.index(name)
-        except ValueError:
+            return self._bit_of[name]
+        except KeyError:
             raise UnknownStateError(
                 f"unknown predicate {name!r}" + did_you_mean(name, self.predicate_names)
             ) from None

@@ -24,6 +24,12 @@ class Semantics:
         self.spec = spec
         self._cache: dict[tuple[Boolean, int], bool] = {}
         self._masks = [spec.modifies_mask(a) for a in spec.actions]
+        # T(s, a) and S(s, a) depend on s only outside the frame: memoise per frame class
+        self._trans: dict[tuple[int, int], tuple[int, ...]] = {}
+        self._outs: dict[tuple[int, int], tuple[int, ...]] = {}
+        self._safe_trans: dict[tuple[int, int], bool] = {}
+        self._domain: dict[int, bool] = {}
+        self._safe: dict[int, bool] = {}
 
     def holds(self, expr: Boolean, state: int) -> bool:
         key = (expr, state)
@@ -37,10 +43,18 @@ class Semantics:
         return tuple(c for c in constraints if not self.holds(c.expr, state))
 
     def in_domain(self, state: int) -> bool:
-        return not self.violated(self.spec.domain, state)
+        hit = self._domain.get(state)
+        if hit is None:
+            hit = not self.violated(self.spec.domain, state)
+            self._domain[state] = hit
+        return hit
 
     def is_safe(self, state: int) -> bool:
-        return not self.violated(self.spec.safety, state)
+        hit = self._safe.get(state)
+        if hit is None:
+            hit = not self.violated(self.spec.safety, state)
+            self._safe[state] = hit
+        return hit
 
     def is_legal(self, state: int) -> bool:
         return self.in_domain(state) and self.is_safe(state)
@@ -64,15 +78,34 @@ class Semantics:
 
     def transients(self, state: int, action: int) -> tuple[int, ...]:
         """T(s, a): domain ∧ during, agreeing with ``state`` outside the frame."""
-        a = self.spec.actions[action]
-        return tuple(sorted(t for t in self.frame(state, action)
-                            if self.in_domain(t) and self.holds(a.during, t)))
+        key = (state & ~self._masks[action], action)
+        hit = self._trans.get(key)
+        if hit is None:
+            a = self.spec.actions[action]
+            hit = tuple(sorted(t for t in self.frame(state, action)
+                               if self.in_domain(t) and self.holds(a.during, t)))
+            self._trans[key] = hit
+        return hit
+
+    def transients_safe(self, state: int, action: int) -> bool:
+        """Whether every transient of ``action`` from ``state`` satisfies safety."""
+        key = (state & ~self._masks[action], action)
+        hit = self._safe_trans.get(key)
+        if hit is None:
+            hit = all(self.is_safe(t) for t in self.transients(state, action))
+            self._safe_trans[key] = hit
+        return hit
 
     def outcomes(self, state: int, action: int) -> tuple[int, ...]:
         """S(s, a): domain ∧ effect, agreeing with ``state`` outside the frame."""
-        a = self.spec.actions[action]
-        return tuple(sorted(t for t in self.frame(state, action)
-                            if self.in_domain(t) and self.holds(a.effect, t)))
+        key = (state & ~self._masks[action], action)
+        hit = self._outs.get(key)
+        if hit is None:
+            a = self.spec.actions[action]
+            hit = tuple(sorted(t for t in self.frame(state, action)
+                               if self.in_domain(t) and self.holds(a.effect, t)))
+            self._outs[key] = hit
+        return hit
 
     def action(self, index: int) -> Action:
         return self.spec.actions[index]

@@ -8,16 +8,36 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 from sympy.logic.boolalg import And, Boolean
 from sympy.logic.inference import satisfiable
 
 from .errors import SpecError
+from .evaluate import Valuations
 from .ir import Constraint, Spec
 from .syntax import to_text
 
 
+TRUTH_TABLE_LIMIT = 16
+
+
 def _sat(exprs: Sequence[Boolean]) -> bool:
     return satisfiable(And(*exprs)) is not False
+
+
+class _Checker:
+    """Satisfiability by truth tables for small specs (fast), by SAT beyond."""
+
+    def __init__(self, spec: Spec) -> None:
+        self.v = Valuations(spec.predicate_names) if spec.n <= TRUTH_TABLE_LIMIT else None
+
+    def sat(self, exprs: Sequence[Boolean]) -> bool:
+        if self.v is None:
+            return _sat(exprs)
+        acc = np.ones(self.v.size, dtype=np.bool_)
+        for e in exprs:
+            acc &= self.v(e)
+        return bool(acc.any())
 
 
 def minimal_conflict(constraints: Sequence[Constraint]) -> tuple[Constraint, ...]:
@@ -40,18 +60,19 @@ def _describe(cons: Sequence[Constraint]) -> str:
 
 def validate_spec(spec: Spec) -> None:
     """Raise :class:`SpecError` when the spec has no legal state or an impossible action."""
+    check = _Checker(spec)
     legal = (*spec.domain, *spec.safety)
-    if not _sat([c.expr for c in legal]):
+    if not check.sat([c.expr for c in legal]):
         core = minimal_conflict(legal)
         raise SpecError(
             "the constraints admit no legal state; a minimal conflicting set is: "
             + _describe(core), core[0].location if core else None)
     domain = [c.expr for c in spec.domain]
-    if spec.initial is not None and not _sat([*domain, spec.initial]):
+    if spec.initial is not None and not check.sat([*domain, spec.initial]):
         raise SpecError(f"initial {to_text(spec.initial)!r} selects no state the domain allows")
     for a in spec.actions:
         for what, expr in (("during", a.during), ("effect", a.effect)):
-            if not _sat([*domain, expr]):
+            if not check.sat([*domain, expr]):
                 core = minimal_conflict(
                     (*spec.domain, Constraint(expr, f"{a.name}.{what}: {to_text(expr)}")))
                 raise SpecError(

@@ -85,6 +85,8 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
         return sem.is_legal(t) and t not in removed
 
     # soundness, closure, exact outcomes, deadlock freedom
+    masks = [spec.modifies_mask(a) for a in spec.actions]
+    closed: dict[tuple[int, int], bool] = {}
     for s, edges in zip(sup.states, sup.edges, strict=True):
         counts["soundness"] += 1
         if not sem.is_legal(s):
@@ -98,10 +100,10 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
             counts["transients"] += 1
             if not sem.holds(spec.actions[a].pre, s):
                 fail("transients", s, a, f"allowed at {fmt(s)} although its pre is false")
-            for t in sem.transients(s, a):
-                if not sem.is_safe(t):
-                    fail("transients", s, a, f"transient {fmt(t)} of an allowed action "
-                                             f"at {fmt(s)} is unsafe")
+            if not sem.transients_safe(s, a):
+                t = next(t for t in sem.transients(s, a) if not sem.is_safe(t))
+                fail("transients", s, a, f"transient {fmt(t)} of an allowed action "
+                                         f"at {fmt(s)} is unsafe")
             counts["closure"] += 1
             expected = sem.outcomes(s, a)
             if tuple(sorted(succ)) != expected:
@@ -109,9 +111,12 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
                                       f"{len(succ)} listed, {len(expected)} by definition")
             if not expected:
                 fail("closure", s, a, f"allowed at {fmt(s)} with no possible outcome")
-            for t in expected:
-                if t not in supervised:
-                    fail("closure", s, a, f"outcome {fmt(t)} at {fmt(s)} is not supervised")
+            key = (s & ~masks[a], a)  # S(s, a) is the same for the whole frame class
+            if key not in closed:
+                closed[key] = supervised.issuperset(expected)
+            if not closed[key]:
+                t = next(t for t in expected if t not in supervised)
+                fail("closure", s, a, f"outcome {fmt(t)} at {fmt(s)} is not supervised")
 
     # maximality of the actions listed at each state
     listed = {s: {a for a, _ in e} for s, e in zip(sup.states, sup.edges, strict=True)}
@@ -177,8 +182,8 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
                                      "reported unrealizable")
     seen = set(initial)
     queue = deque(initial)
-    succ_of = {s: [t for _, ts in e for t in ts] for s, e in zip(sup.states, sup.edges,
-                                                                     strict=True)}
+    succ_of = {s: set().union(*(ts for _, ts in e))
+               for s, e in zip(sup.states, sup.edges, strict=True)}
     while queue:
         s = queue.popleft()
         for t in succ_of.get(s, ()):
@@ -219,7 +224,7 @@ def _allowed_wrt(sem: Semantics, s: int, a: int, member: Callable[[int], bool]) 
     action = sem.spec.actions[a]
     if not sem.holds(action.pre, s):
         return False
-    if any(not sem.is_safe(t) for t in sem.transients(s, a)):
+    if not sem.transients_safe(s, a):
         return False
     outs = sem.outcomes(s, a)
     return bool(outs) and all(member(t) for t in outs)

@@ -22,6 +22,7 @@ from ..evaluate import BoolArray, Valuations
 from ..ir import TRUE, Spec
 
 MAX_PREDICATES = 24
+SMALL = 14  # up to 2**14 valuations, spread frame classes by gather
 MAX_WORK = 2**35  # valuations × actions; beyond this the explicit engine is not the right tool
 
 
@@ -66,6 +67,7 @@ class _Run:
         self.n = n
         self.size = 1 << n
         self.v = Valuations(spec.predicate_names)
+        self._class_index: dict[tuple[int, ...], npt.NDArray[np.int64]] = {}
         self.domain = self._all(c.expr for c in spec.domain)
         self.safe = self._all(c.expr for c in spec.safety)
         self.legal = self.domain & self.safe
@@ -96,9 +98,16 @@ class _Run:
             x = (y[:, 0, :] | y[:, 1, :]).reshape(-1)
         return x
 
-    @staticmethod
-    def spread(cls: BoolArray, bits: tuple[int, ...]) -> BoolArray:
+    def spread(self, cls: BoolArray, bits: tuple[int, ...]) -> BoolArray:
         """A class-level array (from :meth:`any_class`) back to one value per valuation."""
+        if not bits:
+            return cls
+        if self.n <= SMALL:  # few valuations: one gather beats a chain of broadcasts
+            index = self._class_index.get(bits)
+            if index is None:
+                index = _class_index(self.n, bits)
+                self._class_index[bits] = index
+            return cls[index]
         x = cls
         for b in bits:  # lowest bit first
             lo = 1 << b
@@ -221,3 +230,16 @@ class _Run:
             safe_count=int(x.sum()),
             engine="explicit",
         )
+
+
+def _class_index(n: int, bits: tuple[int, ...]) -> npt.NDArray[np.int64]:
+    """For every valuation, the index of its frame class (the valuation with ``bits`` deleted)."""
+    idx = np.arange(1 << n, dtype=np.int64)
+    out = np.zeros(1 << n, dtype=np.int64)
+    j = 0
+    for b in range(n):
+        if b in bits:
+            continue
+        out |= ((idx >> b) & 1) << j
+        j += 1
+    return out

@@ -37,13 +37,19 @@ def run(name: str) -> tuple[str, list[str], float, str]:
         dt = time.perf_counter() - t0
         if not xml.exists():
             return name, [], dt, proc.stdout[-2000:] + proc.stderr[-2000:]
-        failed = []
+        failed, messages = [], []
         for case in ET.parse(xml).getroot().iter("testcase"):
-            if case.find("failure") is not None or case.find("error") is not None:
+            bad = case.find("failure")
+            bad = case.find("error") if bad is None else bad
+            if bad is not None:
                 name_ = case.get("name", "?")
                 if name_ == "runTest":  # a stateful machine: its TestCase's name
                     name_ = case.get("classname", "?").rsplit(".", 1)[-1]
                 failed.append(name_)
+                messages.append(f"{name_}: {(bad.get('message') or '')[:300]}")
+        if os.environ.get("DEDS_MUTATION_LOG"):
+            with open(os.environ["DEDS_MUTATION_LOG"], "a", encoding="utf-8") as log:
+                log.write(f"## {name}\n" + "\n".join(messages) + "\n")
         return name, failed, dt, ""
 
 

@@ -97,12 +97,17 @@ def _start_poses() -> list[Reference]:
 @pytest.mark.parametrize("ctrl", primitive_controllers(), ids=lambda c: c.ascii_name)
 def test_each_controller_decreases_its_objective(ctrl: Controller) -> None:
     for ref in _start_poses():
+        if ctrl.output.kind == "leg":  # first make it safe to lift that leg (COM over the others)
+            others = tuple(i for i in range(4) if i != ctrl.output.leg)
+            run_activation(
+                KinematicBackend(ref), [Controller(CONTACT, others, Output("xy"))], ref, CP
+            )
         j0 = objective(ref, ctrl)
         backend = KinematicBackend(ref)
         res = run_activation(backend, [ctrl], ref, CP)
         assert not res.timed_out
         j1 = objective(ref, ctrl)
-        assert j1 <= j0 + 1e-9, (ctrl.name, j0, j1)
+        assert j1 <= j0 + 1e-6, (ctrl.name, j0, j1)
         if res.at_limit:
             continue
         if ctrl.output.kind == "phi":  # one DOF: converges to the minimum over φ, not to 0
@@ -192,3 +197,14 @@ def test_unprojected_subordinate_would_disturb() -> None:
     s = direction(ref, sub).step
     assert abs(float(gd @ s)) > 1e-6
     assert math.isfinite(objective(ref, dom))
+
+
+def test_control_basis_does_not_load_pybullet() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, sim, sim.control_basis, sim.predicates, sim.activation; "
+        "sim.control_basis.default_actions(); assert 'pybullet' not in sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

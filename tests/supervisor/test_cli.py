@@ -75,7 +75,7 @@ def test_did_you_mean_for_actions(capsys: pytest.CaptureFixture[str]) -> None:
 def test_bad_spec_leaves_no_partial_output(tmp_path: Path,
                                            capsys: pytest.CaptureFixture[str]) -> None:
     bad = tmp_path / "bad.toml"
-    bad.write_text(Path(SPEC).read_text().replace('effect = "p10"', 'effect = "p10 &"'))
+    bad.write_text(Path(SPEC).read_text().replace('effect = "p10 & p5"', 'effect = "p10 &"'))
     out_file = tmp_path / "out.json"
     code, _, err = run(capsys, "compile", str(bad), "-o", str(out_file))
     assert code == 2 and not out_file.exists()

@@ -1,0 +1,399 @@
+"""``deds learn | plot | gait | replay | audit | learn-speed``: the learning loop on the robot.
+
+Only this module (imported by :mod:`supervisor.cli` when present) touches the physics,
+gymnasium, matplotlib and tqdm, and only inside the handlers, so ``import supervisor``
+stays light.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from .errors import DedsError
+from .fileio import atomic_write_text
+
+EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
+ENV_KINDS = ("pybullet", "kinematic", "abstract")
+DEFAULT_SPEC = "specs/quadruped.toml"
+
+
+class SimCliError(DedsError, ValueError):
+    """Bad input to a learning subcommand."""
+
+
+def _out(text: str) -> None:
+    sys.stdout.write(text if text.endswith("\n") else text + "\n")
+
+
+def _resolve_spec(path: str) -> str:
+    p = Path(path)
+    if p.is_file():
+        return str(p.resolve())
+    alt = Path(__file__).resolve().parent.parent / path
+    if alt.is_file():
+        return str(alt)
+    raise SimCliError(f"spec file not found: {path}")
+
+
+def _load(spec_path: str) -> tuple[Any, Any]:
+    from . import compile_spec
+    from .loader import load_spec
+
+    spec = load_spec(spec_path)
+    return spec, compile_spec(spec)
+
+
+def make_env(env_cfg: dict[str, Any], spec: Any, sup: Any, supervised: bool) -> Any:
+    """The environment a run's ``config.json`` describes."""
+    kind = env_cfg.get("kind", "pybullet")
+    if kind == "abstract":
+        from .learning.toy import AbstractDedsEnv
+
+        return AbstractDedsEnv(sup, len(spec.actions), sup.initial[0],
+                               world_seed=int(env_cfg.get("world_seed", 1234)),
+                               delay=float(env_cfg.get("delay", 0.0)))
+    from sim.env import QuadrupedDedsEnv, SupervisedEnv
+
+    env = QuadrupedDedsEnv(spec=spec, backend=kind)
+    return SupervisedEnv(env, sup) if supervised else env
+
+
+# -- learn ----------------------------------------------------------------------------------
+def cmd_learn(args: argparse.Namespace) -> int:
+    from .gate import Gate
+    from .learning import PAPER_EXPLORE_UNTIL, LearnConfig, read_config, run_trial
+
+    out = Path(args.out)
+    if args.resume:
+        cfg = read_config(out)
+        if args.steps is not None:
+            cfg = LearnConfig.from_dict({**cfg.to_dict(), "steps": args.steps})
+        resume_cfg = cfg
+    else:
+        if args.task is None:
+            raise SimCliError("--task is required (turn or walk)")
+        explore = (args.explore_until if args.explore_until is not None
+                   else PAPER_EXPLORE_UNTIL[args.task])
+        steps = args.steps if args.steps is not None else explore + 5000
+        if steps <= 0 or explore < 0:
+            raise SimCliError("--steps must be > 0 and --explore-until >= 0")
+        env_cfg: dict[str, Any] = {"kind": args.env, "spec": _resolve_spec(args.spec)}
+        if args.env == "abstract":
+            env_cfg["world_seed"] = args.world_seed
+            if args.throttle:
+                env_cfg["delay"] = args.throttle
+        try:
+            cfg = LearnConfig(
+                task=args.task, steps=steps, explore_until=explore, method=args.method,
+                supervised=not args.no_supervisor, seed=args.seed, alpha=args.alpha,
+                gamma=args.gamma, sweeps=args.sweeps, tau0=args.tau0, tau_min=args.tau_min,
+                checkpoint_every=args.checkpoint_every, snapshot_every=args.snapshot_every,
+                env=env_cfg)
+            _ = cfg.schedule, cfg.params
+        except ValueError as exc:
+            raise SimCliError(str(exc)) from None
+        resume_cfg = cfg
+    spec, sup = _load(cfg.env["spec"])
+    gate = Gate(sup, len(spec.actions)) if cfg.supervised else Gate.ungated(len(spec.actions))
+    env = make_env(cfg.env, spec, sup, cfg.supervised)
+    bar: Any = None
+    progress = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.steps, unit="act", desc=f"{cfg.task}/{cfg.method}",
+                   dynamic_ncols=True)
+
+        def progress(t: int, st: dict[str, float]) -> None:
+            if bar.n == 0 and t > 1:
+                bar.update(t - 1)
+            bar.update(1)
+            if t % 10 == 0:
+                bar.set_postfix(reward=f"{st['reward']:.3f}", tau=f"{st['tau']:.3f}",
+                                falls=int(st["falls"]), refresh=False)
+    try:
+        summary = run_trial(out, resume_cfg, gate, env, resume=args.resume, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+        env.close()
+    g = summary["greedy"]
+    _out(f"run {out}: {summary['steps']} activations, falls {summary['falls']}, "
+         f"unpredicted {summary['unpredicted_transitions']}, "
+         f"{summary['activations_per_second']} act/s")
+    if g.get("steps"):
+        _out(f"greedy phase ({g['steps']} steps): progress/step {g['progress']:.5f}, "
+             f"error/step {g['error']:.5f}, reward/step {g['reward']:.4f}")
+    return EXIT_OK
+
+
+# -- plot -----------------------------------------------------------------------------------
+def _smooth(x: Any, w: int) -> Any:
+    import numpy as np
+
+    x = np.asarray(x, dtype=float)
+    if w <= 1 or x.size < w:
+        return x
+    c = np.cumsum(np.insert(x, 0, 0.0))
+    return (c[w:] - c[:-w]) / w
+
+
+def plot_run(run: str, window: int | None = None) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .fileio import atomic_write_bytes
+    from .learning import read_config, read_log
+    from .learning.tasks import measures, progress_and_error
+
+    cfg = read_config(run)
+    rows = read_log(run)
+    if not rows:
+        raise SimCliError(f"{run}: the log is empty")
+    pe = np.array([progress_and_error(cfg.task, measures(
+        {"rotation": r["rot"], "translation_body": (r["fwd"], r["lat"])})) for r in rows])
+    t = np.array([r["t"] for r in rows])
+    w = window or max(1, min(500, len(rows) // 30))
+    if cfg.task == "turn":
+        titles = ("rotational progress [rad / step]", "translation error [m / step]")
+        fig_name = "Fig. 4 (turning)"
+    else:
+        titles = ("forward progress [m / step]", "rotation [rad / step]")
+        fig_name = "Fig. 5 (walking)"
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    for k, ax in enumerate(axes):
+        y = _smooth(pe[:, k], w)
+        ax.plot(t[: len(y)] + (w - 1), y, lw=1.2)
+        ax.set_xlabel("control step (activation)")
+        ax.set_title(titles[k], fontsize=10)
+        if 0 < cfg.explore_until < t[-1]:
+            ax.axvline(cfg.explore_until, color="red", ls="--", lw=1)
+            ax.text(cfg.explore_until, ax.get_ylim()[1], " exploration off", color="red",
+                    va="top", fontsize=8)
+        ax.grid(alpha=0.3)
+    sup = "supervised" if cfg.supervised else "no supervisor"
+    fig.suptitle(f"{fig_name}: task {cfg.task}, method {cfg.method}, {sup}, seed {cfg.seed} "
+                 f"(moving average over {w} steps)", fontsize=10)
+    fig.tight_layout()
+    paths = []
+    for ext in ("png", "svg"):
+        import io
+
+        buf = io.BytesIO()
+        fig.savefig(buf, format=ext, dpi=120)
+        paths.append(atomic_write_bytes(Path(run) / f"learning.{ext}", buf.getvalue()))
+    plt.close(fig)
+    return paths
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    for p in plot_run(args.run, args.window):
+        _out(str(p))
+    return EXIT_OK
+
+
+# -- gait -----------------------------------------------------------------------------------
+def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]:
+    from .learning import read_config
+    from .learning.fsm import build_fsm
+    from .learning.model import TransitionModel
+    from .learning.runner import load_checkpoint_arrays, read_log
+    from .loader import load_spec
+
+    cfg = read_config(run)
+    ck = load_checkpoint_arrays(run)
+    spec = load_spec(cfg.env["spec"])
+    states = [int(s) for s in ck["row_states"]]
+    final = ck["snaps"][-1]
+    policy = {s: int(a) for s, a in zip(states, final, strict=False) if a >= 0}
+    model = TransitionModel.from_arrays(ck)
+    rows = read_log(run, 1)
+    start = int(rows[0]["s"]) if rows else states[0]
+    return cfg, spec, build_fsm(policy, model, start, min_prob), policy
+
+
+def gait_report(run: str, min_prob: float = 0.05, limit: int = 10, max_states: int = 40
+                ) -> tuple[str, list[dict[str, Any]]]:
+    from .learning.fsm import cycle_probability, cycle_text, cycles, fsm_dot
+
+    cfg, spec, fsm, _ = load_gait(run, min_prob)
+    slabel = {s: spec.format_state(s) for s in fsm.states}
+    alabel = {a: spec.actions[a].name for a in set(fsm.policy.values())}
+    cyc = cycles(fsm, limit=limit)
+    named = [{"name": f"C{i + 1}", "length": len(c), "probability": cycle_probability(fsm, c),
+              "states": [slabel[s] for s in c], "actions": [alabel[fsm.policy[s]] for s in c],
+              "text": cycle_text(fsm, c, slabel, alabel)} for i, c in enumerate(cyc)]
+    drawn = fsm
+    if len(fsm.states) > max_states:  # draw only the start and the listed cycles
+        from .learning.fsm import GaitFSM
+
+        keep = {fsm.start} | {s for c in cyc for s in c}
+        drawn = GaitFSM(fsm.start, tuple(s for s in fsm.states if s in keep),
+                        tuple(e for e in fsm.edges if e.src in keep and e.dst in keep),
+                        {s: a for s, a in fsm.policy.items() if s in keep})
+    dot = fsm_dot(drawn, slabel, alabel, title=f"learned {cfg.task} gait",
+                  highlight=cyc[0] if cyc else None)
+    if drawn is not fsm:
+        dot = (f"// {len(fsm.states)} reachable states; drawn: the start and the states of "
+               f"the {len(cyc)} listed cycles\n") + dot
+    comment = "".join(f"// {c['name']} (p={c['probability']:.3f}): {c['text']}\n"
+                      for c in named)
+    return comment + dot, named
+
+
+def cmd_gait(args: argparse.Namespace) -> int:
+    dot, named = gait_report(args.run, args.min_prob, args.limit, args.max_states)
+    if args.output:
+        atomic_write_text(args.output, dot)
+        if args.render:
+            from .render import render_file
+
+            target = Path(args.output).with_suffix("." + args.render)
+            render_file(dot, target, args.render)
+            _out(f"rendered {target}")
+    elif not args.json:
+        _out(dot)
+    if args.json:
+        _out(json.dumps(named, ensure_ascii=False, indent=2))
+    else:
+        _out(f"{len(named)} cycle(s) (most probable first):")
+        for c in named:
+            _out(f"  {c['name']} len {c['length']} p={c['probability']:.3f}: {c['text']}")
+    return EXIT_OK
+
+
+# -- replay ---------------------------------------------------------------------------------
+def cmd_replay(args: argparse.Namespace) -> int:
+    from sim.env import QuadrupedDedsEnv
+    from sim.render import render_gif
+
+    cfg, spec, _, policy = load_gait(args.run, 0.0)
+    env = QuadrupedDedsEnv(spec=spec)
+    obs, _ = env.reset(seed=cfg.seed)
+    actions: list[int] = []
+    s = int(obs["state"])
+    for _ in range(args.steps):
+        a = policy.get(s, -1)
+        if a < 0:
+            break
+        actions.append(a)
+        obs, _, term, _, _ = env.step(a)
+        s = int(obs["state"])
+        if term:
+            break
+    env.close()
+    renv = QuadrupedDedsEnv(spec=spec)
+    res = render_gif(actions, args.gif, env=renv, seed=cfg.seed, every=args.every)
+    renv.close()
+    _out(f"{args.gif}: {res.frames} frames of {len(actions)} greedy activations")
+    return EXIT_OK
+
+
+# -- audit ----------------------------------------------------------------------------------
+def cmd_audit(args: argparse.Namespace) -> int:
+    from sim.audit import run_audit
+
+    spec, sup = _load(_resolve_spec(args.spec))
+    rep = run_audit(spec, sup, args.steps, args.seed)
+    d = rep.to_dict()
+    if args.json:
+        _out(json.dumps(d, ensure_ascii=False, indent=2, default=str))
+    else:
+        _out(f"audit {spec.name}: {rep.transitions_observed} transitions "
+             f"({rep.distinct_transitions} distinct), predicted {rep.predicted}, "
+             f"unpredicted {len(rep.unpredicted)} distinct, falls {rep.falls}, "
+             f"{rep.activations_per_second:.1f} act/s")
+        for tr in rep.unpredicted[:20]:
+            _out(f"  unpredicted: {{{', '.join(tr.state_names)}}} --{tr.action_name}--> "
+                 f"{{{', '.join(tr.outcome_names)}}} x{tr.count}")
+    return EXIT_FAIL if (rep.unpredicted or rep.falls) else EXIT_OK
+
+
+# -- learn-speed ----------------------------------------------------------------------------
+def cmd_learn_speed(args: argparse.Namespace) -> int:
+    from .learning.evaluate import learning_speed
+
+    res = learning_speed(list(args.runs), horizon=args.horizon)
+    if args.json:
+        _out(json.dumps([r.to_dict() for r in res], indent=2))
+        return EXIT_OK
+    for r in res:
+        _out(f"{r.run}: method {r.method} seed {r.seed} final score {r.final:.4f} "
+             f"reward/step, activations to 90% {r.activations_to_90}")
+    return EXIT_OK
+
+
+def add_parsers(sub: Any) -> None:
+    p = sub.add_parser("learn", help="supervised Q-learning of a gait on the quadruped")
+    p.add_argument("--task", choices=("turn", "walk"))
+    p.add_argument("--steps", type=int, help="activations in the trial (default explore+5000)")
+    p.add_argument("--explore-until", type=int,
+                   help="switch exploration off at this step (default 20000 turn, 40000 walk)")
+    p.add_argument("--method", choices=("q", "dyna", "random"), default="q",
+                   help="q: plain Q-learning; dyna: + value iteration on the learned model; "
+                        "random: uniform allowed actions (baseline)")
+    p.add_argument("--no-supervisor", action="store_true",
+                   help="ablation: every action allowed; reset after a fall")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="run directory (runs/NAME)")
+    p.add_argument("--resume", action="store_true", help="continue a killed run in --out")
+    p.add_argument("--spec", default=DEFAULT_SPEC)
+    p.add_argument("--env", choices=ENV_KINDS, default="pybullet",
+                   help="pybullet (default), kinematic (ideal robot) or abstract (no physics)")
+    p.add_argument("--alpha", type=float, default=0.1)
+    p.add_argument("--gamma", type=float, default=0.9)
+    p.add_argument("--sweeps", type=int, default=3, help="dyna: VI sweeps per real step")
+    p.add_argument("--tau0", type=float, default=1.0)
+    p.add_argument("--tau-min", type=float, default=0.05)
+    p.add_argument("--checkpoint-every", type=int, default=500)
+    p.add_argument("--snapshot-every", type=int, default=100)
+    p.add_argument("--world-seed", type=int, default=1234, help=argparse.SUPPRESS)
+    p.add_argument("--throttle", type=float, default=0.0, help=argparse.SUPPRESS)
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_learn)
+
+    p = sub.add_parser("plot", help="the paper's Fig. 4 / Fig. 5 for a run (PNG + SVG)")
+    p.add_argument("run")
+    p.add_argument("--window", type=int, help="moving-average window (steps)")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("gait", help="the learned greedy policy as a finite-state controller")
+    p.add_argument("run")
+    p.add_argument("-o", "--output", help="DOT file (default: stdout)")
+    p.add_argument("--render", choices=("svg", "png", "pdf"))
+    p.add_argument("--min-prob", type=float, default=0.05,
+                   help="drop outcomes observed with lower probability")
+    p.add_argument("--limit", type=int, default=10, help="cycles to list")
+    p.add_argument("--max-states", type=int, default=40,
+                   help="draw only the start and the listed cycles beyond this many states")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_gait)
+
+    p = sub.add_parser("replay", help="render the learned gait as an animated GIF")
+    p.add_argument("run")
+    p.add_argument("--gif", required=True)
+    p.add_argument("--steps", type=int, default=24)
+    p.add_argument("--every", type=int, default=6)
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("audit", help="random supervised activations vs the supervisor's model")
+    p.add_argument("spec")
+    p.add_argument("--steps", type=int, default=300)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_audit)
+
+    p = sub.add_parser("learn-speed",
+                       help="activations until the greedy policy reaches 90%% of its final "
+                            "return (runs scored on their pooled model)")
+    p.add_argument("runs", nargs="+")
+    p.add_argument("--horizon", type=int, default=200)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_learn_speed)

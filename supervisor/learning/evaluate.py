@@ -1,0 +1,98 @@
+"""Learning speed: how many real activations until the greedy policy is good.
+
+Each run stores greedy-policy snapshots (every ``snapshot_every`` activations). A snapshot
+is scored by its *expected mean reward per step* over ``horizon`` activations from the
+run's start state, computed exactly on an estimated transition model (by propagating the
+state distribution — no extra robot activations). To compare methods fairly all runs of a
+task are scored on one common model: the pooled counts of all the runs given. A pair the
+model has never seen is treated as absorbing with reward 0 (unknown).
+
+``activations_to_90`` is the first snapshot step from which the score stays at or above
+90 % of the run's final score.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .model import FALL, TransitionModel
+from .runner import load_checkpoint_arrays, read_config, read_log
+
+
+def policy_score(policy: dict[int, int], model: TransitionModel, start: int,
+                 horizon: int = 200) -> float:
+    """Expected mean reward per step of a deterministic policy on ``model``."""
+    dist: dict[int, float] = {start: 1.0}
+    total = 0.0
+    cache: dict[int, tuple[float, dict[int, float]] | None] = {}
+    for _ in range(horizon):
+        nxt: dict[int, float] = {}
+        for s, p in dist.items():
+            if s not in cache:
+                a = policy.get(s, -1)
+                cache[s] = None if a < 0 or model.count(s, a) == 0 else (
+                    model.mean_reward(s, a), model.outcomes(s, a))
+            entry = cache[s]
+            if entry is None:
+                continue
+            r, outs = entry
+            total += p * r
+            for s2, q in outs.items():
+                if s2 != FALL:
+                    nxt[s2] = nxt.get(s2, 0.0) + p * q
+        dist = nxt
+        if not dist:
+            break
+    return total / horizon
+
+
+@dataclass(frozen=True)
+class SpeedResult:
+    run: str
+    method: str
+    seed: int
+    steps: list[int]
+    scores: list[float]
+    final: float
+    activations_to_90: int | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"run": self.run, "method": self.method, "seed": self.seed,
+                "final_score": self.final, "activations_to_90": self.activations_to_90,
+                "curve": [[t, s] for t, s in zip(self.steps, self.scores, strict=True)]}
+
+
+def run_model(run_dir: str | os.PathLike[str]) -> TransitionModel:
+    return TransitionModel.from_arrays(load_checkpoint_arrays(run_dir))
+
+
+def learning_speed(run_dirs: list[str], horizon: int = 200,
+                   model: TransitionModel | None = None) -> list[SpeedResult]:
+    if model is None:
+        model = TransitionModel.merged([run_model(d) for d in run_dirs])
+    out: list[SpeedResult] = []
+    for d in run_dirs:
+        cfg = read_config(d)
+        ck = load_checkpoint_arrays(d)
+        states = [int(x) for x in ck["row_states"]]
+        log = read_log(d, 1)
+        start = int(log[0]["s"]) if log else states[0]
+        steps = [int(x) for x in ck["snap_t"]]
+        scores = []
+        for snap in ck["snaps"]:
+            pol = {s: int(a) for s, a in zip(states, snap, strict=False) if a >= 0}
+            scores.append(policy_score(pol, model, start, horizon))
+        final = scores[-1] if scores else 0.0
+        t90: int | None = None
+        if scores and final > 0:
+            ok = np.asarray(scores) >= 0.9 * final
+            for i in range(len(ok)):
+                if ok[i:].all():
+                    t90 = steps[i]
+                    break
+        out.append(SpeedResult(str(d), cfg.method, cfg.seed, steps, scores, final, t90))
+    return out

@@ -1,0 +1,353 @@
+"""One learning trial: the loop, its per-step JSONL log, atomic checkpoints and ``resume``.
+
+Run directory layout (``runs/NAME``)::
+
+    config.json      the run's configuration (task, method, seeds, spec, env, schedule, ...)
+    log.jsonl        one line per activation (see ``LOG_FIELDS``)
+    checkpoint.npz   Q-table, model counts, greedy-policy snapshots, RNG state, counters
+    summary.json     written at the end (means before / after exploration, falls, violations)
+
+The environment state is not serialised: the env is deterministic given its seed and the
+actions, so ``resume`` resets it with the run's seed and *replays* the logged actions (and
+resets) up to the checkpoint, checking every replayed outcome against the log, then
+continues learning. The learner (Q, counts, RNG) comes from the checkpoint, so a resumed run
+ends with exactly the Q-table and action sequence of an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..errors import DedsError
+from ..fileio import atomic_write_bytes, atomic_write_text
+from ..gate import Gate
+from .agent import LearnerParams, QLearner
+from .model import FALL
+from .schedule import TemperatureSchedule
+from .tasks import DEFAULT_WEIGHTS, TaskWeights, measures, progress_and_error, reward
+
+LOG_FIELDS = ("t", "s", "a", "s2", "r", "rot", "fwd", "lat", "tau", "fall", "pred", "reset")
+
+
+class RunError(DedsError, ValueError):
+    """A run directory is missing, inconsistent or cannot be resumed."""
+
+
+class DedsEnvLike(Protocol):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Any, dict[str, Any]]: ...
+
+    def step(self, action: int) -> tuple[Any, Any, bool, bool, dict[str, Any]]: ...
+
+    def close(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class LearnConfig:
+    task: str = "turn"
+    steps: int = 25_000
+    explore_until: int = 20_000
+    method: str = "q"
+    supervised: bool = True
+    seed: int = 0
+    alpha: float = 0.1
+    gamma: float = 0.9
+    sweeps: int = 3
+    tau0: float = 1.0
+    tau_min: float = 0.05
+    checkpoint_every: int = 500
+    snapshot_every: int = 100
+    env: dict[str, Any] = field(default_factory=dict)  # how to rebuild the env (CLI-defined)
+    weights: dict[str, float] = field(default_factory=DEFAULT_WEIGHTS.to_dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> LearnConfig:
+        known = {k: d[k] for k in cls.__dataclass_fields__ if k in d}
+        return cls(**known)
+
+    @property
+    def schedule(self) -> TemperatureSchedule:
+        return TemperatureSchedule(self.tau0, self.tau_min, self.explore_until)
+
+    @property
+    def params(self) -> LearnerParams:
+        return LearnerParams(self.method, self.alpha, self.gamma, self.sweeps)
+
+
+def _state_of(obs: Any) -> int:
+    return int(obs["state"]) if isinstance(obs, dict) else int(obs)
+
+
+@dataclass
+class Counters:
+    falls: int = 0
+    resets: int = 0
+    dead_ends: int = 0
+    unpredicted: int = 0
+    sim_errors: int = 0
+    reward_sum: float = 0.0
+
+
+class Trial:
+    """The state of a learning trial that a checkpoint captures."""
+
+    def __init__(self, cfg: LearnConfig, gate: Gate) -> None:
+        self.cfg = cfg
+        self.gate = gate
+        self.weights = TaskWeights(**cfg.weights)
+        self.learner = QLearner(gate, cfg.params)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.t = 0
+        self.c = Counters()
+        self.snap_t: list[int] = []
+        self.snaps: list[np.ndarray] = []
+
+    def snapshot(self) -> None:
+        self.snap_t.append(self.t)
+        self.snaps.append(self.learner.policy())
+
+    def checkpoint_bytes(self) -> bytes:
+        arrays = self.learner.arrays()
+        n = self.learner.n_rows
+        snaps = np.full((len(self.snaps), n), -1, dtype=np.int64)
+        for i, p in enumerate(self.snaps):
+            snaps[i, : p.size] = p
+        meta = {
+            "t": self.t,
+            "rng": self.rng.bit_generator.state,
+            "counters": asdict(self.c),
+            "config": self.cfg.to_dict(),
+        }
+        buf = io.BytesIO()
+        arrays["snap_t"] = np.array(self.snap_t, dtype=np.int64)
+        arrays["snaps"] = snaps
+        arrays["meta"] = np.array(json.dumps(meta))
+        np.savez(buf, **arrays)  # type: ignore[arg-type]
+        return buf.getvalue()
+
+    def load_checkpoint(self, path: Path) -> None:
+        with np.load(path, allow_pickle=False) as d:
+            meta = json.loads(str(d["meta"]))
+            self.learner.load_arrays(d)
+            self.snap_t = [int(x) for x in d["snap_t"]]
+            self.snaps = [np.array(row) for row in d["snaps"]]
+        self.t = int(meta["t"])
+        self.rng.bit_generator.state = meta["rng"]
+        self.c = Counters(**meta["counters"])
+
+
+def load_checkpoint_arrays(run_dir: str | os.PathLike[str]) -> dict[str, Any]:
+    """All arrays of a run's checkpoint (plus ``meta`` decoded)."""
+    path = Path(run_dir) / "checkpoint.npz"
+    if not path.is_file():
+        raise RunError(f"no checkpoint in {run_dir} (is it a run directory?)")
+    with np.load(path, allow_pickle=False) as d:
+        out: dict[str, Any] = {k: np.array(d[k]) for k in d.files if k != "meta"}
+        out["meta"] = json.loads(str(d["meta"]))
+    return out
+
+
+def read_config(run_dir: str | os.PathLike[str]) -> LearnConfig:
+    path = Path(run_dir) / "config.json"
+    if not path.is_file():
+        raise RunError(f"{run_dir} is not a run directory (no config.json)")
+    return LearnConfig.from_dict(json.loads(path.read_text()))
+
+
+def read_log(run_dir: str | os.PathLike[str], limit: int | None = None) -> list[dict[str, Any]]:
+    path = Path(run_dir) / "log.jsonl"
+    rows: list[dict[str, Any]] = []
+    if not path.is_file():
+        return rows
+    with path.open() as fh:
+        for line in fh:
+            if limit is not None and len(rows) >= limit:
+                break
+            if not line.endswith("\n"):
+                break  # a partial last line of a killed run
+            rows.append(json.loads(line))
+    return rows
+
+
+ProgressFn = Callable[[int, dict[str, float]], None]
+
+
+def run_trial(
+    run_dir: str | os.PathLike[str],
+    cfg: LearnConfig,
+    gate: Gate,
+    env: DedsEnvLike,
+    *,
+    resume: bool = False,
+    progress: ProgressFn | None = None,
+) -> dict[str, Any]:
+    """Run (or resume) a trial to ``cfg.steps`` activations; returns the summary."""
+    out = Path(run_dir)
+    trial = Trial(cfg, gate)
+    ckpt = out / "checkpoint.npz"
+    log_path = out / "log.jsonl"
+    if resume:
+        old = read_config(out)
+        if {**old.to_dict(), "steps": 0} != {**cfg.to_dict(), "steps": 0}:
+            raise RunError(f"{out}: the configuration differs from the run's config.json")
+        obs, _ = env.reset(seed=cfg.seed)
+        if ckpt.is_file():
+            trial.load_checkpoint(ckpt)
+        rows = read_log(out, trial.t)
+        if len(rows) < trial.t:
+            raise RunError(f"{out}: the log has {len(rows)} lines, the checkpoint {trial.t}")
+        obs = _replay(env, rows, obs)
+        atomic_write_text(log_path, "".join(json.dumps(r) + "\n" for r in rows))
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        if ckpt.exists() or log_path.exists():
+            raise RunError(f"{out} already holds a run (use --resume, or another --out)")
+        atomic_write_text(out / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
+        obs, _ = env.reset(seed=cfg.seed)
+    atomic_write_text(out / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
+
+    sched = cfg.schedule
+    s = _state_of(obs)
+    recent: list[float] = []
+    t0 = time.perf_counter()
+    t_start = trial.t
+    with log_path.open("a") as log:
+        while trial.t < cfg.steps:
+            t = trial.t
+            if t % cfg.snapshot_every == 0:
+                trial.snapshot()
+            if not gate.allowed(s):
+                raise RunError(f"state {s} allows no action right after a reset")
+            tau = sched(t)
+            u = float(trial.rng.random())
+            a = trial.learner.select(s, tau, u)
+            try:
+                obs, _, term, trunc, info = env.step(a)
+            except Exception as exc:  # a crash inside the simulator (see docs/learning.md)
+                trial.c.sim_errors += 1
+                log.write(json.dumps({"t": t, "s": s, "a": a, "s2": s, "r": 0.0, "rot": 0.0,
+                                      "fwd": 0.0, "lat": 0.0, "tau": round(tau, 6),
+                                      "fall": False, "pred": True, "reset": True,
+                                      "error": f"{type(exc).__name__}: {exc}"}) + "\n")
+                trial.c.resets += 1
+                obs, _ = env.reset()
+                s = _state_of(obs)
+                trial.t += 1
+                continue
+            s2 = _state_of(obs)
+            m = measures(info)
+            r = reward(cfg.task, m, trial.weights)
+            outcome = FALL if m.fall else s2
+            pred = gate.predicted(s, a)
+            ok = trial.learner.learn(s, a, r, outcome, pred)
+            dead = not gate.allowed(s2)
+            do_reset = bool(m.fall or term or trunc or dead)
+            trial.c.falls += int(m.fall)
+            trial.c.dead_ends += int(dead and not m.fall)
+            trial.c.unpredicted += int(not ok)
+            trial.c.reward_sum += r
+            row = {"t": t, "s": s, "a": a, "s2": s2, "r": round(r, 6),
+                   "rot": round(m.rotation, 7), "fwd": round(m.forward, 7),
+                   "lat": round(m.lateral, 7), "tau": round(tau, 6), "fall": m.fall,
+                   "pred": ok, "reset": do_reset}
+            log.write(json.dumps(row) + "\n")
+            if do_reset:
+                trial.c.resets += 1
+                obs, _ = env.reset()
+                s = _state_of(obs)
+            else:
+                s = s2
+            trial.t += 1
+            recent.append(r)
+            if len(recent) > 200:
+                del recent[:100]
+            if progress is not None:
+                progress(trial.t, {"reward": float(np.mean(recent[-100:])), "tau": tau,
+                                   "falls": trial.c.falls})
+            if trial.t % cfg.checkpoint_every == 0 or trial.t == cfg.steps:
+                log.flush()
+                os.fsync(log.fileno())
+                atomic_write_bytes(ckpt, trial.checkpoint_bytes())
+    trial.snapshot()
+    atomic_write_bytes(ckpt, trial.checkpoint_bytes())
+    wall = time.perf_counter() - t0
+    summary = summarize(out, trial, wall, trial.t - t_start)
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _replay(env: DedsEnvLike, rows: list[dict[str, Any]], obs: Any) -> Any:
+    for row in rows:
+        if "error" in row:
+            try:
+                env.step(int(row["a"]))
+            except Exception:
+                obs, _ = env.reset()
+                continue
+            raise RunError(f"replay diverged at step {row['t']}: the logged simulator "
+                           "error did not recur")
+        obs, _, _, _, _ = env.step(int(row["a"]))
+        if _state_of(obs) != int(row["s2"]):
+            raise RunError(
+                f"replay diverged at step {row['t']}: outcome {_state_of(obs)}, "
+                f"logged {row['s2']} (is the environment deterministic?)")
+        if row["reset"]:
+            obs, _ = env.reset()
+    return obs
+
+
+def phase_means(task: str, rows: list[dict[str, Any]], lo: int, hi: int) -> dict[str, float]:
+    """Mean progress / error / reward per step over log rows with lo <= t < hi."""
+    sel = [r for r in rows if lo <= r["t"] < hi]
+    if not sel:
+        return {"steps": 0}
+    pe = [progress_and_error(task, measures({"rotation": r["rot"],
+                                             "translation_body": (r["fwd"], r["lat"])}))
+          for r in sel]
+    return {
+        "steps": len(sel),
+        "progress": float(np.mean([p for p, _ in pe])),
+        "error": float(np.mean([e for _, e in pe])),
+        "reward": float(np.mean([r["r"] for r in sel])),
+        "falls": int(sum(bool(r["fall"]) for r in sel)),
+    }
+
+
+def summarize(out: Path, trial: Trial, wall: float, new_steps: int) -> dict[str, Any]:
+    cfg = trial.cfg
+    rows = read_log(out)
+    viol = trial.learner.model.violation_list()
+    return {
+        "task": cfg.task,
+        "method": cfg.method,
+        "supervised": cfg.supervised,
+        "seed": cfg.seed,
+        "steps": trial.t,
+        "explore_until": cfg.explore_until,
+        "falls": trial.c.falls,
+        "falls_per_1000": 1000.0 * trial.c.falls / max(trial.t, 1),
+        "resets": trial.c.resets,
+        "dead_ends": trial.c.dead_ends,
+        "sim_errors": trial.c.sim_errors,
+        "sim_error_examples": [r["error"] for r in rows if "error" in r][:5],
+        "unpredicted_transitions": trial.c.unpredicted,
+        "violations": [v.to_dict() for v in viol[:50]],
+        "distinct_pairs_tried": trial.learner.model.n_pairs,
+        "exploring": phase_means(cfg.task, rows, 0, cfg.explore_until),
+        "greedy": phase_means(cfg.task, rows, cfg.explore_until, cfg.steps),
+        "last_1000": phase_means(cfg.task, rows, max(0, trial.t - 1000), trial.t),
+        "wall_seconds_this_session": round(wall, 2),
+        "activations_per_second": round(new_steps / wall, 2) if wall > 0 else None,
+    }

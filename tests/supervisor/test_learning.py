@@ -1,0 +1,319 @@
+"""The learner on a small abstract DEDS env (no physics): exploration only over allowed
+actions, determinism, model violations, the ablation, learning, Dyna/VI, kill + resume."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from supervisor import compile_spec, load_spec
+from supervisor.automaton import Supervisor
+from supervisor.cli import main
+from supervisor.gate import Gate
+from supervisor.learning import (
+    FALL,
+    LearnConfig,
+    LearnerParams,
+    QLearner,
+    RunError,
+    TemperatureSchedule,
+    TransitionModel,
+    boltzmann_choice,
+    read_log,
+    reward,
+    run_trial,
+)
+from supervisor.learning.evaluate import learning_speed, policy_score
+from supervisor.learning.fsm import build_fsm, cycles, fsm_dot
+from supervisor.learning.tasks import StepMeasures
+from supervisor.learning.toy import AbstractDedsEnv
+
+ROOT = Path(__file__).resolve().parents[2]
+SPEC = ROOT / "specs" / "quadruped_small.toml"
+
+
+@pytest.fixture(scope="module")
+def sup() -> Supervisor:
+    return compile_spec(load_spec(SPEC))
+
+
+def _cfg(**kw: Any) -> LearnConfig:
+    base: dict[str, Any] = {"task": "turn", "steps": 400, "explore_until": 300, "method": "q",
+                            "seed": 0, "checkpoint_every": 100, "snapshot_every": 50,
+                            "env": {"kind": "abstract", "spec": str(SPEC)}}
+    base.update(kw)
+    return LearnConfig(**base)
+
+
+def _run(tmp: Path, sup: Supervisor, name: str, **kw: Any) -> dict[str, Any]:
+    cfg = _cfg(**kw)
+    n = len(sup.spec.actions)
+    gate = Gate(sup, n) if cfg.supervised else Gate.ungated(n)
+    env = AbstractDedsEnv(sup, n, sup.initial[0])
+    return run_trial(tmp / name, cfg, gate, env)
+
+
+# -- exploration ----------------------------------------------------------------------------
+def test_schedule_decays_then_switches_off() -> None:
+    sch = TemperatureSchedule(2.0, 0.1, 1000)
+    taus = [sch(t) for t in range(0, 1000, 50)]
+    assert taus[0] == 2.0
+    assert all(a > b for a, b in itertools.pairwise(taus))
+    assert sch(999) == pytest.approx(0.1, rel=0.01)
+    assert sch(1000) == 0.0 and sch(10**6) == 0.0
+    with pytest.raises(ValueError):
+        TemperatureSchedule(0.1, 1.0, 10)
+
+
+def test_boltzmann_choice() -> None:
+    q = np.array([0.0, 1.0, 0.5])
+    assert boltzmann_choice(q, 0.0, 0.7) == 1
+    us = (np.arange(20_000) + 0.5) / 20_000
+    picks = np.bincount([boltzmann_choice(q, 0.5, u) for u in us], minlength=3) / us.size
+    p = np.exp(q / 0.5) / np.exp(q / 0.5).sum()
+    assert np.allclose(picks, p, atol=1e-3)
+
+
+def test_only_allowed_actions_are_explored(tmp_path: Path, sup: Supervisor) -> None:
+    summary = _run(tmp_path, sup, "a")
+    rows = read_log(tmp_path / "a")
+    assert len(rows) == 400 and summary["falls"] == 0
+    for r in rows:
+        assert r["a"] in sup.allowed(r["s"])
+
+
+# -- rewards ----------------------------------------------------------------------------------
+def test_task_rewards() -> None:
+    turn = reward("turn", StepMeasures(0.1, 0.0, 0.02, False))
+    assert turn == pytest.approx(10 * 0.1 - 50 * 0.02)
+    walk = reward("walk", StepMeasures(-0.5, 0.01, 0.0, False))
+    assert walk == pytest.approx(100 * 0.01 - 2 * 0.5)
+    assert reward("walk", StepMeasures(0, 0, 0, True)) == -10.0
+    with pytest.raises(ValueError):
+        reward("swim", StepMeasures(0, 0, 0, False))
+
+
+# -- determinism ------------------------------------------------------------------------------
+@pytest.mark.parametrize("method", ["q", "dyna"])
+def test_same_seed_same_q_and_actions(tmp_path: Path, sup: Supervisor, method: str) -> None:
+    _run(tmp_path, sup, "a", method=method)
+    _run(tmp_path, sup, "b", method=method)
+    _run(tmp_path, sup, "c", method=method, seed=1)
+    qa = np.load(tmp_path / "a" / "checkpoint.npz")["q"]
+    qb = np.load(tmp_path / "b" / "checkpoint.npz")["q"]
+    assert np.array_equal(qa, qb)
+    acts = [[r["a"] for r in read_log(tmp_path / k)] for k in "abc"]
+    assert acts[0] == acts[1]
+    assert acts[0] != acts[2]
+
+
+# -- model ------------------------------------------------------------------------------------
+def test_model_counts_and_violations() -> None:
+    m = TransitionModel()
+    pred = frozenset({1, 2})
+    assert m.observe(0, 3, 1, 1.0, pred)
+    assert m.observe(0, 3, 1, 3.0, pred)
+    assert not m.observe(0, 3, 5, 2.0, pred)
+    assert m.count(0, 3) == 3 and m.mean_reward(0, 3) == pytest.approx(2.0)
+    assert m.outcomes(0, 3) == pytest.approx({1: 2 / 3, 5: 1 / 3})
+    assert [v.to_dict() for v in m.violation_list()] == [
+        {"state": 0, "action": 3, "outcome": 5, "count": 1}]
+    m2 = TransitionModel.from_arrays(m.arrays())
+    assert m2.outcomes(0, 3) == m.outcomes(0, 3) and m2.violations == m.violations
+    both = TransitionModel.merged([m, m2])
+    assert both.count(0, 3) == 6
+
+
+class _LyingEnv(AbstractDedsEnv):
+    """Every 10th step lands in a state the supervisor did not predict."""
+
+    def step(self, action: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        obs, r, term, trunc, info = super().step(action)
+        self._n = getattr(self, "_n", 0) + 1
+        if self._n % 10 == 0:
+            pred = self.gate.predicted(int(info["state"]), 0) or frozenset()
+            for s in self.gate.states:
+                if s != info["state"] and self.gate.allowed(s):
+                    self._state = s
+                    break
+            _ = pred
+            obs = {"state": self._state}
+        return obs, r, term, trunc, info
+
+
+def test_unpredicted_outcomes_are_reported(tmp_path: Path, sup: Supervisor) -> None:
+    cfg = _cfg(steps=200)
+    n = len(sup.spec.actions)
+    env = _LyingEnv(sup, n, sup.initial[0])
+    summary = run_trial(tmp_path / "lie", cfg, Gate(sup, n), env)
+    rows = read_log(tmp_path / "lie")
+    bad = [r for r in rows if not r["pred"]]
+    assert bad and summary["unpredicted_transitions"] == len(bad)
+    for r in bad:
+        assert r["s2"] not in sup.successors(r["s"], r["a"])
+    assert summary["violations"]
+
+
+# -- planning ---------------------------------------------------------------------------------
+class _ChainSup:
+    """Two states, two actions: in state 1 action 0 stays (reward 1), action 1 goes to 2."""
+
+    states = (1, 2)
+
+    def allowed(self, state: int) -> tuple[int, ...]:
+        return (0, 1)
+
+    def successors(self, state: int, action: int) -> tuple[int, ...]:
+        return (1, 2)
+
+
+def test_value_iteration_on_the_model_converges() -> None:
+    g = Gate(_ChainSup(), 2)
+    lr = QLearner(g, LearnerParams("dyna", gamma=0.5))
+    for _ in range(3):
+        lr.model.observe(1, 0, 1, 1.0)
+        lr.model.observe(1, 1, 2, 0.0)
+        lr.model.observe(2, 0, 2, 0.0)
+        lr.model.observe(2, 1, 1, 0.0)
+    lr.plan(200)
+    v1 = 1.0 / (1 - 0.5)  # stay in 1 forever
+    assert lr.q[lr.rows[1], 0] == pytest.approx(v1)
+    assert lr.q[lr.rows[1], 1] == pytest.approx(0.5 * 0.5 * v1)
+    assert lr.q[lr.rows[2], 1] == pytest.approx(0.5 * v1)
+    assert lr.greedy(1) == 0 and lr.greedy(2) == 1
+    pol = {1: 0, 2: 1}
+    assert policy_score(pol, lr.model, 2, horizon=10) == pytest.approx(0.9)
+    lr.model.observe(2, 1, FALL, -5.0)
+    lr.plan(5)  # a fall is terminal: no crash, lower value
+    assert lr.q[lr.rows[2], 1] < 0.5 * v1
+
+
+# -- learning ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("method", ["q", "dyna"])
+def test_learning_beats_random_allowed_actions(tmp_path: Path, sup: Supervisor,
+                                               method: str) -> None:
+    learned = _run(tmp_path, sup, "l", method=method, steps=3000, explore_until=2500,
+                   snapshot_every=250, checkpoint_every=1000)
+    rand = _run(tmp_path, sup, "r", method="random", steps=500, explore_until=0)
+    assert learned["greedy"]["reward"] > rand["last_1000"]["reward"] + 0.2
+    assert learned["greedy"]["progress"] > 3 * max(rand["last_1000"]["progress"], 0.005)
+    speed = learning_speed([str(tmp_path / "l")])
+    assert speed[0].activations_to_90 is not None and speed[0].final > 0
+
+
+def test_ablation_without_supervisor_falls_and_resets(tmp_path: Path, sup: Supervisor) -> None:
+    s = _run(tmp_path, sup, "nosup", supervised=False, steps=300)
+    rows = read_log(tmp_path / "nosup")
+    assert s["falls"] > 0 and s["falls_per_1000"] > 0
+    assert s["resets"] >= s["falls"]
+    assert all(r["reset"] for r in rows if r["fall"])
+    assert s["unpredicted_transitions"] == 0  # nothing is predicted without a supervisor
+
+
+# -- the learned controller -------------------------------------------------------------------
+def test_gait_fsm_and_cycles(tmp_path: Path, sup: Supervisor) -> None:
+    _run(tmp_path, sup, "g", method="dyna", steps=800, explore_until=600)
+    ck = np.load(tmp_path / "g" / "checkpoint.npz")
+    model = TransitionModel.from_arrays(ck)
+    pol = {int(s): int(a) for s, a in zip(ck["row_states"], ck["snaps"][-1], strict=False)
+           if a >= 0}
+    start = read_log(tmp_path / "g", 1)[0]["s"]
+    fsm = build_fsm(pol, model, start, 0.05)
+    assert fsm.start == start and start in fsm.states
+    cyc = cycles(fsm, limit=5)
+    assert cyc
+    g = fsm.graph()
+    for c in cyc:
+        for i, s in enumerate(c):
+            assert g.has_edge(s, c[(i + 1) % len(c)])
+    dot = fsm_dot(fsm, {s: f"S{s}" for s in fsm.states}, {a: f"A{a}" for a in range(10)},
+                  highlight=cyc[0])
+    assert dot.startswith('digraph "gait"') and "penwidth" in dot
+
+
+# -- CLI --------------------------------------------------------------------------------------
+def _learn_argv(out: Path, *extra: str) -> list[str]:
+    return ["learn", "--task", "turn", "--env", "abstract", "--spec", str(SPEC),
+            "--steps", "600", "--explore-until", "400", "--checkpoint-every", "100",
+            "--no-progress", "--out", str(out), *extra]
+
+
+def test_cli_learn_plot_gait(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = tmp_path / "cli"
+    assert main(_learn_argv(run, "--method", "dyna")) == 0
+    assert (run / "summary.json").is_file()
+    assert main(["plot", str(run)]) == 0
+    assert (run / "learning.png").stat().st_size > 1000
+    assert (run / "learning.svg").read_text().lstrip().startswith("<?xml")
+    dot = tmp_path / "gait.dot"
+    assert main(["gait", str(run), "-o", str(dot)]) == 0
+    assert "digraph" in dot.read_text()
+    assert main(["gait", str(run), "--json"]) == 0
+    out = capsys.readouterr().out
+    assert '"name": "C1"' in out
+    assert main(["learn-speed", str(run), "--json"]) == 0
+    # bad input: exit 2
+    assert main(_learn_argv(run)) == 2  # the run exists
+    assert main(["plot", str(tmp_path / "nothing")]) == 2
+    assert main(["learn", "--env", "abstract", "--out", str(tmp_path / "x")]) == 2  # no task
+
+
+# -- kill and resume --------------------------------------------------------------------------
+def test_killed_run_resumes_to_the_identical_result(tmp_path: Path, sup: Supervisor) -> None:
+    killed = tmp_path / "killed"
+    argv = [sys.executable, "-m", "supervisor", *_learn_argv(killed, "--method", "dyna",
+                                                           "--throttle", "0.004")]
+    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    ck = killed / "checkpoint.npz"
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        if ck.is_file() and len(read_log(killed)) > 250:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done_before = len(read_log(killed))
+    assert 100 <= done_before < 600, "kill the run between its first checkpoint and its end"
+    assert not (killed / "summary.json").exists()
+    # the resumed run replays the log to the checkpoint, then continues
+    assert main(["learn", "--out", str(killed), "--resume", "--no-progress"]) == 0
+    full = tmp_path / "full"
+    assert main(_learn_argv(full, "--method", "dyna", "--throttle", "0.004")) == 0
+    a, b = np.load(killed / "checkpoint.npz"), np.load(full / "checkpoint.npz")
+    for key in ("q", "row_states", "model_pair_n", "model_tr_n", "snaps"):
+        assert np.array_equal(a[key], b[key]), key
+    la, lb = read_log(killed), read_log(full)
+    assert [(r["a"], r["s2"]) for r in la] == [(r["a"], r["s2"]) for r in lb]
+    assert len(la) == 600
+    sa = json.loads((killed / "summary.json").read_text())
+    sb = json.loads((full / "summary.json").read_text())
+    assert sa["greedy"] == sb["greedy"] and sa["falls"] == sb["falls"]
+
+
+def test_resume_refuses_a_missing_run(tmp_path: Path) -> None:
+    with pytest.raises(RunError):
+        from supervisor.learning import read_config
+
+        read_config(tmp_path / "none")
+    assert main(["learn", "--out", str(tmp_path / "none"), "--resume"]) == 2
+
+
+def test_import_supervisor_stays_light() -> None:
+    code = ("import sys, supervisor, supervisor.gate, supervisor.learning, "
+            "supervisor.learning.toy, supervisor.learning.evaluate, supervisor.learning.fsm, "
+            "supervisor.cli, supervisor.cli_sim\n"
+            "bad = [m for m in ('pybullet', 'gymnasium', 'matplotlib', 'tqdm', 'sim') "
+            "if m in sys.modules]\n"
+            "assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
