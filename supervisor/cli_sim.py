@@ -214,8 +214,10 @@ def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]
     final = ck["snaps"][-1]
     policy = {s: int(a) for s, a in zip(states, final, strict=False) if a >= 0}
     model = TransitionModel.from_arrays(ck)
-    rows = read_log(run, 1)
-    start = int(rows[0]["s"]) if rows else states[0]
+    rows = read_log(run)
+    # the controller is drawn from the robot's last state (on the executed gait); the
+    # initial stance may only have been visited once, at step 0, with its greedy action untried
+    start = int(rows[-1]["s"]) if rows else states[0]
     return cfg, spec, build_fsm(policy, model, start, min_prob), policy
 
 
@@ -336,7 +338,7 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--steps", type=int, help="activations in the trial (default explore+5000)")
     p.add_argument("--explore-until", type=int,
                    help="switch exploration off at this step (default 20000 turn, 40000 walk)")
-    p.add_argument("--method", choices=("q", "dyna", "random"), default="q",
+    p.add_argument("--method", choices=("q", "dyna", "random"), default="dyna",
                    help="q: plain Q-learning; dyna: + value iteration on the learned model; "
                         "random: uniform allowed actions (baseline)")
     p.add_argument("--no-supervisor", action="store_true",

@@ -693,37 +693,52 @@ class Logic:
             elif cnf != sympy.true:
                 for clause in (cnf.args if isinstance(cnf, And) else (cnf,)):
                     lits = clause.args if isinstance(clause, Or) else (clause,)
-                    hit.append(frozenset(
-                        -self._var[str(lit.args[0])] if isinstance(lit, Not)
-                        else self._var[str(lit)] for lit in lits))
+                    c = frozenset(-self._var[str(lit.args[0])] if isinstance(lit, Not)
+                                  else self._var[str(lit)] for lit in lits)
+                    if not any(-x in c for x in c):  # drop tautologies once
+                        hit.append(c)
             self._cnf[expr] = hit
         return hit
 
 
 def dpll(clauses: Sequence[frozenset[int]]) -> bool:
-    """Whether the clause set is satisfiable (unit propagation and branching)."""
-    return _dpll([set(c) for c in clauses if not any(-x in c for x in c)])
+    """Whether the clause set (no tautologies) is satisfiable.
+
+    DPLL with batch unit propagation and pure literals, which decide the nearly-Horn
+    queries of the layer (implications, exclusions, unit guards) without branching.
+    """
+    return _dpll(list(clauses))
 
 
-def _dpll(clauses: list[set[int]]) -> bool:
-    assignment: set[int] = set()
+def _dpll(clauses: list[frozenset[int]]) -> bool:
+    if any(not c for c in clauses):
+        return False
     while True:
-        if any(not c for c in clauses):
-            return False
         if not clauses:
             return True
-        unit = next((next(iter(c)) for c in clauses if len(c) == 1), None)
-        if unit is None:
-            break
-        assignment.add(unit)
-        clauses = [c - {-unit} for c in clauses if unit not in c]
+        units = {next(iter(c)) for c in clauses if len(c) == 1}
+        if not units:
+            lits = {x for c in clauses for x in c}
+            units = {x for x in lits if -x not in lits}  # pure literals
+            if not units:
+                break
+        if any(-x in units for x in units):
+            return False
+        neg = frozenset(-x for x in units)
+        nxt: list[frozenset[int]] = []
+        for c in clauses:
+            if c.isdisjoint(units):
+                r = c - neg
+                if not r:
+                    return False
+                nxt.append(r)
+        clauses = nxt
     counts: dict[int, int] = {}
     for c in clauses:
         for x in c:
             counts[x] = counts.get(x, 0) + 1
     lit = max(counts, key=lambda x: (counts[x], -abs(x)))
-    return any(_dpll([c - {-choice} for c in clauses if choice not in c])
-               for choice in (lit, -lit))
+    return any(_dpll([*clauses, frozenset({choice})]) for choice in (lit, -lit))
 
 
 def _logic_of(data: Mapping[str, Any], basis: Basis, ctx: SourceContext) -> Logic:

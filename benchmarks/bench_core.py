@@ -1,0 +1,112 @@
+"""The toolkit on the paper's spec: load, compile and verify in process, cold CLI, radial family.
+
+    python benchmarks/bench_core.py [--quick] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from supervisor import compile_spec, load_spec  # noqa: E402
+from supervisor.verify import verify  # noqa: E402
+
+
+@dataclass(frozen=True)
+class Timing:
+    what: str
+    repeats: int
+    median_ms: float
+    min_ms: float
+    max_ms: float
+    note: str = ""
+
+
+def timed(what: str, fn: Callable[[], object], repeats: int, note: str = "") -> Timing:
+    fn()  # warm-up (imports, caches of the interpreter, not of the toolkit)
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        samples.append((time.perf_counter() - t0) * 1000)
+    return Timing(what, repeats, statistics.median(samples), min(samples), max(samples), note)
+
+
+def cold_cli(spec: Path, repeats: int) -> Timing:
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "supervisor", "compile", str(spec)],
+                       check=True, capture_output=True)
+        samples.append((time.perf_counter() - t0) * 1000)
+    return Timing(f"cold `deds compile {spec.relative_to(ROOT)}`", repeats,
+                  statistics.median(samples), min(samples), max(samples),
+                  "new interpreter each time: imports + load + compile + print")
+
+
+def run(quick: bool = False) -> list[Timing]:
+    repeats = 3 if quick else 15
+    rows = []
+    for name in ("quadruped_small.toml", "quadruped.toml"):
+        path = ROOT / "specs" / name
+        if not path.exists():
+            continue
+        spec = load_spec(path)
+        sup = compile_spec(spec)
+        rows.append(timed(f"load {name}", lambda p=path: load_spec(p), repeats,
+                          "parse TOML + expressions + validation"))
+        rows.append(timed(f"compile {name}", lambda s=spec: compile_spec(s), repeats,
+                          f"{len(spec.actions)} actions, {sup.n_states} states, "
+                          f"{sup.n_allowed} allowed pairs"))
+        rows.append(timed(f"verify {name}", lambda s=spec: verify(compile_spec(s)),
+                          max(3, repeats // 3), "independent checker, includes a compile"))
+        rows.append(cold_cli(path, 3 if quick else 7))
+    for legs in (4, 5, 6, 8):
+        path = ROOT / "specs" / "radial" / f"radial{legs}.toml"
+        if not path.exists():
+            continue
+        spec = load_spec(path)
+        try:
+            sup = compile_spec(spec)
+        except Exception as exc:  # the limit error is a result here
+            rows.append(Timing(f"compile radial{legs}", 0, 0, 0, 0, f"error: {exc}"))
+            continue
+        rows.append(timed(f"compile radial{legs}", lambda s=spec: compile_spec(s),
+                          1 if legs >= 6 else 3,
+                          f"{spec.n} predicates, {len(spec.actions)} actions, "
+                          f"{sup.n_states} states"))
+    return rows
+
+
+def table(rows: list[Timing]) -> str:
+    lines = ["| measurement | median ms | spread (min-max) | repeats | note |",
+             "|---|---:|---:|---:|---|"]
+    for r in rows:
+        lines.append(f"| {r.what} | {r.median_ms:.1f} | {r.min_ms:.1f}-{r.max_ms:.1f} | "
+                     f"{r.repeats} | {r.note} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--json", help="also write the rows as JSON to this file")
+    args = parser.parse_args()
+    rows = run(args.quick)
+    print(table(rows))
+    if args.json:
+        Path(args.json).write_text(json.dumps([asdict(r) for r in rows], indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,58 @@
+"""A short real PyBullet learning run through the CLI, and resume-by-replay on the physics."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from supervisor import compile_spec, load_spec
+from supervisor.cli import main
+from supervisor.learning import read_log
+
+ROOT = Path(__file__).resolve().parents[2]
+SPEC = ROOT / "specs" / "quadruped.toml"
+
+
+def _argv(out: Path, steps: int, *extra: str) -> list[str]:
+    return ["learn", "--task", "turn", "--spec", str(SPEC), "--steps", str(steps),
+            "--explore-until", "10", "--method", "dyna", "--checkpoint-every", "10",
+            "--no-progress", "--out", str(out), *extra]
+
+
+def test_short_supervised_run_on_pybullet(tmp_path: Path) -> None:
+    run = tmp_path / "turn"
+    assert main(_argv(run, 15)) == 0
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["steps"] == 15 and summary["falls"] == 0
+    sup = compile_spec(load_spec(SPEC))
+    rows = read_log(run)
+    assert len(rows) == 15
+    for r in rows:
+        assert r["a"] in sup.allowed(r["s"])
+        assert not r["fall"]
+    assert main(["plot", str(run)]) == 0
+    assert main(["gait", str(run), "-o", str(tmp_path / "g.dot")]) == 0
+    assert "digraph" in (tmp_path / "g.dot").read_text()
+
+
+@pytest.mark.slow
+def test_resume_replays_the_physics_exactly(tmp_path: Path) -> None:
+    part, full = tmp_path / "part", tmp_path / "full"
+    assert main(_argv(part, 20)) == 0
+    assert main(["learn", "--out", str(part), "--resume", "--steps", "40", "--no-progress"]) == 0
+    assert main(_argv(full, 40)) == 0
+    a, b = np.load(part / "checkpoint.npz"), np.load(full / "checkpoint.npz")
+    assert np.array_equal(a["q"], b["q"])
+    assert [(r["a"], r["s2"]) for r in read_log(part)] == [
+        (r["a"], r["s2"]) for r in read_log(full)]
+
+
+def test_audit_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["audit", str(SPEC), "--steps", "3", "--seed", "0", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert d["transitions_observed"] == 3
+    assert rc == (1 if (d["unpredicted"] or d["falls"]) else 0)
+    assert main(["audit", str(ROOT / "no-such.toml")]) == 2
