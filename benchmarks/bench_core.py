@@ -73,19 +73,39 @@ def run(quick: bool = False) -> list[Timing]:
         rows.append(cold_cli(path, 3 if quick else 7))
     for legs in (4, 5, 6, 8):
         path = ROOT / "specs" / "radial" / f"radial{legs}.toml"
-        if not path.exists():
-            continue
-        spec = load_spec(path)
-        try:
-            sup = compile_spec(spec)
-        except Exception as exc:  # the limit error is a result here
-            rows.append(Timing(f"compile radial{legs}", 0, 0, 0, 0, f"error: {exc}"))
-            continue
-        rows.append(timed(f"compile radial{legs}", lambda s=spec: compile_spec(s),
-                          1 if legs >= 6 else 3,
-                          f"{spec.n} predicates, {len(spec.actions)} actions, "
-                          f"{sup.n_states} states"))
+        if path.exists():
+            rows.append(radial(path))
     return rows
+
+
+RADIAL = r"""
+import sys, time
+sys.path.insert(0, {root!r})
+from supervisor import compile_spec, load_spec
+from supervisor.errors import EngineLimitError
+t0 = time.perf_counter(); spec = load_spec({path!r}); t1 = time.perf_counter()
+try:
+    sup = compile_spec(spec)
+    print(f"ok|{{(t1 - t0) * 1000:.1f}}|{{(time.perf_counter() - t1) * 1000:.1f}}|"
+          f"{{spec.n}} predicates, {{len(spec.actions)}} actions, {{sup.n_states}} states")
+except EngineLimitError as exc:
+    print(f"limit|{{(t1 - t0) * 1000:.1f}}|0|{{spec.n}} predicates, {{len(spec.actions)}} "
+          f"actions: {{str(exc).split(';')[0]}}")
+"""
+
+
+def radial(path: Path, timeout: float = 300) -> Timing:
+    """One radial spec in a fresh process: load time, compile time or the limit error."""
+    code = RADIAL.format(root=str(ROOT), path=str(path))
+    try:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True, timeout=timeout).stdout.strip().splitlines()[-1]
+    except subprocess.TimeoutExpired:
+        return Timing(f"load + compile {path.stem}", 1, 0, 0, 0, f"over {timeout:.0f} s")
+    kind, load_ms, compile_ms, note = out.split("|", 3)
+    return Timing(f"compile {path.stem}", 1, float(compile_ms), float(compile_ms),
+                  float(compile_ms), f"load {float(load_ms):.0f} ms; {note}"
+                  + (" (engine limit)" if kind == "limit" else ""))
 
 
 def table(rows: list[Timing]) -> str:

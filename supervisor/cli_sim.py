@@ -328,7 +328,8 @@ def cmd_learn_speed(args: argparse.Namespace) -> int:
         return EXIT_OK
     for r in res:
         _out(f"{r.run}: method {r.method} seed {r.seed} final score {r.final:.4f} "
-             f"reward/step, activations to 90% {r.activations_to_90}")
+             f"reward/step, activations to 90% of own final {r.activations_to_90}, "
+             f"of the best final {r.activations_to_90_of_best}")
     return EXIT_OK
 
 

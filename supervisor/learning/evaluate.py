@@ -1,14 +1,16 @@
 """Learning speed: how many real activations until the greedy policy is good.
 
 Each run stores greedy-policy snapshots (every ``snapshot_every`` activations). A snapshot
-is scored by its *expected mean reward per step* over ``horizon`` activations from the
-run's start state, computed exactly on an estimated transition model (by propagating the
+is scored by its *expected mean reward per step* over ``horizon`` activations, starting
+from the states in proportion to how often they were acted in (over all the runs pooled),
+computed exactly on an estimated transition model (by propagating the
 state distribution — no extra robot activations). To compare methods fairly all runs of a
 task are scored on one common model: the pooled counts of all the runs given. A pair the
 model has never seen is treated as absorbing with reward 0 (unknown).
 
 ``activations_to_90`` is the first snapshot step from which the score stays at or above
-90 % of the run's final score.
+90 % of the run's final score; ``activations_to_90_of_best`` the same against 90 % of the
+best final score among the runs given (``None``: never).
 """
 
 from __future__ import annotations
@@ -20,13 +22,14 @@ from typing import Any
 import numpy as np
 
 from .model import FALL, TransitionModel
-from .runner import load_checkpoint_arrays, read_config, read_log
+from .runner import load_checkpoint_arrays, read_config
 
 
-def policy_score(policy: dict[int, int], model: TransitionModel, start: int,
+def policy_score(policy: dict[int, int], model: TransitionModel, start: int | dict[int, float],
                  horizon: int = 200) -> float:
-    """Expected mean reward per step of a deterministic policy on ``model``."""
-    dist: dict[int, float] = {start: 1.0}
+    """Expected mean reward per step of a deterministic policy on ``model`` from a start
+    state or a start distribution {state: probability}."""
+    dist: dict[int, float] = dict(start) if isinstance(start, dict) else {start: 1.0}
     total = 0.0
     cache: dict[int, tuple[float, dict[int, float]] | None] = {}
     for _ in range(horizon):
@@ -59,11 +62,23 @@ class SpeedResult:
     scores: list[float]
     final: float
     activations_to_90: int | None
+    activations_to_90_of_best: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {"run": self.run, "method": self.method, "seed": self.seed,
                 "final_score": self.final, "activations_to_90": self.activations_to_90,
+                "activations_to_90_of_best": self.activations_to_90_of_best,
                 "curve": [[t, s] for t, s in zip(self.steps, self.scores, strict=True)]}
+
+
+def visit_distribution(model: TransitionModel) -> dict[int, float]:
+    """How often each state was acted in, over all the model's experience (normalised)."""
+    n = model.pair_n[: model.n_pairs].astype(float)
+    out: dict[int, float] = {}
+    for s, c in zip(model.pair_s[: model.n_pairs], n, strict=True):
+        out[int(s)] = out.get(int(s), 0.0) + float(c)
+    total = sum(out.values()) or 1.0
+    return {s: c / total for s, c in out.items()}
 
 
 def run_model(run_dir: str | os.PathLike[str]) -> TransitionModel:
@@ -74,25 +89,29 @@ def learning_speed(run_dirs: list[str], horizon: int = 200,
                    model: TransitionModel | None = None) -> list[SpeedResult]:
     if model is None:
         model = TransitionModel.merged([run_model(d) for d in run_dirs])
+    start = visit_distribution(model)
     out: list[SpeedResult] = []
     for d in run_dirs:
         cfg = read_config(d)
         ck = load_checkpoint_arrays(d)
         states = [int(x) for x in ck["row_states"]]
-        log = read_log(d, 1)
-        start = int(log[0]["s"]) if log else states[0]
         steps = [int(x) for x in ck["snap_t"]]
         scores = []
         for snap in ck["snaps"]:
             pol = {s: int(a) for s, a in zip(states, snap, strict=False) if a >= 0}
             scores.append(policy_score(pol, model, start, horizon))
         final = scores[-1] if scores else 0.0
-        t90: int | None = None
-        if scores and final > 0:
-            ok = np.asarray(scores) >= 0.9 * final
-            for i in range(len(ok)):
-                if ok[i:].all():
-                    t90 = steps[i]
-                    break
+        t90 = _stays_above(steps, scores, 0.9 * final) if scores and final > 0 else None
         out.append(SpeedResult(str(d), cfg.method, cfg.seed, steps, scores, final, t90))
-    return out
+    best = max((r.final for r in out), default=0.0)
+    return [SpeedResult(r.run, r.method, r.seed, r.steps, r.scores, r.final,
+                        r.activations_to_90, _stays_above(r.steps, r.scores, 0.9 * best)
+                        if best > 0 else None) for r in out]
+
+
+def _stays_above(steps: list[int], scores: list[float], level: float) -> int | None:
+    ok = np.asarray(scores) >= level
+    for i in range(len(ok)):
+        if ok[i:].all():
+            return steps[i]
+    return None
