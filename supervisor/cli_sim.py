@@ -97,6 +97,12 @@ def cmd_learn(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise SimCliError(str(exc)) from None
         resume_cfg = cfg
+        done = out / "summary.json"
+        if (done.is_file() and (out / "config.json").is_file()
+                and read_config(out).to_dict() == cfg.to_dict()):  # idempotent (demo.sh)
+            _out(f"run {out} is already complete with this configuration "
+                 "(summary.json); nothing to do")
+            return EXIT_OK
     spec, sup = _load(cfg.env["spec"])
     gate = Gate(sup, len(spec.actions)) if cfg.supervised else Gate.ungated(len(spec.actions))
     env = make_env(cfg.env, spec, sup, cfg.supervised)

@@ -17,7 +17,6 @@ from .evaluate import Valuations
 from .ir import Constraint, Spec
 from .syntax import to_text
 
-
 TRUTH_TABLE_LIMIT = 16
 
 

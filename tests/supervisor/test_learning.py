@@ -263,7 +263,8 @@ def test_cli_learn_plot_gait(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert '"name": "C1"' in out
     assert main(["learn-speed", str(run), "--json"]) == 0
     # bad input: exit 2
-    assert main(_learn_argv(run)) == 2  # the run exists
+    assert main(_learn_argv(run, "--method", "dyna")) == 0  # complete, same config: no-op
+    assert main(_learn_argv(run, "--seed", "5")) == 2  # another run lives there
     assert main(["plot", str(tmp_path / "nothing")]) == 2
     assert main(["learn", "--env", "abstract", "--out", str(tmp_path / "x")]) == 2  # no task
 

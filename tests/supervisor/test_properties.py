@@ -15,7 +15,6 @@ Tests marked ``slow`` are the heavier variants (larger specs) and do not run in 
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import itertools
 import json
 import os
@@ -336,24 +335,32 @@ def test_p6_deterministic_json_and_dot(spec: Spec) -> None:
 
 
 _HASHER = """
-import hashlib, os, sys
+import json, os, sys
 if os.environ.get("DEDS_MUTANT"):  # the mutation check: break this process the same way
     from tests.mutation.mutants import apply
     apply(os.environ["DEDS_MUTANT"])
 from supervisor import compile_spec, load_spec
 from supervisor.dot import supervisor_dot
 from supervisor.serialize import dumps, supervisor_to_dict
+out = []
 for path in sys.argv[1:]:
     sup = compile_spec(load_spec(path))
-    text = dumps(supervisor_to_dict(sup)) + supervisor_dot(sup)
-    print(hashlib.sha256(text.encode()).hexdigest())
+    out.append([dumps(supervisor_to_dict(sup)), supervisor_dot(sup)])
+print(json.dumps(out))
 """
+
+
+def _first_difference(a: str, b: str) -> str:
+    i = next((k for k, (x, y) in enumerate(zip(a, b, strict=False)) if x != y),
+             min(len(a), len(b)))
+    return f"at offset {i}: {a[max(0, i - 80):i + 80]!r} vs {b[max(0, i - 80):i + 80]!r}"
 
 
 @settings(max_examples=1, phases=[Phase.generate])  # subprocesses: no shrinking
 @given(st.lists(small_specs, min_size=4, max_size=4))
 def test_p6_deterministic_across_processes(drawn: list[Spec]) -> None:
-    """Fresh interpreters with different hash seeds produce the same JSON and DOT bytes."""
+    """Fresh interpreters with different hash seeds produce the same JSON and DOT bytes
+    as this process."""
     with tempfile.TemporaryDirectory() as tmp:
         paths = []
         for k, spec in enumerate(drawn):
@@ -364,14 +371,17 @@ def test_p6_deterministic_across_processes(drawn: list[Spec]) -> None:
         for seed in ("0", "12345"):
             env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(ROOT)}
             run = subprocess.run([sys.executable, "-c", _HASHER, *paths], env=env,
-                                 capture_output=True, text=True, check=True, timeout=120)
-            outputs.append(run.stdout)
+                                 capture_output=True, text=True, check=False, timeout=300)
+            assert run.returncode == 0, run.stderr[-3000:]
+            outputs.append(json.loads(run.stdout))
         here = []
         for path in paths:
             sup = compile_spec(load_spec(path))
-            text = dumps(supervisor_to_dict(sup)) + supervisor_dot(sup)
-            here.append(hashlib.sha256(text.encode()).hexdigest())
-    assert outputs[0] == outputs[1] == "\n".join(here) + "\n"
+            here.append([dumps(supervisor_to_dict(sup)), supervisor_dot(sup)])
+    for k, (a, b, c) in enumerate(zip(outputs[0], outputs[1], here, strict=True)):
+        for what, x, y, z in (("JSON", a[0], b[0], c[0]), ("DOT", a[1], b[1], c[1])):
+            assert x == y, f"spec {k} {what}, seed 0 vs 12345: {_first_difference(x, y)}"
+            assert x == z, f"spec {k} {what}, subprocess vs here: {_first_difference(x, z)}"
 
 
 # == 7. DOT parsed back =====================================================================
