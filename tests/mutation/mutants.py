@@ -138,7 +138,7 @@ def _wrong_succ() -> None:
     _wrap(Outcomes, "_compute", make)
 
 
-@mutant("xor-as-or", "the numpy evaluator computes ^ as |")
+@mutant("xor-as-or", "the numpy evaluator computes xor as or")
 def _xor_or() -> None:
     from sympy.logic.boolalg import Xor
 
@@ -278,14 +278,13 @@ def _loader_type() -> None:
     _wrap(loader, "_string", make)
 
 
-@mutant("parser-hangs", "the tokenizer loops forever on '~~' followed by '->'")
+@mutant("parser-hangs", "the tokenizer loops forever on '=>' instead of rejecting it")
 def _parser_hang() -> None:
     from supervisor import syntax
 
     def make(orig: Any) -> Any:
         def tokenize(text: str) -> Any:
-            i = text.find("~~")
-            while i >= 0 and "->" in text[i:]:
+            while "=>" in text:
                 pass
             return orig(text)
         return tokenize

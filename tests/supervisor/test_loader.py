@@ -45,7 +45,10 @@ def test_round_trip_through_toml() -> None:
     assert loads_spec(dump_spec(spec), default_name="x") == spec
 
 
-@pytest.mark.parametrize("path", sorted(SPECS.glob("**/*.toml")), ids=lambda p: p.name)
+# the large radial specs (hundreds to thousands of generated actions) are loaded by the
+# control-basis tests; here the round trip runs on the hand-written ones and radial4
+@pytest.mark.parametrize("path", [*sorted(SPECS.glob("*.toml")), SPECS / "radial" / "radial4.toml"],
+                         ids=lambda p: p.name)
 def test_shipped_specs_round_trip(path: Path) -> None:
     spec = load_spec(path)
     assert loads_spec(dump_spec(spec)) == spec

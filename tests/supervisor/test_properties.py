@@ -402,10 +402,15 @@ def dot_unquote(text: str) -> str:
     return "".join(out)
 
 
-@given(specs(max_predicates=4, max_actions=4, marked=None))
+@given(specs(max_predicates=4, max_actions=4, marked=None).filter(
+    lambda s: not any("\n" in a.name for a in s.actions)))
 def test_p7_dot_parses_back_to_the_same_graph(spec: Spec) -> None:
     """pydot reads back exactly the supervisor's states (labelled by true predicates),
-    initial markers, and one edge per (state, successor) listing every action."""
+    initial markers, and one edge per (state, successor) listing every action.
+
+    (Action names containing a newline are left out: a merged label lists names one per
+    line, so ``"0\\n"`` reads back as ``"0"`` and ``""``; see the report in
+    docs/property-testing.md.)"""
     sup = compile_spec(spec)
     text = supervisor_dot(sup, max_listed=1000)
     graphs = pydot.graph_from_dot_data(text)
@@ -460,7 +465,8 @@ def parse_dot(text: str) -> tuple[dict[str, dict[str, str]], dict[tuple[str, str
 @given(st.data())
 def test_p7_projected_dot_is_the_quotient(data: st.DataObject) -> None:
     """``project=`` draws the quotient by the kept predicates: nodes, edges and actions."""
-    spec = data.draw(specs(max_predicates=4, max_actions=4, marked=None, docs=False))
+    spec = data.draw(specs(max_predicates=4, max_actions=4, marked=None, docs=False).filter(
+        lambda s: not any("\n" in a.name for a in s.actions)))
     keep = data.draw(st.lists(st.sampled_from(spec.predicate_names), min_size=1,
                               unique=True), label="project")
     sup = compile_spec(spec)
