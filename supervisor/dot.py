@@ -22,13 +22,28 @@ class DotSizeError(DedsError, ValueError):
     """The automaton is too large to draw readably."""
 
 
+def visible_text(text: str) -> str:
+    """Control and non-characters (which DOT and XML reject) as visible ``\\xNN`` text."""
+    out = []
+    for c in text:
+        o = ord(c)
+        if (o < 32 and c != "\n") or o == 0x7F or o in (0xFFFE, 0xFFFF) or 0xD800 <= o <= 0xDFFF:
+            out.append(f"\\x{o:02x}" if o < 256 else f"\\u{o:04x}")
+        else:
+            out.append(c)
+    return "".join(out)
+
+
 def quote(text: str) -> str:
-    """A DOT double-quoted ID."""
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    """A DOT double-quoted ID (control characters shown as ``\\xNN``)."""
+    safe = visible_text(text).replace("\\", "\\\\").replace('"', '\\"')
+    return '"' + safe.replace("\n", "\\n") + '"'
 
 
 def html_escape(text: str) -> str:
-    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    """Text for an HTML-like Graphviz label (valid XML: no control characters)."""
+    safe = visible_text(text).replace("\n", " ")
+    return safe.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
 
 def node_id(state: int) -> str:

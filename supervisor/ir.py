@@ -20,6 +20,7 @@ from .errors import SpecError, UnknownStateError, did_you_mean
 if TYPE_CHECKING:
     from .errors import Location
 
+RESERVED = frozenset({"true", "false"})
 TRUE: Boolean = sympy.true
 FALSE: Boolean = sympy.false
 
@@ -65,6 +66,9 @@ class Predicate:
                 f"predicate name {self.name!r} is not an identifier "
                 "(letters, digits, '_', starting with a letter or '_')"
             )
+        if self.name in RESERVED:
+            raise SpecError(f"predicate name {self.name!r} is reserved: 'true' and 'false' "
+                            "are the boolean constants of the expression language")
 
 
 @dataclass(frozen=True)

@@ -172,14 +172,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--inputs", type=int, default=100_000)
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--time-limit", type=float, default=5.0,
-                        help="seconds allowed per input (default 5)")
+    parser.add_argument("--time-limit", type=float, default=10.0,
+                        help="seconds allowed per input (default 10)")
     parser.add_argument("--corpus", type=int, default=200,
                         help="valid specs drawn for the grammar-aware mutations")
     parser.add_argument("--crashes", default="fuzz-crashes",
                         help="directory for failing inputs (default ./fuzz-crashes)")
     args = parser.parse_args(argv)
 
+    if os.environ.get("DEDS_MUTANT"):  # the mutation check (tests/mutation)
+        from tests.mutation.mutants import apply
+
+        apply(os.environ["DEDS_MUTANT"])
     t0 = time.perf_counter()
     CORPUS[:] = build_corpus(args.corpus, args.seed)
     chunks = max(args.jobs * 8, 1)

@@ -48,7 +48,8 @@ def expression(rng: random.Random) -> str:
         return "".join(rng.choice(CHARS) for _ in range(rng.randrange(0, 12)))
     if kind == 5:
         return rng.choice(("", " ", "p1 <-> p2 <-> p3", "p1 p2", "(p1", "p1)", "p1 &",
-                           "-> p1", "p1 - > p2", "p1 = p2", "ʃ", "p1\\n", "P1", "p11"))
+                           "-> p1", "p1 - > p2", "p1 = p2", "ʃ", "p1\\n", "P1", "p11",
+                           "p1 => p2", "!p1", "p1 && p2", "p1 || p2", "p1 == p2"))
     a, b = rng.choice(NAMES), rng.choice(NAMES)
     return rng.choice((f"{a} -> {b}", f"~({a} & {b})", f"{a} | ~{a}", f"{a} & ~{a}",
                        f"({a} <-> {b}) ^ {a}"))

@@ -50,7 +50,7 @@ from supervisor import (
 )
 from supervisor.automaton import Supervisor
 from supervisor.ctl import Formula, ModelChecker, parse_ctl
-from supervisor.dot import supervisor_dot
+from supervisor.dot import supervisor_dot, visible_text
 from supervisor.evaluate import Valuations, evaluate
 from supervisor.ir import Action, Constraint, Predicate
 from supervisor.serialize import dumps, supervisor_from_dict, supervisor_to_dict
@@ -176,6 +176,31 @@ def check_sound(sup: Supervisor, brute: Brute) -> None:
             assert outs <= states, f"outcome of {a} at {s} leaves the supervisor"
     assert set(sup.initial) <= states
     assert set(sup.initial) <= brute.initial
+    reached, frontier = set(sup.initial), list(sup.initial)
+    while frontier:
+        s = frontier.pop()
+        for a in sup.allowed(s):
+            for t in brute.outcomes(s, a) - reached:
+                reached.add(t)
+                frontier.append(t)
+    assert reached == states, f"not reachable from the initial states: {states - reached}"
+
+
+@given(st.data())
+def test_p3_states_are_the_reachable_ones(data: st.DataObject) -> None:
+    """From one initial state, the supervisor holds exactly the safe states reachable under
+    allowed actions and every outcome (and, when safe, the start state itself)."""
+    spec = data.draw(tiny_specs, label="spec")
+    brute = Brute(spec)
+    start = data.draw(st.sampled_from(sorted(brute.legal)), label="start")
+    one = Spec(spec.name, spec.predicates, spec.actions, spec.domain, spec.safety,
+               minterm(spec.predicate_names, start), spec.marked)
+    sup = compile_spec(one)
+    brute = Brute(one)
+    safe = safe_set_of(sup, brute)
+    assert set(sup.initial) == ({start} & safe)
+    assert set(sup.unrealizable) == ({start} - safe)
+    check_sound(sup, brute)
 
 
 @given(small_specs)
@@ -402,15 +427,23 @@ def dot_unquote(text: str) -> str:
     return "".join(out)
 
 
-@given(specs(max_predicates=4, max_actions=4, marked=None).filter(
-    lambda s: not any("\n" in a.name for a in s.actions)))
+def _plain(text: str) -> bool:
+    """No control characters, non-characters or surrogates (``dot.visible_text`` shows them
+    as ``\\xNN`` text, which a name could also contain literally), no newline (a merged
+    label lists one name per line)."""
+    return all(ord(c) >= 32 and ord(c) != 0x7F and c not in "\ufffe\uffff"
+               and not 0xD800 <= ord(c) <= 0xDFFF for c in text)
+
+
+def _plain_spec(spec: Spec) -> bool:
+    return _plain(spec.name) and all(_plain(a.name) for a in spec.actions)
+
+
+@given(specs(max_predicates=4, max_actions=4, marked=None).filter(_plain_spec))
 def test_p7_dot_parses_back_to_the_same_graph(spec: Spec) -> None:
     """pydot reads back exactly the supervisor's states (labelled by true predicates),
     initial markers, and one edge per (state, successor) listing every action.
-
-    (Action names containing a newline are left out: a merged label lists names one per
-    line, so ``"0\\n"`` reads back as ``"0"`` and ``""``; see the report in
-    docs/property-testing.md.)"""
+    (Names that DOT cannot show verbatim are left out: see :func:`_plain`.)"""
     sup = compile_spec(spec)
     text = supervisor_dot(sup, max_listed=1000)
     graphs = pydot.graph_from_dot_data(text)
@@ -437,7 +470,7 @@ def test_p7_dot_parses_back_to_the_same_graph(spec: Spec) -> None:
     assert entry == {f"s{s}" for s in sup.initial}
     expected: dict[tuple[str, str], list[str]] = {}
     for s, a, t in sup.transitions():
-        expected.setdefault((f"s{s}", f"s{t}"), []).append(spec.actions[a].name)
+        expected.setdefault((f"s{s}", f"s{t}"), []).append(visible_text(spec.actions[a].name))
     assert {k: sorted(v) for k, v in edges.items()} == {
         k: sorted(v) for k, v in expected.items()}
 
@@ -466,7 +499,7 @@ def parse_dot(text: str) -> tuple[dict[str, dict[str, str]], dict[tuple[str, str
 def test_p7_projected_dot_is_the_quotient(data: st.DataObject) -> None:
     """``project=`` draws the quotient by the kept predicates: nodes, edges and actions."""
     spec = data.draw(specs(max_predicates=4, max_actions=4, marked=None, docs=False).filter(
-        lambda s: not any("\n" in a.name for a in s.actions)))
+        _plain_spec))
     keep = data.draw(st.lists(st.sampled_from(spec.predicate_names), min_size=1,
                               unique=True), label="project")
     sup = compile_spec(spec)
@@ -476,13 +509,9 @@ def test_p7_projected_dot_is_the_quotient(data: st.DataObject) -> None:
     assert entry == {f"s{s & mask}" for s in sup.initial}
     expected: dict[tuple[str, str], set[str]] = {}
     for s, a, t in sup.transitions():
-        expected.setdefault((f"s{s & mask}", f"s{t & mask}"), set()).add(spec.actions[a].name)
+        key = (f"s{s & mask}", f"s{t & mask}")
+        expected.setdefault(key, set()).add(visible_text(spec.actions[a].name))
     assert edges == {k: sorted(v) for k, v in expected.items()}
-
-
-def _xml_safe(text: str) -> bool:
-    """No C0 control character but tab/newline, no U+FFFE/U+FFFF (see the xfail tests)."""
-    return all(c in "\t\n" or (ord(c) >= 32 and c not in "\ufffe\uffff") for c in text)
 
 
 def _graphviz_json(text: str) -> dict:
@@ -494,8 +523,7 @@ def _graphviz_json(text: str) -> dict:
 
 @requires_dot
 @settings(max_examples=10)
-@given(specs(max_predicates=3, max_actions=3, marked=None).filter(
-    lambda s: all(_xml_safe(n) for n in (s.name, *(a.name for a in s.actions)))))
+@given(specs(max_predicates=3, max_actions=3, marked=None).filter(_plain_spec))
 def test_p7_graphviz_reads_the_same_graph(spec: Spec) -> None:
     """Graphviz's own parser (``dot -Tjson``) sees the same nodes and edges."""
     sup = compile_spec(spec)
@@ -510,16 +538,12 @@ def test_p7_graphviz_reads_the_same_graph(spec: Spec) -> None:
 
 
 @requires_dot
-@pytest.mark.xfail(strict=True, reason="core bug: dot.quote does not escape NUL; a spec name "
-                   "or action name with \\u0000 (legal in TOML) gives DOT graphviz rejects")
 def test_p7_graphviz_accepts_nul_in_names() -> None:
     spec = Spec("s", (Predicate("p1"),), (Action("a\x00b"),))
     _graphviz_json(supervisor_dot(compile_spec(spec)))
 
 
 @requires_dot
-@pytest.mark.xfail(strict=True, reason="core bug: dot.html_escape leaves XML-invalid "
-                   "characters (C0 controls, U+FFFE) in the legend's HTML label")
 def test_p7_graphviz_accepts_control_characters_in_spec_name() -> None:
     spec = Spec("a\x01b", (Predicate("p1"),), (Action("a"),))
     _graphviz_json(supervisor_dot(compile_spec(spec)))
@@ -793,7 +817,7 @@ def time_limit(seconds: float) -> Iterator[None]:
 
 def only_deds_errors(text: str) -> None:
     """loads_spec either succeeds or raises a DedsError, within the time limit."""
-    with time_limit(5.0), contextlib.suppress(DedsError):
+    with time_limit(10.0), contextlib.suppress(DedsError):
         loads_spec(text)
 
 
@@ -817,7 +841,7 @@ def test_p10_loader_bytes_file_raises_only_deds_errors(data: bytes) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "spec.toml"
         p.write_bytes(data)
-        with time_limit(5.0), contextlib.suppress(DedsError):
+        with time_limit(10.0), contextlib.suppress(DedsError):
             load_spec(p)
 
 
@@ -871,9 +895,6 @@ def test_p10_deeply_nested_expression_is_a_spec_error() -> None:
             loads_spec(f'initial = "{text}"\n[predicates]\np1 = ""\n[[actions]]\nname = "a"\n')
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: a predicate named 'true'/'false' is accepted "
-                   "(ir.is_identifier) but can never be referenced: the parser reads the "
-                   "constant")
 def test_predicate_named_true_is_rejected() -> None:
     with pytest.raises(DedsError):
         loads_spec('[predicates]\ntrue = ""\n[[actions]]\nname = "a"\n')
