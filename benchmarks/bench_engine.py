@@ -9,15 +9,17 @@ Prints a table with the median and spread (min-max) over the repeats.
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import subprocess
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.common import table_main  # noqa: E402
 
 CHILD = r"""
 import json, resource, sys, time
@@ -122,14 +124,7 @@ def table(rows: list[EngineRow]) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--json", help="also write the rows as JSON to this file")
-    args = parser.parse_args()
-    rows = run(args.quick)
-    print(table(rows))
-    if args.json:
-        Path(args.json).write_text(json.dumps([asdict(r) for r in rows], indent=1))
+    table_main(__doc__ or "", run, table)
 
 
 if __name__ == "__main__":
