@@ -53,7 +53,8 @@ if TYPE_CHECKING:
 TOP_LEVEL_KEYS = ("resources", "resource_symbols", "controllers", "composition")
 CONTROLLER_KEYS = ("symbol", "ascii", "doc", "inputs", "outputs", "depends",
                    "falsified_by_moving", "preserves", "pre")
-COMPOSITION_KEYS = ("max_concurrent", "outputs", "same_controller")
+COMPOSITION_KEYS = ("max_concurrent", "outputs", "same_controller", "max_split")
+DEFAULT_MAX_SPLIT = 4  # at most 2**4 variants per composite; beyond, a sound approximation
 OUTPUT_RULE_KEYS = ("one_of", "set", "for_inputs")
 SELECTOR_KEYS = ("subsets", "size", "sizes")
 PRESERVE_MODES = ("self", "supersets", "none")
@@ -112,6 +113,7 @@ class Basis:
     max_concurrent: int
     output_rule: Literal["disjoint", "shared"]
     same_controller: bool
+    max_split: int
     predicates: tuple[Predicate, ...]
     bound: Mapping[tuple[str, Resources], str]
 
@@ -159,7 +161,8 @@ class Derivation:
     falsified); ``forced`` those true in every legal start; ``automatic`` those every
     successor satisfies anyway (``domain ∧ d ⊨ k``); ``dropped`` maps the kept
     predicates that need no encoding to why (``independent``: no constraint mentions
-    them; ``safe``: the transients are safe whatever they are); ``split`` lists the
+    them; ``safe``: the transients are safe whatever they are; ``approximated``: beyond
+    ``max_split``, not encoded); ``split`` lists the
     predicates the action is split on; ``framed`` those left out of ``modifies`` in
     some variant because a ``during`` conjunct would contradict the domain.
     """
@@ -398,10 +401,15 @@ def parse_basis(data: Mapping[str, Any], predicates: Sequence[Predicate],
     if not isinstance(same, bool):
         raise _err(ctx, "composition.same_controller", "composition.same_controller must be "
                    f"a boolean, got {_typename(same)}")
+    max_split = comp.get("max_split", DEFAULT_MAX_SPLIT)
+    if not isinstance(max_split, int) or isinstance(max_split, bool) or max_split < 0:
+        raise _err(ctx, "composition.max_split", "composition.max_split must be a "
+                   f"non-negative integer, got {max_split!r}")
     bound, preds = _bind_predicates(ctx, res, controllers, predicates)
     output_rule: Literal["disjoint", "shared"] = "disjoint" if rule == "disjoint" else "shared"
     return Basis(resources=resources, groups=groups, display=display, controllers=controllers,
                  max_concurrent=max_c, output_rule=output_rule, same_controller=same,
+                 max_split=max_split,
                  predicates=tuple(preds), bound=bound)
 
 
@@ -801,7 +809,11 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
        safety``): transients are only ever checked against safety.
     4. A ``k`` that is neither forced nor both automatic and transient-free is *split*
        on: one variant per assignment of the split predicates at the start (``pre ∧
-       ±k…``); variants that no legal start satisfies are dropped.
+       ±k…``); variants that no legal start satisfies are dropped. At most
+       ``composition.max_split`` predicates are split on (in declaration order, so the
+       dominant's own first); the keep rule of the others is left unencoded
+       (*approximated*): more transients and successors than the rule allows, which is
+       sound but no longer exact.
 
     In each action the predicates kept true (forced, or true by the variant's ``pre``)
     are conjuncts of ``during`` and, unless automatic, of ``effect`` (encoding E1).
@@ -839,6 +851,9 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
             dropped.append((k, "independent" if independent else "safe"))
         else:
             cond.append(k)
+    if len(cond) > basis.max_split:  # sound approximation: leave the rest unencoded
+        dropped.extend((k, "approximated") for k in cond[basis.max_split:])
+        cond = cond[:basis.max_split]
     bindings = tuple(basis.binding(p) for p in combo)
     doc = _doc(basis, combo)
     actions: list[Action] = []

@@ -555,3 +555,16 @@ def test_dpll_against_enumeration() -> None:
         enum, dp = Logic(names, [], []), Logic(names, [], [])
         dp._vals = None
         assert enum.sat(*exprs) == dp.sat(*exprs), exprs
+
+
+def test_max_split_approximates_soundly() -> None:
+    # TWO with supersets and max_split = 1: C[x|0] splits on c0 only; the keep of c01
+    # is left out, so a true c01 may become false (more transients and successors).
+    text = (TWO % {"preserves": "supersets", "extra": ""}) + "[composition]\nmax_split = 1\n"
+    spec = loads_spec(text)
+    assert_ir(act(spec, "C[x|0] @ c0"), pre="c0", during="c0", effect="c0",
+              modifies="c0 c1 c01")
+    assert_ir(act(spec, "C[x|0] @ ~c0"), pre="~c0", during="true", effect="c0",
+              modifies="c0 c1 c01")
+    with pytest.raises(SpecError, match="max_split"):
+        loads_spec(text.replace("max_split = 1", "max_split = -1"))
