@@ -108,3 +108,15 @@ def test_dot_render_svg(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     code, _, _ = run(capsys, "dot", SPEC, "--project", "p1,p2,p3,p4,p5", "--render", "svg",
                      "-o", str(out))
     assert code == 0 and "<svg" in out.read_text() and "31 states" in out.read_text()
+
+
+def test_outputs_get_ordinary_permissions(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    import os
+    import stat
+
+    out = tmp_path / "q.json"
+    assert run(capsys, "compile", SPEC, "-o", str(out))[0] == 0
+    current = os.umask(0)
+    os.umask(current)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~current
