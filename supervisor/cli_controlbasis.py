@@ -27,7 +27,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from .errors import DedsError, SpecError, SpecFileError, SpecSyntaxError
+from .errors import DedsError, SpecError
 from .ir import Action, Spec
 from .syntax import to_text
 
@@ -57,26 +57,12 @@ def add_parsers(subparsers: Any) -> None:
 
 
 # -- expand ----------------------------------------------------------------------------------
-def _read(path: str) -> str:
-    p = Path(path)
-    try:
-        return p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecFileError(f"spec file not found: {p}") from None
-    except IsADirectoryError:
-        raise SpecFileError(f"spec path is a directory, not a file: {p}") from None
-    except UnicodeDecodeError as exc:
-        raise SpecSyntaxError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except OSError as exc:
-        raise SpecFileError(f"cannot read spec file {p}: {exc.strerror}") from None
-
-
 def expansion_of(path: str) -> tuple[Spec, Any]:
     """The validated spec of ``path`` and its control-basis expansion (or None)."""
     from . import controlbasis
-    from .loader import SourceContext, _predicates, loads_spec
+    from .loader import SourceContext, _predicates, loads_spec, read_spec_text
 
-    text = _read(path)
+    text = read_spec_text(path)
     spec = loads_spec(text, filename=path, default_name=Path(path).stem)
     data = tomllib.loads(text)
     if not any(k in data for k in controlbasis.TOP_LEVEL_KEYS):

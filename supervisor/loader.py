@@ -134,8 +134,15 @@ def _scan_strings(text: str) -> list[tuple[str, int, int, bool]]:
 def load_spec(path: str | os.PathLike[str], *, validate: bool = True) -> Spec:
     """Read and validate a spec file."""
     p = Path(path)
+    text = read_spec_text(p)
+    return loads_spec(text, filename=str(p), default_name=p.stem, validate=validate)
+
+
+def read_spec_text(path: str | os.PathLike[str]) -> str:
+    """The UTF-8 text of a spec file, or a :class:`DedsError` naming what is wrong."""
+    p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise SpecFileError(f"spec file not found: {p}") from None
     except IsADirectoryError:
@@ -144,7 +151,6 @@ def load_spec(path: str | os.PathLike[str], *, validate: bool = True) -> Spec:
         raise SpecSyntaxError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except OSError as exc:
         raise SpecFileError(f"cannot read spec file {p}: {exc.strerror}") from None
-    return loads_spec(text, filename=str(p), default_name=p.stem, validate=validate)
 
 
 def loads_spec(
