@@ -38,7 +38,7 @@ from .control_basis import (
 )
 from .geometry import stability_margin
 from .model import Measurement, Reach, Reference
-from .robot import N_LEGS
+from .robot import N_LEGS, IKError
 
 
 @dataclass(frozen=True)
@@ -68,6 +68,8 @@ class ControlParams:
     blocked_ticks: int = 3  # ticks of fully rejected subordinate steps = subordinate converged
     support_margin: float = 0.016  # m, a foot in the air may not bring the COM closer to the
     # edge of the supporting feet than this (the leg's own mass moves the COM)
+    lift_guard: bool = True  # a foot is not lifted while the COM is closer than
+    # support_margin to the edge of the other feet (off only for the ablation)
     reach: Reach = field(default_factory=Reach)
 
 
@@ -168,7 +170,10 @@ def run_activation(
     frac = min(1.0, cp.gain * dt)
     ground = p.foot_height()
 
-    # decide which swings start (a foot that would move less than tol_foot stays down)
+    # decide which swings start: a foot that would move less than tol_foot stays down, and
+    # so does one whose lift would leave the COM closer than support_margin to the edge of
+    # the other feet (the swing guard below can only keep a margin it starts with)
+    at_limit = False
     for c in ctrls:
         if c.output.kind == "leg":
             st = direction(ref, c).step
@@ -183,12 +188,16 @@ def run_activation(
             move = math.hypot(
                 target[0] - ref.feet[c.output.leg][0], target[1] - ref.feet[c.output.leg][1]
             )
-            if move >= cp.tol_foot:
-                legs[c.output.leg] = _Leg(LIFT, True)
+            if move < cp.tol_foot:
+                continue
+            others = [(ref.feet[i][0], ref.feet[i][1]) for i in range(N_LEGS) if i != c.output.leg]
+            if cp.lift_guard and stability_margin(ref.com_xy(), others) < cp.support_margin:
+                at_limit = True
+                continue
+            legs[c.output.leg] = _Leg(LIFT, True)
 
     fell = False
     timed_out = False
-    at_limit = False
     body_converged = [False] * len(ctrls)
     blocked_ticks = 0
     prev_rate = (0.0, 0.0)  # body speed (m/s) and yaw rate (rad/s) of the previous tick
@@ -366,7 +375,12 @@ def _saturate(c: Controller, s: np.ndarray, cp: ControlParams, dt: float) -> np.
 
 
 def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
-    """Body pose after translating by d[0:2] and rotating by d[2] about the COM."""
+    """Body pose after translating by d[0:2] and rotating by d[2] about the COM.
+
+    With the feet fixed a rotation re-poses the legs, and their mass moves the whole-body
+    COM; the body is shifted to cancel that (two fixed-point corrections), so a rotation
+    leaves the COM - and with it every stance predicate - where it was.
+    """
     x, y, phi = ref.x, ref.y, ref.phi
     dphi = float(d[PHI_IDX])
     if dphi != 0.0:
@@ -375,6 +389,19 @@ def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
         rx, ry = x - px, y - py
         x, y = px + c * rx - s * ry, py + s * rx + c * ry
         phi += dphi
+        saved = (ref.x, ref.y, ref.phi)
+        try:
+            for _ in range(2):
+                ref.x, ref.y, ref.phi = x, y, phi
+                ref.invalidate()
+                try:
+                    cx, cy = ref.com_xy()
+                except IKError:
+                    break
+                x, y = x + px - cx, y + py - cy
+        finally:
+            ref.x, ref.y, ref.phi = saved
+            ref.invalidate()
     return x + float(d[0]), y + float(d[1]), phi
 
 

@@ -191,8 +191,10 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         acc = {"and": all_bits, "or": 0}
         visited: set[int] = set()
 
+        last = [s0]
+
         def on_tick(m: Measurement) -> bool:
-            st = self.evaluator.state(m, during=True)
+            st = last[0] = self.evaluator.state(m, last[0])
             acc["and"] &= st
             acc["or"] |= st
             visited.add(st)
@@ -200,7 +202,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
 
         result = run_activation(self._backend, self.controllers[a], ref, self.control, on_tick)
         self._meas = result.final
-        self._state = self.evaluator.state(self._meas)
+        self._state = self.evaluator.state(self._meas, last[0])
         self._steps += 1
         safety = self._monitor.report()
         if safety.fall:

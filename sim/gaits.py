@@ -1,9 +1,10 @@
 """Hand-written gaits: cycles of control-basis actions that turn in place or walk.
 
-Every action of a gait is only taken when the paper's safety rule allows it (checked with
+Every action of a gait is checked against the paper's safety rule (with
 :class:`~sim.audit.HeuristicSupervisor`: a leg is lifted only while the other three legs hold
-a stable stance), and every control tick of every activation is checked for
-``p1 | p2 | p3 | p4 | p5`` (some stance stable).
+a stable stance) and, when a compiled supervisor is given, against it (the variant allowed in
+the current state is taken, and its outcome is checked against the predicted successors);
+every control tick of every activation is checked for ``p1 | p2 | p3 | p4 | p5``.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 
 from .audit import HeuristicSupervisor
 from .control_basis import CONTACT
-from .env import QuadrupedDedsEnv
+from .env import QuadrupedDedsEnv, SupervisorLike
 from .geometry import wrap_angle
 
 
@@ -87,6 +88,8 @@ class GaitReport:
     disallowed: int  # actions the paper's safety rule would not have allowed
     wall_time: float
     physics_steps: int = 0
+    unsupervised: int = 0  # actions the given compiled supervisor did not allow
+    unpredicted: int = 0  # outcomes outside the given supervisor's predicted successors
 
     @property
     def mean_rotation(self) -> float:
@@ -112,6 +115,8 @@ class GaitReport:
             "timeouts": self.timeouts,
             "unsafe_ticks": self.unsafe_ticks,
             "disallowed": self.disallowed,
+            "unsupervised": self.unsupervised,
+            "unpredicted": self.unpredicted,
             "mean_rotation_deg": math.degrees(self.mean_rotation),
             "mean_translation_m": self.mean_translation,
             "mean_forward_m": self.mean_forward,
@@ -137,9 +142,15 @@ def run_gait(
     *,
     env: QuadrupedDedsEnv | None = None,
     seed: int = 0,
+    supervisor: SupervisorLike | None = None,
     **env_kwargs: Any,
 ) -> GaitReport:
-    """Reset, run the prelude, then ``cycles`` cycles; stop at a fall."""
+    """Reset, run the prelude, then ``cycles`` cycles; stop at a fall.
+
+    With ``supervisor`` (compiled from the env's spec) each gait action is resolved to its
+    variant allowed in the current state; the report counts actions it did not allow and
+    outcomes it did not predict.
+    """
     own = env is None
     if env is None:
         env = QuadrupedDedsEnv(**env_kwargs)
@@ -149,14 +160,25 @@ def run_gait(
     stance_mask = sum(1 << b for b in contact_bits)
     t0 = time.perf_counter()
     env.reset(seed=seed)
-    falls = timeouts = unsafe = disallowed = n = total_steps = 0
+    falls = timeouts = unsafe = disallowed = n = total_steps = unsup = unpred = 0
 
     def do(name: str) -> tuple[bool, int]:
-        nonlocal falls, timeouts, unsafe, disallowed, n, total_steps
-        a = spec.action_index(name)
-        if a not in heuristic.allowed(env.state):
+        nonlocal falls, timeouts, unsafe, disallowed, n, total_steps, unsup, unpred
+        s = env.state
+        variants = spec.action_variants(name)
+        a = variants[0]
+        if supervisor is not None:
+            ok = [v for v in variants
+                  if supervisor.is_supervised(s) and v in tuple(supervisor.allowed(s))]
+            if ok:
+                a = ok[0]
+            else:
+                unsup += 1
+        if a not in heuristic.allowed(s):
             disallowed += 1
         _, _, terminated, _, info = env.step(a)
+        if supervisor is not None and env.state not in tuple(supervisor.successors(s, a)):
+            unpred += 1
         n += 1
         falls += bool(info["fall"])
         timeouts += bool(info["timed_out"])
@@ -199,6 +221,8 @@ def run_gait(
         disallowed,
         time.perf_counter() - t0,
         total_steps,
+        unsup,
+        unpred,
     )
     if own:
         env.close()

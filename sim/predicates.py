@@ -1,9 +1,12 @@
 """Predicate evaluation on measurements, with every threshold in one place.
 
 * ``p(contact, S)``: every foot of S touches the ground and the COM's ground projection lies
-  inside the convex hull of S's feet with a margin of at least ``Thresholds.contact_margin``.
+  inside the convex hull of S's feet with a margin of at least ``Thresholds.contact_margin``
+  (three legs; ``contact_margin_all`` for four).
 * ``p(posture, L)``: ``Σ_{l∈L} ½ (q_l − q*)ᵀ W (q_l − q*)`` (measured joint angles) is at
   most ``posture_tol_leg`` for one leg, ``posture_tol_all`` for several.
+
+Both are Schmitt triggers (hold thresholds while true), see :class:`Thresholds`.
 
 Predicates never look at the commanded reference, only at the measurement.
 """
@@ -25,18 +28,35 @@ from .robot import RobotParams
 class Thresholds:
     """Every threshold of predicates and of the physical safety monitor.
 
+    Predicates are Schmitt triggers: a predicate that was true at the previous control
+    tick (or, at the start of an activation, in the start state) stays true down to its
+    *hold* threshold, one that was false becomes true only at the strict threshold. So a
+    stance or posture near its threshold does not chatter, and what an action does not
+    drive (the support triangle of a swinging leg, the stances during a rotation about
+    the COM) does not flip from millimetre disturbances.
+
     contact_margin
-        min. distance (m) of the COM projection inside the support polygon for p(contact, S).
-        Larger than 0, so two opposing triangles (sharing a diagonal) are never both stable.
+        min. distance (m) of the COM projection inside a three-leg support triangle for
+        p(contact, S) to become true. Larger than 0, so two opposing triangles (sharing a
+        diagonal) are never both stable.
     contact_margin_hold
-        hysteresis: while an activation runs, a contact predicate keeps holding down to this
-        margin (m), so millimetre wobble of a stance near the threshold is not an event.
+        a contact predicate that holds keeps holding down to this margin (m).
+    contact_margin_all
+        the margin of a four-leg stance (both thresholds). At most ``contact_margin_hold``,
+        so that with all feet down a stable triangle always implies the four-leg stance
+        (the four-leg hull contains each triangle): the paper's domain ``(p1|..|p4) -> p5``.
     contact_force, contact_height
         a foot touches the ground when its contact normal force is at least ``contact_force``
         (N) or its centre is within ``contact_height`` (m) of its resting height on the plane
         (PyBullet occasionally drops a resting contact point for a step).
+    contact_height_hold
+        while a contact predicate holds, its feet count as down up to this height (m) above
+        rest: a stance foot rocks up by ~3 mm when another foot is put down.
     posture_tol_leg, posture_tol_all
-        max. posture cost ½ Σ w (q − q*)² (rad²) of one leg / summed over several legs.
+        max. posture cost ½ Σ w (q − q*)² (rad²) of one leg / summed over several legs for
+        p(posture, L) to become true.
+    posture_hold
+        factor on the posture tolerances while a posture predicate holds.
     tilt_max
         safety: a fall when the body's z axis tilts more than this (rad) from vertical.
     com_outside_tol, com_outside_time
@@ -46,13 +66,30 @@ class Thresholds:
 
     contact_margin: float = 0.02
     contact_margin_hold: float = 0.01
+    contact_margin_all: float = 0.01
     contact_force: float = 0.2
     contact_height: float = 0.003
+    contact_height_hold: float = 0.006
     posture_tol_leg: float = 0.02
     posture_tol_all: float = 0.05
+    posture_hold: float = 1.5
     tilt_max: float = 0.10
     com_outside_tol: float = 0.005
     com_outside_time: float = 0.10
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.contact_margin_hold <= self.contact_margin:
+            raise ValueError("Thresholds: need 0 < contact_margin_hold <= contact_margin, got "
+                             f"{self.contact_margin_hold} and {self.contact_margin}")
+        if not 0.0 < self.contact_margin_all <= self.contact_margin_hold:
+            raise ValueError("Thresholds: need 0 < contact_margin_all <= contact_margin_hold "
+                             "(else a stable triangle need not imply the four-leg stance), got "
+                             f"{self.contact_margin_all} and {self.contact_margin_hold}")
+        if self.contact_height_hold < self.contact_height:
+            raise ValueError("Thresholds: need contact_height_hold >= contact_height, got "
+                             f"{self.contact_height_hold} and {self.contact_height}")
+        if self.posture_hold < 1.0:
+            raise ValueError(f"Thresholds: posture_hold must be >= 1, got {self.posture_hold}")
 
 
 @dataclass(frozen=True)
@@ -86,17 +123,23 @@ def posture_of(params: RobotParams, m: Measurement, legs: Sequence[int]) -> floa
 
 
 def holds(
-    rule: PredicateRule, m: Measurement, params: RobotParams, th: Thresholds, during: bool = False
+    rule: PredicateRule, m: Measurement, params: RobotParams, th: Thresholds, was: bool = False
 ) -> bool:
-    """The predicate's value; ``during`` an activation the contact margin is the (lower)
-    hold margin (hysteresis)."""
+    """The predicate's value on ``m``; ``was`` is its previous value (hysteresis)."""
     if rule.controller == CONTACT:
-        if not all(m.contacts[i] for i in rule.legs):
+        if was:
+            lift = params.foot_height() + th.contact_height_hold
+            if not all(m.contacts[i] or m.feet[i][2] <= lift for i in rule.legs):
+                return False
+        elif not all(m.contacts[i] for i in rule.legs):
             return False
-        margin = th.contact_margin_hold if during else th.contact_margin
+        if len(rule.legs) > 3:
+            margin = th.contact_margin_all
+        else:
+            margin = th.contact_margin_hold if was else th.contact_margin
         return contact_margin_of(m, rule.legs) >= margin
     tol = th.posture_tol_leg if len(rule.legs) == 1 else th.posture_tol_all
-    return posture_of(params, m, rule.legs) <= tol
+    return posture_of(params, m, rule.legs) <= (tol * th.posture_hold if was else tol)
 
 
 class PredicateEvaluator:
@@ -113,12 +156,16 @@ class PredicateEvaluator:
     def names(self) -> tuple[str, ...]:
         return tuple(r.name for r in self.rules)
 
-    def values(self, m: Measurement, during: bool = False) -> tuple[bool, ...]:
-        return tuple(holds(r, m, self.params, self.thresholds, during) for r in self.rules)
+    def values(self, m: Measurement, previous: int | None = None) -> tuple[bool, ...]:
+        """Predicate values; ``previous`` is the state at the previous tick (``None``: no
+        history, strict thresholds)."""
+        prev = 0 if previous is None else previous
+        return tuple(holds(r, m, self.params, self.thresholds, bool(prev >> i & 1))
+                     for i, r in enumerate(self.rules))
 
-    def state(self, m: Measurement, during: bool = False) -> int:
-        """Bitmask of the predicates; ``during=True`` for ticks inside an activation."""
-        return encode(self.values(m, during))
+    def state(self, m: Measurement, previous: int | None = None) -> int:
+        """Bitmask of the predicates, updated from ``previous`` (see :class:`Thresholds`)."""
+        return encode(self.values(m, previous))
 
 
 def encode(values: Sequence[bool]) -> int:

@@ -40,6 +40,7 @@ def record_frames(
     counter = {"n": 0}
 
     def on_tick(m: Measurement) -> bool:
+        env._state = env.evaluator.state(m, env._state)
         counter["n"] += 1
         if counter["n"] % every == 0:
             frames.append(world.render(width, height))
@@ -50,7 +51,7 @@ def record_frames(
         env._monitor.reset()
         result = run_activation(world, env.controllers[a], ref, env.control, on_tick)
         env._meas = result.final
-        env._state = env.evaluator.state(result.final)
+        env._state = env.evaluator.state(result.final, env._state)
         frames.append(world.render(width, height))
         if result.fell:
             break

@@ -14,7 +14,9 @@ dominant, bindings in priority order) that moves the resources ``R`` (the union 
 the bindings' outputs):
 
 * **pre**: the conjunction of the controllers' ``pre`` guards.
-* **effect**: the dominant's predicate holds on completion.
+* **effect**: the dominant's predicate holds on completion - unless the binding is
+  declared ``effect = "attempted"`` (the controller may stop short, e.g. at a reach
+  limit): then the predicate is only modified, and whether it holds is the outcome's.
 * **modifies**: every bound predicate whose objective depends on a resource in ``R``.
 * **lift**: a predicate of a controller that declares ``falsified_by_moving = G`` is
   false during the action when one of its inputs is in ``R ∩ G``.
@@ -52,10 +54,11 @@ if TYPE_CHECKING:
 
 TOP_LEVEL_KEYS = ("resources", "resource_symbols", "controllers", "composition")
 CONTROLLER_KEYS = ("symbol", "ascii", "doc", "inputs", "outputs", "depends",
-                   "falsified_by_moving", "preserves", "pre")
+                   "falsified_by_moving", "preserves", "pre", "effect")
 COMPOSITION_KEYS = ("max_concurrent", "outputs", "same_controller", "max_split")
 DEFAULT_MAX_SPLIT = 4  # at most 2**4 variants per composite; beyond, a sound approximation
-OUTPUT_RULE_KEYS = ("one_of", "set", "for_inputs")
+OUTPUT_RULE_KEYS = ("one_of", "set", "for_inputs", "effect")
+EFFECT_MODES = ("guaranteed", "attempted")
 SELECTOR_KEYS = ("subsets", "size", "sizes")
 PRESERVE_MODES = ("self", "supersets", "none")
 OUTPUT_RULES = ("disjoint", "shared")
@@ -68,6 +71,7 @@ BRUTE_FORCE_MAX = 14  # up to this many predicates, satisfiability is decided by
 
 Resources = tuple[str, ...]
 PreserveMode = Literal["self", "supersets", "none"]
+EffectMode = Literal["guaranteed", "attempted"]
 
 
 # -- the parsed basis ----------------------------------------------------------------------
@@ -86,6 +90,11 @@ class Controller:
     falsified_by_moving: frozenset[str]
     preserves: PreserveMode
     pre: Boolean
+    attempted: frozenset[tuple[Resources, Resources]] = frozenset()
+
+    def reaches(self, inputs: Resources, outputs: Resources) -> bool:
+        """Whether this binding's predicate is guaranteed on completion (rule *effect*)."""
+        return (inputs, outputs) not in self.attempted
 
     def depends(self, inputs: Resources) -> frozenset[str]:
         """The resources the objective of this controller on ``inputs`` depends on."""
@@ -157,19 +166,21 @@ class Basis:
 class Derivation:
     """How the actions of one composite were derived (for ``deds expand`` and tests).
 
-    ``kept`` are the preserved predicates the keep rule applies to (modified, not
-    falsified); ``forced`` those true in every legal start; ``automatic`` those every
-    successor satisfies anyway (``domain ∧ d ⊨ k``); ``dropped`` maps the kept
-    predicates that need no encoding to why (``independent``: no constraint mentions
-    them; ``safe``: the transients are safe whatever they are; ``approximated``: beyond
-    ``max_split``, not encoded); ``split`` lists the
-    predicates the action is split on; ``framed`` those left out of ``modifies`` in
-    some variant because a ``during`` conjunct would contradict the domain.
+    ``reaches`` says whether the dominant's predicate is guaranteed on completion (its
+    output rule's ``effect``); ``kept`` are the preserved predicates the keep rule applies
+    to (modified, not falsified); ``forced`` those true in every legal start; ``automatic``
+    those every successor satisfies anyway (``domain ∧ d ⊨ k``); ``dropped`` maps the kept
+    predicates that need no encoding to why (``independent``: no constraint mentions them;
+    ``safe``: the transients are safe whatever they are; ``approximated``: beyond
+    ``max_split``, not encoded); ``split`` lists the predicates the action is split on;
+    ``framed`` those left out of ``modifies`` in some variant because a ``during`` conjunct
+    would contradict the domain.
     """
 
     combo: tuple[Primitive, ...]
     name: str
     alias: str
+    reaches: bool
     moved: Resources
     modified: tuple[str, ...]
     falsified: tuple[str, ...]
@@ -477,7 +488,9 @@ def _parse_controller(ctx: SourceContext, res: _Resolver, name: str, value: obje
     inputs = res.selectors(f"{key}.inputs", table["inputs"])
     if not inputs:
         raise _err(ctx, f"{key}.inputs", f"controller {name!r} has no input binding")
-    outputs = _parse_outputs(ctx, res, f"{key}.outputs", table["outputs"], inputs)
+    default_effect = _effect_mode(ctx, f"{key}.effect", table.get("effect", "guaranteed"))
+    outputs, attempted = _parse_outputs(ctx, res, f"{key}.outputs", table["outputs"], inputs,
+                                        default_effect)
     deps_raw = _str_list(ctx, f"{key}.depends", table.get("depends", [INPUTS]))
     dep_inputs = INPUTS in deps_raw
     dep_fixed: set[str] = set()
@@ -503,7 +516,7 @@ def _parse_controller(ctx: SourceContext, res: _Resolver, name: str, value: obje
     c = Controller(name=name, symbol=symbol, ascii=ascii_sym, doc=doc, inputs=tuple(inputs),
                    outputs=outputs, depends_on_inputs=dep_inputs,
                    depends_fixed=frozenset(dep_fixed), falsified_by_moving=frozenset(fals),
-                   preserves=preserves, pre=pre)
+                   preserves=preserves, pre=pre, attempted=frozenset(attempted))
     for inp in c.inputs:
         for out in c.outputs[inp]:
             if not set(out) & c.depends(inp):
@@ -514,28 +527,48 @@ def _parse_controller(ctx: SourceContext, res: _Resolver, name: str, value: obje
     return c
 
 
+def _effect_mode(ctx: SourceContext, key: str, value: object) -> EffectMode:
+    mode = _str(ctx, key, value)
+    if mode not in EFFECT_MODES:
+        raise _err(ctx, key, f"{key} must be one of {', '.join(EFFECT_MODES)}, got {mode!r}"
+                   + did_you_mean(mode, EFFECT_MODES), mode)
+    return "guaranteed" if mode == "guaranteed" else "attempted"
+
+
 def _parse_outputs(ctx: SourceContext, res: _Resolver, key: str, value: object,
-                   inputs: list[Resources]) -> dict[Resources, tuple[Resources, ...]]:
+                   inputs: list[Resources], default_effect: EffectMode,
+                   ) -> tuple[dict[Resources, tuple[Resources, ...]],
+                              set[tuple[Resources, Resources]]]:
+    """Output bindings per input binding, and the (inputs, outputs) whose effect is attempted."""
     if not isinstance(value, list) or not value:
         raise _err(ctx, key, f"{key} must be a non-empty array of output rules, "
                    f"got {_typename(value)}")
     out: dict[Resources, list[Resources]] = {inp: [] for inp in inputs}
+    mode: dict[tuple[Resources, Resources], tuple[EffectMode, str]] = {}
 
-    def add(inp: Resources, o: Resources) -> None:
+    def add(inp: Resources, o: Resources, effect: EffectMode, where: str) -> None:
         if o not in out[inp]:
             out[inp].append(o)
+        prev = mode.get((inp, o))
+        if prev is not None and prev[0] != effect:
+            raise _err(ctx, f"{where}.effect", f"{where} makes the effect of inputs {list(inp)} "
+                       f"with outputs {list(o)} {effect!r}, but {prev[1]} made it "
+                       f"{prev[0]!r}", effect)
+        mode[inp, o] = (effect, where)
 
     for i, rule in enumerate(value):
         k = f"{key}[{i}]"
         if isinstance(rule, list):
             fixed = res.selector(k, rule)[0]
             for inp in inputs:
-                add(inp, fixed)
+                add(inp, fixed, default_effect, k)
             continue
         if not isinstance(rule, dict):
             raise _err(ctx, k, f"{k} must be an array of resources or a table "
-                       f"{{one_of | set, for_inputs}}, got {_typename(rule)}")
+                       f"{{one_of | set, for_inputs, effect}}, got {_typename(rule)}")
         _check_keys(ctx, k, rule, OUTPUT_RULE_KEYS)
+        effect = (_effect_mode(ctx, f"{k}.effect", rule["effect"]) if "effect" in rule
+                  else default_effect)
         if ("one_of" in rule) == ("set" in rule):
             raise _err(ctx, k, f"{k} needs exactly one of 'one_of' or 'set'")
         scope = inputs
@@ -549,14 +582,15 @@ def _parse_outputs(ctx: SourceContext, res: _Resolver, key: str, value: object,
         if "set" in rule:
             fixed = res.selector(f"{k}.set", _set_value(ctx, f"{k}.set", rule["set"]))[0]
             for inp in scope:
-                add(inp, fixed)
+                add(inp, fixed, effect, k)
         else:
             pool_name = _str(ctx, f"{k}.one_of", rule["one_of"])
             pool = res.names(f"{k}.one_of", pool_name, allow_inputs=True)
             for inp in scope:
                 for r in (inp if pool_name == INPUTS else pool):
-                    add(inp, (r,))
-    return {inp: tuple(o) for inp, o in out.items()}
+                    add(inp, (r,), effect, k)
+    attempted = {io for io, (m, _) in mode.items() if m == "attempted"}
+    return {inp: tuple(o) for inp, o in out.items()}, attempted
 
 
 def _set_value(ctx: SourceContext, key: str, value: object) -> list[str]:
@@ -836,8 +870,9 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
     base = [Not(_sym(f)) for f in falsified]
     forced = tuple(k for k in kept if not logic.sat(logic.domain, logic.safety, pre,
                                                    Not(_sym(k))))
-    automatic = tuple(k for k in kept
-                      if k == d or not logic.sat(logic.domain, _sym(d), Not(_sym(k))))
+    reaches = basis.controller(dom.controller).reaches(dom.inputs, dom.outputs)
+    automatic = tuple(k for k in kept if reaches and (
+        k == d or not logic.sat(logic.domain, _sym(d), Not(_sym(k)))))
     base_names = set(falsified) | set(forced)
     safe_anyway = not logic.sat(logic.domain, *base, *(_sym(k) for k in forced),
                                 Not(logic.safety))
@@ -864,7 +899,8 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
             continue
         true_kept = [*forced, *(k for k, v in zip(cond, values, strict=True) if v)]
         during_parts = [*base, *(_sym(k) for k in true_kept)]
-        effect_parts = [_sym(d), *(_sym(k) for k in true_kept if k not in automatic)]
+        effect_parts = [*([_sym(d)] if reaches else []),
+                        *(_sym(k) for k in true_kept if k not in automatic)]
         mods = list(modified)
         if true_kept and not logic.sat(logic.domain, *during_parts):
             during_parts = list(base)
@@ -882,7 +918,8 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
                               pre=And(pre, *guard), during=And(*during_parts),
                               effect=And(*effect_parts), modifies=frozenset(mods),
                               bindings=bindings))
-    return Derivation(combo=combo, name=name, alias=alias, moved=moved, modified=modified,
+    return Derivation(combo=combo, name=name, alias=alias, reaches=reaches,
+                      moved=moved, modified=modified,
                       falsified=falsified, kept=kept, forced=forced, automatic=automatic,
                       dropped=tuple(dropped), split=tuple(cond),
                       framed=tuple(m for m in modified if m in framed),

@@ -213,6 +213,18 @@ class Spec:
         every = [n for a in self.actions for n in a.names]
         raise UnknownStateError(f"unknown action {name!r}" + did_you_mean(name, every))
 
+    def action_variants(self, name: str) -> tuple[int, ...]:
+        """Indices of the action called ``name`` and of its start-condition variants
+        (``NAME @ p4``, ``NAME @ ~p4`` from the control-basis layer), whitespace-insensitive."""
+        wanted = "".join(name.split())
+        out = tuple(i for i, a in enumerate(self.actions)
+                    if any((m := "".join(n.split())) == wanted or m.startswith(wanted + "@")
+                           for n in a.names))
+        if not out:
+            every = [n for a in self.actions for n in a.names]
+            raise UnknownStateError(f"unknown action {name!r}" + did_you_mean(name, every))
+        return out
+
     def modifies_mask(self, action: Action) -> int:
         return self.mask(sorted(action.modifies))
 

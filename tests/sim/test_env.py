@@ -8,6 +8,7 @@ import pytest
 from gymnasium import spaces
 from gymnasium.utils.env_checker import check_env
 
+from sim.activation import ControlParams
 from sim.control_basis import CONTACT, POSTURE, Controller, Output, default_predicates, make_action
 from sim.env import DisallowedActionError, QuadrupedDedsEnv, SupervisedEnv
 from supervisor.ir import Action, Predicate, Spec
@@ -84,13 +85,23 @@ def test_same_seed_same_trajectory() -> None:
     assert c[0][1] != a[0][1]
 
 
-def test_unsafe_unsupervised_action_is_a_fall(env: QuadrupedDedsEnv) -> None:
+def test_unsafe_unsupervised_action_is_a_fall() -> None:
+    env = QuadrupedDedsEnv(control=ControlParams(lift_guard=False))
     env.reset(seed=0)
     env.step(env.spec_.action_index("phi1[xy|012]"))  # COM 7 cm on leg 1 side of diagonal 0-2
     falls = env.falls
     _, _, terminated, _, info = env.step(env.spec_.action_index("phi2[1|1]"))  # lift leg 1
     assert terminated and info["fall"] and env.falls == falls + 1
     assert info["safety"]["reason"]
+    env.close()
+
+
+def test_lift_guard_refuses_a_lift_the_other_feet_cannot_carry(env: QuadrupedDedsEnv) -> None:
+    env.reset(seed=0)
+    env.step(env.spec_.action_index("phi1[xy|012]"))
+    _, _, terminated, _, info = env.step(env.spec_.action_index("phi2[1|1]"))
+    assert not terminated and not info["fall"]
+    assert info["lifted"] == () and info["at_limit"]
 
 
 def test_supervised_env_raises_on_disallowed(env: QuadrupedDedsEnv) -> None:

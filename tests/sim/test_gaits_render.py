@@ -2,13 +2,29 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
 from PIL import Image
 
-from sim.gaits import TURN_GAIT, WALK_GAIT, run_gait
+from sim.env import QuadrupedDedsEnv
+from sim.gaits import TURN_GAIT, WALK_GAIT, Gait, GaitReport, run_gait
 from sim.render import render_gif
+from supervisor import compile_spec, load_spec
+
+SPEC = Path(__file__).resolve().parents[2] / "specs" / "quadruped.toml"
+
+
+@functools.lru_cache(maxsize=2)
+def supervised_gait(gait: Gait, cycles: int) -> GaitReport:
+    """The gait on the robot, every action checked against the compiled paper spec."""
+    spec = load_spec(SPEC)
+    env = QuadrupedDedsEnv(spec)
+    try:
+        return run_gait(gait, cycles, env=env, supervisor=compile_spec(spec))
+    finally:
+        env.close()
 
 
 def test_turning_gait() -> None:
@@ -29,6 +45,17 @@ def test_walking_gait() -> None:
         assert c.forward > 0.05
         assert abs(c.lateral) < 0.01
         assert abs(math.degrees(c.rotation)) < 2.0
+
+
+def test_gaits_exist_in_the_compiled_paper_spec() -> None:
+    # specs/quadruped.toml's supervisor allows every action of both gaits where they are
+    # taken, and predicts every outcome the robot shows (the spec is sound for them)
+    for gait in (TURN_GAIT, WALK_GAIT):
+        rep = supervised_gait(gait, 2)
+        assert rep.falls == 0 and rep.unsafe_ticks == 0, gait.name
+        assert rep.unsupervised == 0 and rep.unpredicted == 0, (gait.name, rep)
+    assert math.degrees(supervised_gait(TURN_GAIT, 2).mean_rotation) > 60.0
+    assert supervised_gait(WALK_GAIT, 2).cycles[-1].forward > 0.05
 
 
 def test_render_png_and_gif(tmp_path: Path) -> None:

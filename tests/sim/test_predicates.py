@@ -57,8 +57,59 @@ def test_lifted_foot_breaks_its_stances_only() -> None:
 
 def test_thresholds_are_used() -> None:
     m = pose(-0.05, -0.05)
-    loose = PredicateEvaluator(default_predicates(), P, dataclasses.replace(TH, contact_margin=0.2))
+    strict = dataclasses.replace(TH, contact_margin=0.2, contact_margin_hold=0.2,
+                                 contact_margin_all=0.2)
+    loose = PredicateEvaluator(default_predicates(), P, strict)
     assert not any(loose.values(m)[:5])
+
+
+def test_thresholds_are_validated() -> None:
+    with pytest.raises(ValueError, match="contact_margin_all"):
+        Thresholds(contact_margin_all=0.015)  # above the hold margin: 3 ⇒ 4 could fail
+    with pytest.raises(ValueError, match="contact_margin_hold"):
+        Thresholds(contact_margin_hold=0.03)
+    with pytest.raises(ValueError, match="posture_hold"):
+        Thresholds(posture_hold=0.5)
+
+
+def test_contact_hysteresis() -> None:
+    # COM inside {1,2,3} by a margin between the hold and the strict threshold
+    m = pose(-0.015, -0.015)
+    margin = stability_margin(m.com_xy, m.feet_xy((1, 2, 3)))
+    assert TH.contact_margin_hold < margin < TH.contact_margin
+    bit = 1 << EV.names.index("p1")
+    assert not EV.state(m) & bit  # no history: strict
+    assert not EV.state(m, previous=0) & bit  # was false: must reach the strict margin
+    assert EV.state(m, previous=bit) & bit  # was true: holds down to the hold margin
+    inside = pose(-0.004, -0.004)
+    assert stability_margin(inside.com_xy, inside.feet_xy((1, 2, 3))) < TH.contact_margin_hold
+    assert not EV.state(inside, previous=bit) & bit
+
+
+def test_a_holding_stance_tolerates_a_rocking_foot() -> None:
+    m = pose(-0.05, -0.05)
+    bit = 1 << EV.names.index("p1")
+    feet = list(m.feet)
+    contacts = list(m.contacts)
+    rest = P.foot_height()
+    for h, holds_if_true in ((0.004, True), (0.008, False)):
+        feet[2] = (feet[2][0], feet[2][1], rest + h)  # foot 2 rocked up, no contact force
+        contacts[2] = False
+        rocked = dataclasses.replace(m, feet=tuple(feet), contacts=tuple(contacts))
+        assert not EV.state(rocked) & bit  # p1 needs foot 2 down to become true
+        assert bool(EV.state(rocked, previous=bit) & bit) == holds_if_true
+
+
+def test_posture_hysteresis() -> None:
+    m = Reference.neutral(P).measurement()
+    qn = P.neutral_joints()
+    joints = list(m.joints)
+    joints[0] = (qn[0] + 0.22, qn[1], qn[2])  # ½·0.22² = 0.0242: above tol, below 1.5 tol
+    m1 = dataclasses.replace(m, joints=tuple(joints))
+    bit = 1 << EV.names.index("p6")
+    assert TH.posture_tol_leg < 0.5 * 0.22**2 < TH.posture_tol_leg * TH.posture_hold
+    assert not EV.state(m1) & bit
+    assert EV.state(m1, previous=bit) & bit
 
 
 def test_posture_predicates() -> None:
@@ -86,10 +137,13 @@ def test_opposing_triangles_are_never_both_stable_and_three_implies_four() -> No
         ref.invalidate()
         if not ref.feasible():
             continue
-        v = dict(zip(EV.names, EV.values(ref.measurement()), strict=True))
-        assert not (v["p1"] and v["p3"]) and not (v["p2"] and v["p4"])
-        if v["p1"] or v["p2"] or v["p3"] or v["p4"]:
-            assert v["p5"]
+        # whatever the history (hysteresis), the paper's domain holds with all feet down
+        prev = int(rng.integers(1 << len(EV.names)))
+        for previous in (None, prev, (1 << len(EV.names)) - 1):
+            v = dict(zip(EV.names, EV.values(ref.measurement(), previous), strict=True))
+            assert not (v["p1"] and v["p3"]) and not (v["p2"] and v["p4"])
+            if v["p1"] or v["p2"] or v["p3"] or v["p4"]:
+                assert v["p5"]
 
 
 def test_encoding_round_trip() -> None:

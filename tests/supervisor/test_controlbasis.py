@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 import itertools
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -243,6 +244,50 @@ def test_rule_pre_guard_enters_the_forced_check() -> None:
     assert_ir(act(spec, "C[x|0]"), pre="c0", during="c0", effect="c0", modifies="c0 c1 c01")
 
 
+def test_rule_effect_attempted_drops_the_promise_not_the_frame() -> None:
+    # effect = "attempted": the dominant's predicate is modified but not promised, and a
+    # kept predicate (here s01 itself, true at the start) is split on instead of automatic.
+    sure, maybe = tri(), tri(contact_extra='effect = "attempted"')
+    assert_ir(act(sure, "C[0|01]"), pre="true", during="~s01 & ~s02 & ~s012", effect="s01",
+              modifies="s01 s02 s012 q0")
+    assert_ir(act(maybe, "C[0|01]"), pre="true", during="~s01 & ~s02 & ~s012", effect="true",
+              modifies="s01 s02 s012 q0")
+    assert_ir(act(maybe, "C[x|01] @ s01"), pre="s01", during="s01 & s012",
+              effect="s01 & s012", modifies="s01 s02 s12 s012")
+    # s012 holds in every legal start (forced): kept unconditionally, promised at the end
+    assert_ir(act(maybe, "C[x|01] @ ~s01"), pre="~s01", during="s012", effect="s012",
+              modifies="s01 s02 s12 s012")
+    # the posture controller keeps its guarantee
+    assert act(maybe, "P[0|0]").effect == expr("q0")
+
+
+def test_rule_effect_per_output_rule() -> None:
+    text = TRI.replace('outputs = [{ one_of = "inputs" }, ["x"]]',
+                       'outputs = [{ one_of = "inputs", effect = "attempted" }, ["x"]]')
+    spec = loads_spec(text % {"contact_extra": "", "posture_extra": "", "max_concurrent": 2,
+                              "outputs": "disjoint", "same": "false"})
+    assert act(spec, "C[0|01]").effect == expr("true")  # a leg placement: attempted
+    assert act(spec, "C[x|01]").effect == expr("s01")  # the body shift: guaranteed
+
+
+@pytest.mark.parametrize(("extra", "outputs", "message"), [
+    ('effect = "maybe"', None, "effect must be one of guaranteed, attempted, got 'maybe'"),
+    ('effect = "atempted"', None, "did you mean 'attempted'"),
+    ("", '[{ one_of = "inputs" }, { one_of = "inputs", effect = "attempted" }]',
+     "makes the effect of inputs ['0', '1'] with outputs ['0'] 'attempted', but "
+     "controllers.contact.outputs[0] made it 'guaranteed'"),
+])
+def test_effect_errors(extra: str, outputs: str | None, message: str) -> None:
+    text = TRI
+    if outputs is not None:
+        text = text.replace('outputs = [{ one_of = "inputs" }, ["x"]]', f"outputs = {outputs}")
+    with pytest.raises(SpecError) as err:
+        loads_spec(text % {"contact_extra": extra, "posture_extra": "", "max_concurrent": 2,
+                           "outputs": "disjoint", "same": "false"})
+    assert message in str(err.value)
+    assert err.value.location is not None and err.value.location.line is not None
+
+
 def test_composition_priority_order_and_names() -> None:
     spec = quadruped()
     a = act(spec, "Φ2[φ|0123] ◁ Φ1[0|012]")
@@ -250,8 +295,9 @@ def test_composition_priority_order_and_names() -> None:
     assert a.bindings == (Binding("contact", "Φ1", ("0", "1", "2"), ("0",)),
                           Binding("posture", "Φ2", ("0", "1", "2", "3"), ("phi",)))
     # moves leg 0 and φ: contact with leg 0 (p2..p5) and every posture objective change;
-    # leg 0 is lifted; p1 (legs 1 2 3) is untouched.
-    assert_ir(a, pre="true", during="~p2 & ~p3 & ~p4 & ~p5", effect="p4",
+    # leg 0 is lifted (no stance with it, no posture of it); p1 (legs 1 2 3) is untouched;
+    # Φ1's effect p4 is only attempted.
+    assert_ir(a, pre="true", during="~p2 & ~p3 & ~p4 & ~p5 & ~p6 & ~p10", effect="true",
               modifies="p2 p3 p4 p5 p6 p7 p8 p9 p10")
 
 
@@ -311,8 +357,12 @@ class Oracle:
 
     def __init__(self, spec: Spec, contact: dict[str, set[str]], posture: dict[str, set[str]],
                  contact_deps: set[str], posture_deps: set[str], lifted: set[str],
-                 contact_keeps: str) -> None:
+                 contact_keeps: str,
+                 attempted: Callable[[Binding], bool] = lambda b: False,
+                 posture_lifted: frozenset[str] = frozenset()) -> None:
         self.spec = spec
+        self.attempted = attempted
+        self.posture_lifted = posture_lifted
         self.contact, self.posture = contact, posture
         self.deps = {**{p: set(s) | contact_deps for p, s in contact.items()},
                      **{p: set(s) | posture_deps for p, s in posture.items()}}
@@ -343,6 +393,7 @@ class Oracle:
         moved = {r for b in bindings for r in b.outputs}
         mod = {p for p, d in self.deps.items() if d & moved}
         fals = {p for p, s in self.contact.items() if s & moved & self.lifted}
+        fals |= {p for p, s in self.posture.items() if s & moved & self.posture_lifted}
         dom = bindings[0]
         d = self.predicate_of(dom)
         if dom.controller == "contact" and self.contact_keeps == "supersets":
@@ -350,7 +401,8 @@ class Oracle:
         else:
             keep = {d}
         keep = (keep & mod) - fals
-        return self.mask(mod), self.mask(fals), self.mask(keep), self.bit[d]
+        reached = 0 if self.attempted(dom) else self.bit[d]  # 0: the effect is not promised
+        return self.mask(mod), self.mask(fals), self.mask(keep), reached
 
     @staticmethod
     def subs(mod: int) -> np.ndarray:
@@ -375,7 +427,7 @@ class Oracle:
         ok = self.domain[tmat] & ((tmat & sk) == sk)
         trans = ok & ((tmat & fals) == 0)
         safe = ~(trans & ~self.safe[tmat]).any(axis=1)
-        return safe, self._bitmap(tmat, ok & ((tmat & d) != 0))
+        return safe, self._bitmap(tmat, ok & ((tmat & d) == d))
 
     def generated(self, starts: np.ndarray, a: Action) -> tuple[np.ndarray, np.ndarray]:
         mod = self.spec.modifies_mask(a)
@@ -415,6 +467,15 @@ def test_encoding_is_exact_on_the_three_leg_example() -> None:
     assert o.check() > 0
 
 
+def test_encoding_is_exact_with_attempted_effects() -> None:
+    spec = tri(contact_extra='effect = "attempted"')
+    o = Oracle(spec, {"s01": {"0", "1"}, "s02": {"0", "2"}, "s12": {"1", "2"},
+                      "s012": {"0", "1", "2"}},
+               {"q0": {"0"}, "q1": {"1"}, "q2": {"2"}}, {"x"}, set(), {"0", "1", "2"},
+               "supersets", attempted=lambda b: b.controller == "contact")
+    assert o.check() > 0
+
+
 def test_encoding_is_exact_on_the_quadruped() -> None:
     spec = quadruped()
     legs = {"0", "1", "2", "3"}
@@ -422,7 +483,10 @@ def test_encoding_is_exact_on_the_quadruped() -> None:
                {"p1": {"1", "2", "3"}, "p2": {"0", "2", "3"}, "p3": {"0", "1", "3"},
                 "p4": {"0", "1", "2"}, "p5": set(legs)},
                {"p6": {"0"}, "p7": {"1"}, "p8": {"2"}, "p9": {"3"}, "p10": set(legs)},
-               {"x", "y"}, {"x", "y", "phi"}, legs, "supersets")
+               # posture reads joint angles, which every leg's motion disturbs
+               {"x", "y"}, {"x", "y", "phi"} | legs, legs, "supersets",
+               # the spec declares every effect attempted, and a lifted leg's posture false
+               attempted=lambda b: True, posture_lifted=frozenset(legs))
     assert o.check() == 288 * 376  # legal states x composites (30 primitives + 346 pairs)
 
 
@@ -505,7 +569,7 @@ def test_expand_json_and_text(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert [p["name"] for p in data["predicates"]] == [f"p{i}" for i in range(1, 11)]
     by_name = {a["name"]: a for a in data["actions"]}
     a = by_name["Φ2[φ|0123] ◁ Φ1[0|012]"]
-    assert a["moves"] == ["0", "phi"] and a["during"] == "~p2 & ~p3 & ~p4 & ~p5"
+    assert a["moves"] == ["0", "phi"] and a["during"] == "~p10 & ~p2 & ~p3 & ~p4 & ~p5 & ~p6"
     assert a["modifies"] == ["p2", "p3", "p4", "p5", "p6", "p7", "p8", "p9", "p10"]
     assert a["bindings"][0]["controller"] == "contact"
     assert data["counts"]["actions"] == len(data["actions"])

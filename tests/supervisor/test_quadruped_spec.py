@@ -67,7 +67,7 @@ def test_initial_state_and_realizable() -> None:
 def test_primitive_and_composite_counts_by_hand() -> None:
     # contact: 4 triangles x (3 legs + xy) + all legs x (4 legs + xy) = 21;
     # posture: 4 single legs x (the leg, phi) + all legs (phi) = 9
-    prims = [a for a in spec().actions if len(a.bindings) == 1]
+    prims = {a.bindings for a in spec().actions if len(a.bindings) == 1}
     assert len(prims) == 21 + 9
     # composites: contact x posture, either order, outputs disjoint: the 4 contact
     # primitives that move leg i clash with Φ2[i|i]
@@ -106,25 +106,36 @@ def test_two_legs_never_lift_together() -> None:
 
 def test_body_shift_from_the_initial_stance() -> None:
     # worked explanation 2: from the initial four-legged stance only body motions and
-    # no leg motion are allowed; the shift to triangle 123 yields p1 (and keeps p5)
+    # no leg motion are allowed; the shift towards triangle 123 keeps p5 and may reach p1
+    # (its effect is attempted: the shift can stop at a foot's reach limit)
     s0 = sup().initial[0]
     names = sup().allowed_names(s0)
     acts: list[Action] = [spec().actions[spec().action_index(n)] for n in names]
     assert all(not set(b.outputs) & set(LEGS) for a in acts for b in a.bindings)
-    succ = sup().successors(s0, spec().action_index("Φ1[xy|123]"))
-    assert succ and all(t & state("p1") and t & state("p5") for t in succ)
+    shift = [i for i in sup().allowed(s0) if spec().actions[i].name.startswith("Φ1[xy|123]")]
+    assert len(shift) == 1
+    succ = sup().successors(s0, shift[0])
+    assert all(t & state("p5") for t in succ)
+    assert any(t & state("p1") for t in succ) and any(not t & state("p1") for t in succ)
 
 
 def test_rotation_keeps_the_stances() -> None:
     # Φ2[φ|…] rotates about the centre of mass; contact predicates do not depend on φ,
-    # so every successor has the same stances, and the posture objective holds
+    # so every successor has the same stances; the posture objective is attempted: it
+    # may be reached, and once it holds it is kept
     stances = state("p1", "p2", "p3", "p4", "p5")
     for name, goal in (("Φ2[φ|0123]", "p10"), ("Φ2[φ|0]", "p6"), ("Φ2[φ|3]", "p9")):
-        a = spec().action_index(name)
+        variants = [i for i, a in enumerate(spec().actions)
+                    if a.name == name or a.name.startswith(name + " @ ")]
+        assert variants
         for s in legal_states():
-            for t in sup().successors(s, a):
-                assert t & stances == s & stances
-                assert t & state(goal)
+            for a in set(variants) & set(sup().allowed(s)):
+                succ = sup().successors(s, a)
+                assert all(t & stances == s & stances for t in succ)
+                if s & state(goal):
+                    assert all(t & state(goal) for t in succ)
+                else:
+                    assert any(t & state(goal) for t in succ)
 
 
 def moves(a: Action) -> set[str]:
