@@ -61,6 +61,7 @@ class ControlParams:
     max_time: float = 2.5  # s of simulated time before a time-out
     recover_time: float = 1.0  # s allowed to put lifted feet down after a time-out
     settle_time: float = 0.05  # s hold after convergence before the predicates are read
+    settle_max_time: float = 0.3  # s at most, pressing rocked-up feet back onto the ground
     preload: float = 0.001  # m, a placed foot is commanded this far below the contact height
     lower_limit: float = 0.02  # m below the contact height at which lowering gives up
     backtrack: int = 6  # halvings of an infeasible body step / of a disturbing subordinate step
@@ -275,13 +276,24 @@ def run_activation(
     if timed_out and not fell:
         fell = _recover(backend, ref, legs, cp, ground, lost, on_tick)
     if not fell:
+        # settle: hold, and press down any foot the stance rocked off the ground (a rigid
+        # four-legged stance is statically indeterminate: a placed foot's preload can tip
+        # the body onto a triangle) until all four touch or settle_max_time has passed
         n_settle = max(1, round(cp.settle_time / dt))
-        for _ in range(n_settle):
+        n_max = max(n_settle, round(cp.settle_max_time / dt))
+        for k in range(n_max):
             m = backend.command(ref)
             ticks += 1
             if on_tick is not None and on_tick(m):
                 fell = True
                 break
+            if k + 1 >= n_settle and all(m.contacts):
+                break
+            for leg in range(N_LEGS):
+                f = ref.feet[leg]
+                if not m.contacts[leg] and f[2] > ground - cp.lower_limit:
+                    f[2] -= cp.touchdown_speed * dt / 4
+                    ref.invalidate()
     ref.invalidate()
     obj_end = (
         tuple(objective(ref, c) for c in ctrls)
@@ -319,15 +331,25 @@ def _prioritise(
         return np.asarray(total + sub), False
     base = ref.copy()
     apply_step(base, total)
-    j_base = objective(base, dom)
+    j_base = _feasible_objective(base, dom)
+    if math.isinf(j_base):  # the dominant's own step leaves reach: _apply_body scales it
+        return total, False
     scale = 1.0
     for _ in range(cp.backtrack):
         trial = ref.copy()
         apply_step(trial, total + scale * sub)
-        if objective(trial, dom) <= j_base + cp.priority_slack:
+        if _feasible_objective(trial, dom) <= j_base + cp.priority_slack:
             return np.asarray(total + scale * sub), False
         scale *= 0.5
     return total, True
+
+
+def _feasible_objective(ref: Reference, ctrl: Controller) -> float:
+    """The objective, or +inf where a foot is out of the leg's reach (an infeasible trial)."""
+    try:
+        return objective(ref, ctrl)
+    except IKError:
+        return math.inf
 
 
 def _clamp_foot(

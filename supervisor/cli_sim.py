@@ -58,7 +58,12 @@ def make_env(env_cfg: dict[str, Any], spec: Any, sup: Any, supervised: bool) -> 
                                delay=float(env_cfg.get("delay", 0.0)))
     from sim.env import QuadrupedDedsEnv, SupervisedEnv
 
-    env = QuadrupedDedsEnv(spec=spec, backend=kind)
+    kwargs: dict[str, Any] = {}
+    if not env_cfg.get("lift_guard", True):
+        from sim.activation import ControlParams
+
+        kwargs["control"] = ControlParams(lift_guard=False)
+    env = QuadrupedDedsEnv(spec=spec, backend=kind, **kwargs)
     return SupervisedEnv(env, sup) if supervised else env
 
 
@@ -82,6 +87,10 @@ def cmd_learn(args: argparse.Namespace) -> int:
         if steps <= 0 or explore < 0:
             raise SimCliError("--steps must be > 0 and --explore-until >= 0")
         env_cfg: dict[str, Any] = {"kind": args.env, "spec": _resolve_spec(args.spec)}
+        if args.no_lift_guard:
+            if args.env == "abstract":
+                raise SimCliError("--no-lift-guard needs a robot (--env pybullet or kinematic)")
+            env_cfg["lift_guard"] = False
         if args.env == "abstract":
             env_cfg["world_seed"] = args.world_seed
             if args.throttle:
@@ -350,6 +359,9 @@ def add_parsers(sub: Any) -> None:
                         "random: uniform allowed actions (baseline)")
     p.add_argument("--no-supervisor", action="store_true",
                    help="ablation: every action allowed; reset after a fall")
+    p.add_argument("--no-lift-guard", action="store_true",
+                   help="ablation: the swing controllers lift a foot even when the other "
+                        "feet cannot carry the robot (sim.activation.ControlParams)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="run directory (runs/NAME)")
     p.add_argument("--resume", action="store_true", help="continue a killed run in --out")

@@ -20,6 +20,7 @@ import io
 import json
 import os
 import time
+import traceback
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -85,6 +86,14 @@ class LearnConfig:
     def params(self) -> LearnerParams:
         return LearnerParams(self.method, self.alpha, self.gamma, self.sweeps)
 
+
+
+def _describe(exc: BaseException) -> str:
+    """``Type: message (at file:line in func <- ...)``: where inside the simulator it broke."""
+    frames = traceback.extract_tb(exc.__traceback__)[-8:]
+    where = " <- ".join(f"{Path(f.filename).name}:{f.lineno} in {f.name}"
+                        for f in reversed(frames))
+    return f"{type(exc).__name__}: {exc} (at {where})"
 
 def _state_of(obs: Any) -> int:
     return int(obs["state"]) if isinstance(obs, dict) else int(obs)
@@ -240,7 +249,7 @@ def run_trial(
                 log.write(json.dumps({"t": t, "s": s, "a": a, "s2": s, "r": 0.0, "rot": 0.0,
                                       "fwd": 0.0, "lat": 0.0, "tau": round(tau, 6),
                                       "fall": False, "pred": True, "reset": True,
-                                      "error": f"{type(exc).__name__}: {exc}"}) + "\n")
+                                      "error": _describe(exc)}) + "\n")
                 trial.c.resets += 1
                 obs, _ = env.reset()
                 s = _state_of(obs)
