@@ -91,7 +91,8 @@ def cmd_compile(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     summary = {**sup.summary(), "compile_seconds": round(elapsed, 6)}
     if args.output:
-        atomic_write_text(args.output, dumps(supervisor_to_dict(sup)))
+        atomic_write_text(args.output, dumps(supervisor_to_dict(sup, args.successors),
+                                             compact=args.successors))
     if args.json:
         _json(summary if not args.output else {**summary, "output": args.output})
     else:
@@ -229,6 +230,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", help="spec TOML file")
     p.add_argument("-o", "--output", help="write the supervisor (or with --ir, the IR) as JSON")
     p.add_argument("--ir", action="store_true", help="write the core IR instead of compiling")
+    p.add_argument("--successors", action="store_true",
+                   help="with -o: also list every successor set S(s, a) (large; compact JSON)")
     p.add_argument("--json", action="store_true", help="machine-readable summary")
     p.add_argument("--max-explain", type=int, default=5, metavar="N",
                    help="explain at most N unrealizable initial states (default 5)")

@@ -103,10 +103,24 @@ def spec_from_dict(data: Any, where: str = "ir") -> Spec:
         marked=None if data.get("marked") is None else expr(data["marked"], "marked"))
 
 
-def supervisor_to_dict(sup: Supervisor) -> dict[str, Any]:
-    """The compiled automaton with its IR, as plain JSON data."""
+def supervisor_to_dict(sup: Supervisor, successors: bool = False) -> dict[str, Any]:
+    """The compiled automaton with its IR, as plain JSON data.
+
+    The successor sets S(s, a) follow from the IR (every reader recomputes them), and
+    for a spec like the quadruped's they are millions of numbers, so they are written
+    only with ``successors=True`` (``deds compile --successors``).
+    """
     spec = sup.spec
     init = set(sup.initial)
+
+    def entry(a: int, ts: tuple[int, ...]) -> dict[str, Any]:
+        e: dict[str, Any] = {"action": spec.actions[a].name, "index": a}
+        if successors:
+            e["successors"] = list(ts)
+        return e
+
+    edges = (sup.edges if successors
+             else tuple(tuple((a, ()) for a in sup.allowed(s)) for s in sup.states))
     return {
         "format": SUPERVISOR_FORMAT,
         "version": VERSION,
@@ -115,9 +129,8 @@ def supervisor_to_dict(sup: Supervisor) -> dict[str, Any]:
         "predicates": list(spec.predicate_names),
         "states": [{
             "state": s, "true": list(spec.true_in(s)), "initial": s in init,
-            "allowed": [{"action": spec.actions[a].name, "index": a, "successors": list(ts)}
-                        for a, ts in e],
-        } for s, e in zip(sup.states, sup.edges, strict=True)],
+            "allowed": [entry(a, ts) for a, ts in e],
+        } for s, e in zip(sup.states, edges, strict=True)],
         "removed": [{"state": r.state, "true": list(spec.true_in(r.state)), "rank": r.rank,
                      "kind": r.kind} for r in sup.removed],
         "unrealizable": [{"state": s, "true": list(spec.true_in(s))} for s in sup.unrealizable],
@@ -160,7 +173,10 @@ def supervisor_from_dict(data: Any, where: str = "supervisor") -> Supervisor:
         raise SpecError(f"{where}: malformed supervisor document ({exc!r})") from None
 
 
-def dumps(data: dict[str, Any]) -> str:
+def dumps(data: dict[str, Any], compact: bool = False) -> str:
+    """JSON text: indented for reading, or ``compact`` (no whitespace) for bulk data."""
+    if compact:
+        return json.dumps(data, ensure_ascii=False, separators=(",", ":")) + "\n"
     return json.dumps(data, ensure_ascii=False, indent=1) + "\n"
 
 

@@ -1,8 +1,9 @@
 """An independent checker of compiled supervisors.
 
 It never calls a synthesis engine: it re-evaluates the definitions literally
-(:mod:`supervisor.semantics`, one valuation at a time) against the automaton it
-is given, which may come from a JSON file, and proves:
+(:mod:`supervisor.semantics`: truth tables as Python-integer bitsets, one frame class
+at a time) against the automaton it is given, which may come from a JSON file, and
+proves:
 
 * soundness — every state and every transient of every allowed action is legal/safe;
 * closure — every successor is a supervised state, and the listed successors are
@@ -18,13 +19,14 @@ is given, which may come from a JSON file, and proves:
 from __future__ import annotations
 
 from collections import defaultdict, deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 from sympy.logic.boolalg import Boolean
 
 from .automaton import Supervisor
 from .semantics import Semantics
+from .semantics import members as _members
 
 
 @dataclass(frozen=True)
@@ -84,50 +86,64 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
     def in_x(t: int) -> bool:
         return sem.is_legal(t) and t not in removed
 
-    # soundness, closure, exact outcomes, deadlock freedom
-    masks = [spec.modifies_mask(a) for a in spec.actions]
-    closed: dict[tuple[int, int], bool] = {}
-    for s, edges in zip(sup.states, sup.edges, strict=True):
+    sup_bits = _bits(sup.states)
+    x_bits = sem.legal_bits & ~_bits(removed)
+    unsafe = sem.full ^ sem.safe_bits
+    n_actions = len(spec.actions)
+    listed = [0] * n_actions  # per action: the supervised states that list it
+    for s in sup.states:
         counts["soundness"] += 1
         if not sem.is_legal(s):
             fail("soundness", s, None, f"supervised state {fmt(s)} is not legal")
         if s in removed:
             fail("soundness", s, None, f"supervised state {fmt(s)} is also listed as removed")
         counts["deadlock"] += 1
-        if not edges:
+        acts = sup.allowed(s)
+        if not acts:
             fail("deadlock", s, None, f"no action is allowed at {fmt(s)}")
-        for a, succ in edges:
-            counts["transients"] += 1
-            if not sem.holds(spec.actions[a].pre, s):
-                fail("transients", s, a, f"allowed at {fmt(s)} although its pre is false")
-            if not sem.transients_safe(s, a):
-                t = next(t for t in sem.transients(s, a) if not sem.is_safe(t))
-                fail("transients", s, a, f"transient {fmt(t)} of an allowed action "
-                                         f"at {fmt(s)} is unsafe")
-            counts["closure"] += 1
-            expected = sem.outcomes(s, a)
-            if tuple(sorted(succ)) != expected:
-                fail("closure", s, a, f"listed successors at {fmt(s)} differ from S(s,a): "
-                                      f"{len(succ)} listed, {len(expected)} by definition")
-            if not expected:
-                fail("closure", s, a, f"allowed at {fmt(s)} with no possible outcome")
-            key = (s & ~masks[a], a)  # S(s, a) is the same for the whole frame class
-            if key not in closed:
-                closed[key] = supervised.issuperset(expected)
-            if not closed[key]:
-                t = next(t for t in expected if t not in supervised)
-                fail("closure", s, a, f"outcome {fmt(t)} at {fmt(s)} is not supervised")
+        for a in acts:
+            listed[a] |= 1 << s
 
-    # maximality of the actions listed at each state
-    listed = {s: {a for a, _ in e} for s, e in zip(sup.states, sup.edges, strict=True)}
-    for s in sup.states:
-        for a in range(len(spec.actions)):
-            if a in listed[s]:
+    # per action and frame class: transients safe, outcomes non-empty and inside the
+    # supervised states (closure) / the safe set (maximality); S(s, a) and the transient
+    # verdict are the same for every start of a class, only ``pre`` is per start
+    succ_bits: dict[tuple[int, int], int] = {}
+    for a, action in enumerate(spec.actions):
+        mask = sem.mask_of(a)
+        during, effect = sem.table(action.during), sem.table(action.effect)
+        pre = sem.table(action.pre)
+        ok_sup = ok_x = 0
+        for base in sem.classes(a):
+            frame = sem.frame_bits(base, a)
+            outs = frame & sem.domain_bits & effect
+            succ_bits[base, a] = outs
+            if not outs or frame & sem.domain_bits & during & unsafe:
                 continue
-            counts["maximality"] += 1
-            if _allowed_wrt(sem, s, a, in_x):
-                fail("maximality", s, a, f"allowed at {fmt(s)} with respect to the safe set "
-                                         "but not listed")
+            if not outs & ~sup_bits:
+                ok_sup |= frame
+            if not outs & ~x_bits:
+                ok_x |= frame
+        mine = listed[a]
+        k = mine.bit_count()
+        counts["transients"] += k
+        counts["closure"] += k
+        counts["maximality"] += (sup_bits & ~mine).bit_count()
+        for s in _members(mine & ~(ok_sup & pre)):
+            _pair_findings(sem, sup, s, a, supervised, fail)
+        for s in _members(ok_x & pre & sup_bits & ~mine):
+            fail("maximality", s, a, f"allowed at {fmt(s)} with respect to the safe set "
+                                     "but not listed")
+        seen_class: set[int] = set()
+        for s in _members(mine):  # the automaton's successor sets against S(s, a)
+            base = s & ~mask
+            if base in seen_class:
+                continue
+            seen_class.add(base)
+            got = tuple(sup.successors(s, a))
+            if got != sem.outcomes(s, a) and tuple(sorted(got)) != sem.outcomes(s, a):
+                fail("closure", s, a, f"listed successors at {fmt(s)} differ from S(s,a): "
+                                      f"{len(got)} listed, {len(sem.outcomes(s, a))} by "
+                                      "definition")
 
     # removed states: legal, and removal forced by the states removed before them
     by_rank: dict[int, list[int]] = defaultdict(list)
@@ -182,8 +198,12 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
                                      "reported unrealizable")
     seen = set(initial)
     queue = deque(initial)
-    succ_of = {s: set().union(*(ts for _, ts in e))
-               for s, e in zip(sup.states, sup.edges, strict=True)}
+    succ_of: dict[int, tuple[int, ...]] = {}
+    for s in sup.states:
+        reach = 0
+        for a in sup.allowed(s):
+            reach |= succ_bits[s & ~sem.mask_of(a), a]
+        succ_of[s] = _members(reach)
     while queue:
         s = queue.popleft()
         for t in succ_of.get(s, ()):
@@ -217,6 +237,31 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
              "reachability", "nonblocking")
     checks = tuple((k, counts[k]) for k in order if k in counts)
     return VerifyReport(spec.name, checks, tuple(findings))
+
+
+def _bits(states: Iterable[int]) -> int:
+    out = 0
+    for s in states:
+        out |= 1 << s
+    return out
+
+
+def _pair_findings(sem: Semantics, sup: Supervisor, s: int, a: int, supervised: set[int],
+                   fail: Callable[[str, int | None, int | None, str], None]) -> None:
+    """The detailed findings of one listed (state, action) pair that is not allowed."""
+    fmt = sem.spec.format_state
+    if not sem.holds(sem.spec.actions[a].pre, s):
+        fail("transients", s, a, f"allowed at {fmt(s)} although its pre is false")
+    if not sem.transients_safe(s, a):
+        t = next(t for t in sem.transients(s, a) if not sem.is_safe(t))
+        fail("transients", s, a, f"transient {fmt(t)} of an allowed action at {fmt(s)} "
+                                 "is unsafe")
+    expected = sem.outcomes(s, a)
+    if not expected:
+        fail("closure", s, a, f"allowed at {fmt(s)} with no possible outcome")
+    outside = [t for t in expected if t not in supervised]
+    if outside:
+        fail("closure", s, a, f"outcome {fmt(outside[0])} at {fmt(s)} is not supervised")
 
 
 def _allowed_wrt(sem: Semantics, s: int, a: int, member: Callable[[int], bool]) -> bool:

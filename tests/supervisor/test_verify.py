@@ -83,3 +83,19 @@ def test_an_illegal_state_is_caught(sup: Supervisor) -> None:
     bad = spec.parse_state("p1 p3 p5")  # opposing triangles: violates the domain
     tampered = dataclasses.replace(sup, states=(*sup.states[:-1], bad))
     assert "soundness" in _checks_failed(tampered)
+
+
+def test_wrong_successor_sets_are_caught(sup: Supervisor) -> None:
+    # an automaton whose outcome function drops one outcome of every multi-outcome action
+    tampered = dataclasses.replace(sup)
+    real = tampered._outcomes
+
+    class Dropping:
+        def __call__(self, state: int, action: int) -> tuple[int, ...]:
+            out = real(state, action)
+            return out[1:] if len(out) > 1 else out
+
+    tampered.__dict__["_outcomes"] = Dropping()
+    report = verify(tampered)
+    assert any(f.check == "closure" and "differ from S(s,a)" in f.message
+               for f in report.findings), report.text()
