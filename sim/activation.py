@@ -69,6 +69,9 @@ class ControlParams:
     blocked_ticks: int = 3  # ticks of fully rejected subordinate steps = subordinate converged
     support_margin: float = 0.016  # m, a foot in the air may not bring the COM closer to the
     # edge of the supporting feet than this (the leg's own mass moves the COM)
+    com_servo_gain: float = 0.5  # fraction of the measured COM drift corrected per tick
+    com_servo_step: float = 0.001  # m, at most this body correction per tick
+    com_servo_range: float = 0.005  # m, at most this correction in one activation
     lift_guard: bool = True  # a foot is not lifted while the COM is closer than
     # support_margin to the edge of the other feet (off only for the ablation)
     reach: Reach = field(default_factory=Reach)
@@ -205,6 +208,11 @@ def run_activation(
     lost: list[int] = []
     ticks = 0
     m = backend.measure()
+    # a pure rotation about the COM must leave every stance as it was: besides the model
+    # correction in _moved_body, the body is servoed back onto the *measured* start COM
+    # (the compliant legs shift the load, and with it the COM, by a fraction of a mm)
+    com_hold = m.com_xy if all(c.output.kind == "phi" for c in ctrls) else None
+    servo = [0.0, 0.0]  # body correction applied so far by the COM servo
     while True:
         elapsed = backend.time - t0
         if elapsed > cp.max_time:
@@ -264,6 +272,19 @@ def run_activation(
                         lg.phase = LOWER
         m = backend.command(ref)
         ticks += 1
+        if com_hold is not None:
+            # bounded (no wind-up if the robot cannot follow) and through _apply_body, so
+            # no foot leaves its reach region
+            lim = cp.com_servo_step
+            cx = max(-lim, min(lim, cp.com_servo_gain * (com_hold[0] - m.com_xy[0])))
+            cy = max(-lim, min(lim, cp.com_servo_gain * (com_hold[1] - m.com_xy[1])))
+            room = cp.com_servo_range - math.hypot(servo[0] + cx, servo[1] + cy)
+            if room >= 0.0 and (cx or cy):
+                corr = np.zeros(N_COORDS)
+                corr[0], corr[1] = cx, cy
+                if not _apply_body(ref, corr, legs, cp):
+                    servo[0] += cx
+                    servo[1] += cy
         _touchdown(ref, m, legs, cp, ground, lost)
         if on_tick is not None and on_tick(m):
             fell = True
@@ -483,12 +504,13 @@ def _apply_body(ref: Reference, total: np.ndarray, legs: list[_Leg], cp: Control
     if not d.any():
         return False
     p = ref.params
-    support = [i for i in range(N_LEGS) if legs[i].phase in (STANCE, PLACED)]
+    # every foot, the airborne ones too: a body moving away from a lifted foot would leave
+    # it out of the leg's reach (an infeasible command) before it is put down
 
     def violation(x: float, y: float, phi: float) -> float:
         c, s = math.cos(phi), math.sin(phi)
         v = 0.0
-        for i in support:
+        for i in range(N_LEGS):
             dx, dy = ref.feet[i][0] - x, ref.feet[i][1] - y
             v = max(v, cp.reach.violation(p, i, (c * dx + s * dy, -s * dx + c * dy)))
         return v

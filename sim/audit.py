@@ -210,10 +210,12 @@ class AuditReport:
     wall_time: float
     sim_time: float
     semantics: SemanticsReport = field(repr=False)
+    sim_errors: tuple[tuple[str, str, str], ...] = ()  # (state, action, exception) - then reset
 
     @property
     def ok(self) -> bool:
-        return not self.unpredicted and self.falls == 0 and not self.safety_violations
+        return (not self.unpredicted and self.falls == 0 and not self.safety_violations
+                and not self.sim_errors)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -232,6 +234,7 @@ class AuditReport:
             "unsupervised_starts": self.unsupervised_starts,
             "safety_violations": [t.to_dict() for t in self.safety_violations],
             "fall_details": [list(f) for f in self.fall_details],
+            "sim_errors": [list(e) for e in self.sim_errors],
             "activations_per_second": self.activations_per_second,
             "physics_steps_per_second": self.physics_steps_per_second,
             "wall_time": self.wall_time,
@@ -419,6 +422,7 @@ def run_audit(
     counts: Counter[tuple[int, int, int]] = Counter()
     predicted = falls = timeouts = resets = dead_ends = unsup = 0
     fall_details: list[tuple[str, str, str]] = []
+    sim_errors: list[tuple[str, str, str]] = []
     phys = 0
     sim_t = 0.0
     ep = 0
@@ -441,7 +445,15 @@ def run_audit(
                     break
             continue
         a = int(allowed[int(rng.integers(len(allowed)))])
-        _, _, terminated, _, info = env.step(a)
+        try:
+            _, _, terminated, _, info = env.step(a)
+        except Exception as exc:  # a simulator failure: reported, the robot is reset
+            sim_errors.append((spec.format_state(s), spec.actions[a].name,
+                               f"{type(exc).__name__}: {exc}"))
+            resets += 1
+            ep += 1
+            env.reset(seed=seed + ep)
+            continue
         rec = env.last_record
         assert rec is not None
         collector.add(rec)
@@ -498,6 +510,7 @@ def run_audit(
         wall_time=wall,
         sim_time=sim_t,
         semantics=collector.report(),
+        sim_errors=tuple(sim_errors),
     )
     if own:
         env.close()

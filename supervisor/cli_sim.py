@@ -326,11 +326,15 @@ def cmd_audit(args: argparse.Namespace) -> int:
         _out(f"audit {spec.name}: {rep.transitions_observed} transitions "
              f"({rep.distinct_transitions} distinct), predicted {rep.predicted}, "
              f"unpredicted {len(rep.unpredicted)} distinct, falls {rep.falls}, "
+             f"transient safety violations {len(rep.safety_violations)}, "
+             f"simulator errors {len(rep.sim_errors)}, "
              f"{rep.activations_per_second:.1f} act/s")
+        for err in rep.sim_errors[:5]:
+            _out(f"  simulator error: {err[0]} --{err[1]}--> {err[2]}")
         for tr in rep.unpredicted[:20]:
             _out(f"  unpredicted: {{{', '.join(tr.state_names)}}} --{tr.action_name}--> "
                  f"{{{', '.join(tr.outcome_names)}}} x{tr.count}")
-    return EXIT_FAIL if (rep.unpredicted or rep.falls) else EXIT_OK
+    return EXIT_OK if rep.ok else EXIT_FAIL
 
 
 # -- learn-speed ----------------------------------------------------------------------------
