@@ -36,6 +36,7 @@ the start value of the kept predicates, named ``NAME @ p4`` / ``NAME @ ~p4``.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -793,6 +794,13 @@ def _logic_of(data: Mapping[str, Any], basis: Basis, ctx: SourceContext) -> Logi
 
 
 # -- the derivation rules -------------------------------------------------------------------
+@functools.lru_cache(maxsize=4096)
+def _and(*parts: Boolean) -> Boolean:
+    """``And(*parts)``, memoised: the composites share most of their conjunctions, and
+    sympy's canonical argument ordering is the expensive part of building them."""
+    return And(*parts)
+
+
 def _sym(name: str) -> sympy.Symbol:
     return sympy.Symbol(name)
 
@@ -866,7 +874,7 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
     falsified = falsified_by(basis, moved)
     fset = set(falsified)
     kept = tuple(k for k in preserved_by(basis, dom) if k in modified and k not in fset)
-    pre = And(*(basis.controller(p.controller).pre for p in combo))
+    pre = _and(*(basis.controller(p.controller).pre for p in combo))
     base = [Not(_sym(f)) for f in falsified]
     forced = tuple(k for k in kept if not logic.sat(logic.domain, logic.safety, pre,
                                                    Not(_sym(k))))
@@ -909,14 +917,14 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
             framed.update(true_kept)
         if not logic.sat(logic.domain, *effect_parts):
             continue
-        suffix_text = to_text(And(*guard)) if guard else ""
+        suffix_text = to_text(_and(*guard)) if guard else ""
         a_name = name + (VARIANT_SYMBOL + suffix_text if guard else "")
         a_alias = alias + (VARIANT_ASCII + suffix_text.replace(" ", "") if guard else "")
         a_doc = doc + (f" [variant for starts with {suffix_text}]" if guard else "")
         actions.append(Action(name=a_name, alias=None if a_alias == a_name else a_alias,
                               doc=a_doc,
-                              pre=And(pre, *guard), during=And(*during_parts),
-                              effect=And(*effect_parts), modifies=frozenset(mods),
+                              pre=_and(pre, *guard), during=_and(*during_parts),
+                              effect=_and(*effect_parts), modifies=frozenset(mods),
                               bindings=bindings))
     return Derivation(combo=combo, name=name, alias=alias, reaches=reaches,
                       moved=moved, modified=modified,

@@ -27,7 +27,7 @@ FALSE: Boolean = sympy.false
 
 def symbols_of(expr: Boolean) -> frozenset[str]:
     """Names of the predicates an expression mentions."""
-    return frozenset(str(s) for s in expr.free_symbols)
+    return frozenset(s.name for s in expr.free_symbols)
 
 
 @dataclass(frozen=True)
