@@ -62,6 +62,7 @@ class ControlParams:
     recover_time: float = 1.0  # s allowed to put lifted feet down after a time-out
     settle_time: float = 0.05  # s hold after convergence before the predicates are read
     settle_max_time: float = 0.3  # s at most, pressing rocked-up feet back onto the ground
+    settle_press: float = 0.006  # m, at most this far below the preload depth
     preload: float = 0.001  # m, a placed foot is commanded this far below the contact height
     lower_limit: float = 0.02  # m below the contact height at which lowering gives up
     backtrack: int = 6  # halvings of an infeasible body step / of a disturbing subordinate step
@@ -312,7 +313,7 @@ def run_activation(
                 break
             for leg in range(N_LEGS):
                 f = ref.feet[leg]
-                if not m.contacts[leg] and f[2] > ground - cp.lower_limit:
+                if not m.contacts[leg] and f[2] > ground - cp.preload - cp.settle_press:
                     f[2] -= cp.touchdown_speed * dt / 4
                     ref.invalidate()
     ref.invalidate()

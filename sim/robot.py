@@ -127,13 +127,19 @@ class RobotParams:
 
 
 # ---- leg kinematics (pure float math: 3-vectors are faster without numpy) --------------
+#: a foot at most this far (m) beyond the stretched leg is taken as the stretched leg: the
+#: *measured* foot of a leg at its knee limit exceeds the rigid model's reach by ~0.1 mm
+IK_STRETCH_SLACK = 0.003
+#: damping (m²) of the inverse planar Jacobian; ~1 % of its determinant at the knee limit
+IK_DAMPING = 2e-5
+
 def planar_ik(p: RobotParams, r: float, z: float) -> tuple[float, float, float]:
     """Joint angles with zero yaw for a foot at (r, z) in the leg plane (knee up)."""
     u = r - p.coxa
     d2 = u * u + z * z
     l1, l2 = p.femur, p.tibia
     c3 = (d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-    if c3 < -1.0 - 1e-9 or c3 > 1.0 + 1e-9:
+    if c3 < -1.0 - 1e-9 or (c3 > 1.0 + 1e-9 and math.sqrt(d2) > l1 + l2 + IK_STRETCH_SLACK):
         raise IKError(f"foot at r={r:.4f} z={z:.4f} is out of reach")
     c3 = min(1.0, max(-1.0, c3))
     q3 = -math.acos(c3)  # knee up
@@ -203,8 +209,10 @@ def leg_ik_gradient(
     j21 = p.femur * math.cos(q2) + p.tibia * math.cos(q2 + q3)
     j22 = p.tibia * math.cos(q2 + q3)
     det = j11 * j22 - j12 * j21
-    # inverse column for r: d(q2, q3)/dr = (j22, -j21) / det
-    dq2dr, dq3dr = j22 / det, -j21 / det
+    # inverse column for r: d(q2, q3)/dr = (j22, -j21) / det, damped (det / (det² + λ²))
+    # so that a stretched leg (det -> 0, a measured foot at the knee limit) stays finite
+    inv = det / (det * det + IK_DAMPING**2)
+    dq2dr, dq3dr = j22 * inv, -j21 * inv
     return (
         (-sa / r, ca / r),
         (dq2dr * ca, dq2dr * sa),

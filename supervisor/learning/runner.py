@@ -90,7 +90,7 @@ class LearnConfig:
 
 def _describe(exc: BaseException) -> str:
     """``Type: message (at file:line in func <- ...)``: where inside the simulator it broke."""
-    frames = traceback.extract_tb(exc.__traceback__)[-8:]
+    frames = traceback.extract_tb(exc.__traceback__)[-14:]
     where = " <- ".join(f"{Path(f.filename).name}:{f.lineno} in {f.name}"
                         for f in reversed(frames))
     return f"{type(exc).__name__}: {exc} (at {where})"

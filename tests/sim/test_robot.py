@@ -122,3 +122,15 @@ def test_neutral_reference_is_consistent() -> None:
         assert np.allclose(ref.joints(leg), P.neutral_joints(), atol=1e-9)
     m = ref.measurement()
     assert all(m.contacts)
+
+
+def test_ik_takes_a_barely_overstretched_foot_as_the_stretched_leg() -> None:
+    from sim.robot import IK_STRETCH_SLACK, planar_ik
+
+    p = RobotParams()
+    z = -0.09
+    full = math.sqrt((p.femur + p.tibia) ** 2 - z * z) + p.coxa
+    q = planar_ik(p, full + 0.5 * IK_STRETCH_SLACK, z)
+    assert abs(q[2]) < 1e-6  # knee straight
+    with pytest.raises(IKError):
+        planar_ik(p, full + 2 * IK_STRETCH_SLACK, z)
