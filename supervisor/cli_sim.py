@@ -100,6 +100,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
                 task=args.task, steps=steps, explore_until=explore, method=args.method,
                 supervised=not args.no_supervisor, seed=args.seed, alpha=args.alpha,
                 gamma=args.gamma, sweeps=args.sweeps, tau0=args.tau0, tau_min=args.tau_min,
+                q0=args.q0,
                 checkpoint_every=args.checkpoint_every, snapshot_every=args.snapshot_every,
                 env=env_cfg)
             _ = cfg.schedule, cfg.params
@@ -377,6 +378,9 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--sweeps", type=int, default=3, help="dyna: VI sweeps per real step")
     p.add_argument("--tau0", type=float, default=1.0)
     p.add_argument("--tau-min", type=float, default=0.05)
+    p.add_argument("--q0", type=float, default=2.0,
+                   help="initial Q-value of every (state, action) pair (default 2: "
+                        "optimistic, so untried actions get explored; 0: textbook)")
     p.add_argument("--checkpoint-every", type=int, default=500)
     p.add_argument("--snapshot-every", type=int, default=100)
     p.add_argument("--world-seed", type=int, default=1234, help=argparse.SUPPRESS)

@@ -34,6 +34,8 @@ class LearnerParams:
     alpha: float = 0.1
     gamma: float = 0.9
     sweeps: int = 3
+    q0: float = 0.0  # initial Q of every (state, action): > 0 is optimism, which drives
+    # exploration towards untried actions (they look good until tried)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -71,6 +73,7 @@ class QLearner:
             self.mask = _grow(self.mask, self.n_rows)
             self.row_states[r] = s
             self.mask[r] = self.gate.mask_of(s)
+            self.q[r] = self.params.q0
         return r
 
     # -- acting ----------------------------------------------------------------------------

@@ -65,6 +65,7 @@ class LearnConfig:
     sweeps: int = 3
     tau0: float = 1.0
     tau_min: float = 0.05
+    q0: float = 0.0
     checkpoint_every: int = 500
     snapshot_every: int = 100
     env: dict[str, Any] = field(default_factory=dict)  # how to rebuild the env (CLI-defined)
@@ -84,8 +85,7 @@ class LearnConfig:
 
     @property
     def params(self) -> LearnerParams:
-        return LearnerParams(self.method, self.alpha, self.gamma, self.sweeps)
-
+        return LearnerParams(self.method, self.alpha, self.gamma, self.sweeps, self.q0)
 
 
 def _describe(exc: BaseException) -> str:
