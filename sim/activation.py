@@ -433,7 +433,7 @@ def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
         rx, ry = x - px, y - py
         x, y = px + c * rx - s * ry, py + s * rx + c * ry
         phi += dphi
-        saved = (ref.x, ref.y, ref.phi, dict(ref._cache), ref._com)
+        saved = (ref.x, ref.y, ref.phi)
         try:
             for _ in range(2):
                 ref.x, ref.y, ref.phi = x, y, phi
@@ -443,11 +443,9 @@ def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
                 except IKError:
                     break
                 x, y = x + px - cx, y + py - cy
-        finally:  # restore the pose and its cached kinematics (no recomputation)
-            ref.x, ref.y, ref.phi = saved[0], saved[1], saved[2]
-            ref._cache.clear()
-            ref._cache.update(saved[3])
-            ref._com = saved[4]
+        finally:
+            ref.x, ref.y, ref.phi = saved
+            ref.invalidate()
     return x + float(d[0]), y + float(d[1]), phi
 
 
