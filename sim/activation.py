@@ -316,6 +316,9 @@ def run_activation(
                 if not m.contacts[leg] and f[2] > ground - cp.preload - cp.settle_press:
                     f[2] -= cp.touchdown_speed * dt / 4
                     ref.invalidate()
+                    if not ref.feasible():  # a stretched leg cannot press further
+                        f[2] += cp.touchdown_speed * dt / 4
+                        ref.invalidate()
     ref.invalidate()
     obj_end = (
         tuple(objective(ref, c) for c in ctrls)
@@ -508,19 +511,22 @@ def _apply_body(ref: Reference, total: np.ndarray, legs: list[_Leg], cp: Control
     # every foot, the airborne ones too: a body moving away from a lifted foot would leave
     # it out of the leg's reach (an infeasible command) before it is put down
 
-    def violation(x: float, y: float, phi: float) -> float:
+    def violations(x: float, y: float, phi: float) -> list[float]:
         c, s = math.cos(phi), math.sin(phi)
-        v = 0.0
+        out = []
         for i in range(N_LEGS):
             dx, dy = ref.feet[i][0] - x, ref.feet[i][1] - y
-            v = max(v, cp.reach.violation(p, i, (c * dx + s * dy, -s * dx + c * dy)))
-        return v
+            out.append(cp.reach.violation(p, i, (c * dx + s * dy, -s * dx + c * dy)))
+        return out
 
-    v0 = violation(ref.x, ref.y, ref.phi)
+    # per foot: a foot already outside its region (a measured pose) may not go further
+    # out, and no other foot may leave its region - a bound on the largest violation alone
+    # would let every foot drift out to the worst one's, towards the stretched leg
+    allowed = [max(v, 0.0) + 1e-9 for v in violations(ref.x, ref.y, ref.phi)]
     scale = 1.0
     for _ in range(cp.backtrack + 1):
         x, y, phi = _moved_body(ref, d * scale)
-        if violation(x, y, phi) <= max(v0, 0.0) + 1e-9:
+        if all(v <= a for v, a in zip(violations(x, y, phi), allowed, strict=True)):
             ref.x, ref.y, ref.phi = x, y, phi
             ref.invalidate()
             return scale < 1.0

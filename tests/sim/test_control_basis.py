@@ -208,3 +208,30 @@ def test_control_basis_does_not_load_pybullet() -> None:
         "sim.control_basis.default_actions(); assert 'pybullet' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_body_motion_keeps_every_foot_in_its_reach_region() -> None:
+    # foot 0 starts 3 cm outside its region (a measured pose). A body step towards foot 0
+    # reduces its violation but drives foot 2 (diagonally opposite) out of its region: the
+    # step must be scaled back so that no foot leaves its region or goes further out.
+    from sim.activation import _apply_body, _Leg
+
+    cp = ControlParams()
+    ref = Reference.neutral(P)
+    hx, hy = P.hip_position(0)
+    a = P.mount_angle(0)
+    r_out = cp.reach.r_max + 0.03
+    ref.feet[0][0], ref.feet[0][1] = hx + r_out * math.cos(a), hy + r_out * math.sin(a)
+    ref.invalidate()
+
+    def viol(leg: int) -> float:
+        fb = ref.foot_body(leg)
+        return cp.reach.violation(P, leg, (fb[0], fb[1]))
+
+    before = [viol(leg) for leg in range(4)]
+    step = np.zeros(11)
+    step[0], step[1] = 0.2 * math.cos(a), 0.2 * math.sin(a)  # 20 cm towards foot 0
+    limited = _apply_body(ref, step, [_Leg() for _ in range(4)], cp)
+    after = [viol(leg) for leg in range(4)]
+    assert limited
+    assert all(v <= max(b, 0.0) + 1e-9 for v, b in zip(after, before, strict=True)), after
