@@ -50,7 +50,7 @@ class Row:
     env: str
     trials: int
     activations: int
-    learned: int  # trials whose final greedy score is positive
+    positive: int  # trials whose final greedy score is positive (not: a gait was learned)
     to90_median: float | None
     to90_min: int | None
     to90_max: int | None
@@ -83,7 +83,7 @@ def _rows(results: list[SpeedResult], cfgs: dict[str, LearnConfig],
     for (task, method, env), rs in sorted(groups.items()):
         t90 = [r.activations_to_90 for r in rs if r.final > 0 and r.activations_to_90]
         rows.append(Row(task, method, env, len(rs), sum(cfgs[r.run].steps for r in rs),
-                        sum(r.final > 0 for r in rs),
+                        sum(r.final > 0 for r in rs),  # positive
                         float(statistics.median(t90)) if t90 else None,
                         min(t90) if t90 else None, max(t90) if t90 else None,
                         float(statistics.median(r.final for r in rs)),
@@ -120,13 +120,13 @@ def run(quick: bool, tasks: tuple[str, ...] = TASKS) -> list[Row]:
 
 
 def table(rows: list[Row]) -> str:
-    head = (f"{'task':5s} {'method':6s} {'env':9s} {'trials':>6s} {'learned':>7s} "
+    head = (f"{'task':5s} {'method':6s} {'env':9s} {'trials':>6s} {'score>0':>7s} "
             f"{'to 90% median':>13s} {'(min-max)':>13s} {'final score':>11s} {'wall s':>7s}")
     out = [head, "-" * len(head)]
     for r in rows:
         rng = f"{r.to90_min}-{r.to90_max}" if r.to90_min is not None else "-"
         med = f"{r.to90_median:.0f}" if r.to90_median is not None else "-"
-        out.append(f"{r.task:5s} {r.method:6s} {r.env:9s} {r.trials:6d} {r.learned:7d} "
+        out.append(f"{r.task:5s} {r.method:6s} {r.env:9s} {r.trials:6d} {r.positive:7d} "
                    f"{med:>13s} {rng:>13s} {r.final_median:11.3f} {r.wall_s:7.0f}")
     return "\n".join(out)
 
