@@ -253,7 +253,7 @@ def run_activation(
         airborne = any(lg.phase in (LIFT, TRANSFER, LOWER) for lg in legs)
         before = _planar(ref) if airborne else None
         margin0 = _support_margin(ref, legs) if airborne else 0.0
-        limited = _apply_body(ref, total, legs, cp)
+        limited = _apply_body(ref, total, cp)
         if limited:
             at_limit = True
             for k, c in enumerate(ctrls):
@@ -283,7 +283,7 @@ def run_activation(
             if room >= 0.0 and (cx or cy):
                 corr = np.zeros(N_COORDS)
                 corr[0], corr[1] = cx, cy
-                if not _apply_body(ref, corr, legs, cp):
+                if not _apply_body(ref, corr, cp):
                     servo[0] += cx
                     servo[1] += cy
         _touchdown(ref, m, legs, cp, ground, lost)
@@ -501,7 +501,7 @@ def _ramp(
     return v, w
 
 
-def _apply_body(ref: Reference, total: np.ndarray, legs: list[_Leg], cp: ControlParams) -> bool:
+def _apply_body(ref: Reference, total: np.ndarray, cp: ControlParams) -> bool:
     """Move the body by the (scaled-back if needed) step; True when it had to be limited."""
     d = np.zeros(N_COORDS)
     d[0], d[1], d[PHI_IDX] = total[0], total[1], total[PHI_IDX]

@@ -214,7 +214,7 @@ def test_body_motion_keeps_every_foot_in_its_reach_region() -> None:
     # foot 0 starts 3 cm outside its region (a measured pose). A body step towards foot 0
     # reduces its violation but drives foot 2 (diagonally opposite) out of its region: the
     # step must be scaled back so that no foot leaves its region or goes further out.
-    from sim.activation import _apply_body, _Leg
+    from sim.activation import _apply_body
 
     cp = ControlParams()
     ref = Reference.neutral(P)
@@ -231,7 +231,7 @@ def test_body_motion_keeps_every_foot_in_its_reach_region() -> None:
     before = [viol(leg) for leg in range(4)]
     step = np.zeros(11)
     step[0], step[1] = 0.2 * math.cos(a), 0.2 * math.sin(a)  # 20 cm towards foot 0
-    limited = _apply_body(ref, step, [_Leg() for _ in range(4)], cp)
+    limited = _apply_body(ref, step, cp)
     after = [viol(leg) for leg in range(4)]
     assert limited
     assert all(v <= max(b, 0.0) + 1e-9 for v, b in zip(after, before, strict=True)), after
