@@ -75,6 +75,7 @@ class ControlParams:
     com_servo_range: float = 0.005  # m, at most this correction in one activation
     lift_guard: bool = True  # a foot is not lifted while the COM is closer than
     # support_margin to the edge of the other feet (off only for the ablation)
+    resync_tol: float = 0.005  # m: a foot or body this far from its command is re-read
     reach: Reach = field(default_factory=Reach)
 
 
@@ -513,15 +514,16 @@ def _apply_body(ref: Reference, total: np.ndarray, cp: ControlParams) -> bool:
 
     def violations(x: float, y: float, phi: float) -> list[float]:
         c, s = math.cos(phi), math.sin(phi)
-        out = []
+        out: list[float] = []
         for i in range(N_LEGS):
             dx, dy = ref.feet[i][0] - x, ref.feet[i][1] - y
-            out.append(cp.reach.violation(p, i, (c * dx + s * dy, -s * dx + c * dy)))
+            out.extend(cp.reach.violations(p, i, (c * dx + s * dy, -s * dx + c * dy)))
         return out
 
-    # per foot: a foot already outside its region (a measured pose) may not go further
-    # out, and no other foot may leave its region - a bound on the largest violation alone
-    # would let every foot drift out to the worst one's, towards the stretched leg
+    # per foot and per component (radial, angular): a foot already outside its region (a
+    # measured pose) may not go further out, and no other foot may leave its region - a
+    # bound on the largest violation alone would let every foot drift out to the worst
+    # one's, and a bound on the sum would let a foot trade angle for radius
     allowed = [max(v, 0.0) + 1e-9 for v in violations(ref.x, ref.y, ref.phi)]
     scale = 1.0
     for _ in range(cp.backtrack + 1):

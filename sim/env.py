@@ -126,6 +126,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         self._monitor = SafetyMonitor(self.thresholds)
         self._state = 0
         self._meas: Measurement | None = None
+        self._ref: Reference | None = None  # the command the last activation ended with
         self._steps = 0
         self.falls = 0
         self.last_record: StepRecord | None = None
@@ -139,6 +140,15 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
     @property
     def n_actions(self) -> int:
         return len(self.spec_.actions)
+
+    def start_reference(self) -> Reference:
+        """The command the next activation starts from: the last one, resynchronised where
+        the robot measurably departed from it (:meth:`Reference.resynced`)."""
+        if self._meas is None:
+            raise RuntimeError("call reset() before step()")
+        if self._ref is None:
+            return Reference.from_measurement(self.robot, self._meas)
+        return self._ref.resynced(self._meas, self.control.resync_tol)
 
     def action_name(self, action: int) -> str:
         return self.spec_.actions[action].name
@@ -162,6 +172,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
                 ref.feet[leg][0] += float(dx)
                 ref.feet[leg][1] += float(dy)
             ref.invalidate()
+        self._ref = ref.copy()
         if self._world is not None:
             self._meas = self._world.reset(ref)
             self._backend = self._world
@@ -184,7 +195,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             raise ValueError(f"action {action!r} is outside 0..{self.n_actions - 1}")
         before = self._meas
         s0 = self._state
-        ref = Reference.from_measurement(self.robot, before)
+        ref = self.start_reference()
         self._monitor.reset()
         n = self.spec_.n
         all_bits = (1 << n) - 1
@@ -202,6 +213,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
 
         result = run_activation(self._backend, self.controllers[a], ref, self.control, on_tick)
         self._meas = result.final
+        self._ref = ref
         self._state = self.evaluator.state(self._meas, last[0])
         self._steps += 1
         safety = self._monitor.report()

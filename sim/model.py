@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .robot import N_LEGS, IKError, RobotParams, com_body, leg_fk, leg_ik
 
 Vec2 = tuple[float, float]
@@ -41,6 +43,13 @@ class Reach:
         r, a = self._polar(p, leg, foot_body_xy)
         v = max(0.0, self.r_min - r, r - self.r_max)
         return v + max(0.0, abs(a) - self.yaw_max) * r
+
+    def violations(self, p: RobotParams, leg: int, foot_body_xy: Vec2) -> tuple[float, float]:
+        """The radial and the angular part of :meth:`violation` (m each, 0 inside): a motion
+        that keeps a foot from going further out must bound both, or it could trade one
+        for the other and creep towards the leg's full stretch."""
+        r, a = self._polar(p, leg, foot_body_xy)
+        return max(0.0, self.r_min - r, r - self.r_max), max(0.0, abs(a) - self.yaw_max) * r
 
     def project(self, p: RobotParams, leg: int, foot_body_xy: Vec2) -> Vec2:
         """Clamp a body-frame foot position into the region (polar clamping)."""
@@ -81,6 +90,24 @@ class Measurement:
         return [(self.feet[i][0], self.feet[i][1]) for i in legs]
 
 
+@dataclass(frozen=True)
+class _Rigid:
+    """A planar rigid motion: rotate by ``angle`` about ``src``, then move ``src`` to ``dst``."""
+
+    src: Vec2
+    dst: Vec2
+    angle: float
+
+    def apply(self, x: float, y: float) -> tuple[float, float]:
+        c, s = math.cos(self.angle), math.sin(self.angle)
+        dx, dy = x - self.src[0], y - self.src[1]
+        return self.dst[0] + c * dx - s * dy, self.dst[1] + s * dx + c * dy
+
+    def residual(self, cmd: list[float], meas: Vec3) -> float:
+        x, y = self.apply(cmd[0], cmd[1])
+        return math.hypot(meas[0] - x, meas[1] - y)
+
+
 @dataclass
 class Reference:
     """The commanded configuration (mutable work buffer of one activation)."""
@@ -114,6 +141,60 @@ class Reference:
     def from_measurement(cls, params: RobotParams, m: Measurement) -> Reference:
         """Resynchronise: body x, y, yaw and foot centres as measured, nominal height."""
         return cls(params, m.body[0], m.body[1], m.yaw, [list(f) for f in m.feet])
+
+    def resynced(self, m: Measurement, tol: float) -> Reference:
+        """The next activation's start: this command, moved with the robot.
+
+        The command is the controller's state. Rebuilding it from the measurement every
+        activation would feed the position error of the loaded legs back into the command,
+        and the body would ratchet (measured: ~0.03 mm per resync at rest, ~1 mm per
+        activation in motion, towards the legs' full stretch). What the robot really did -
+        the whole robot slipping on the ground - is the rigid planar motion that takes the
+        commanded feet in contact to the measured ones (least squares); the command is
+        moved by it, body and feet together, so its leg geometry is kept. A foot still more
+        than ``tol`` (m) from its moved command is taken as measured; a body more than
+        ``4 tol`` from its moved command (a disturbance) resynchronises everything.
+        """
+        down = [i for i in range(N_LEGS) if m.contacts[i]]
+        fit = self._slip(m, down)
+        if fit is None:
+            return Reference.from_measurement(self.params, m)
+        # a foot that moved on its own (it slid, or it was put down elsewhere) is not part
+        # of the robot's rigid slip: fit again without the feet that disagree
+        agree = [i for i in down if fit.residual(self.feet[i], m.feet[i]) <= tol]
+        if len(agree) < len(down):
+            fit = self._slip(m, agree) or fit
+        move = fit.apply
+        out = self.copy()
+        out.x, out.y = move(self.x, self.y)
+        out.phi = self.phi + fit.angle
+        if (
+            math.hypot(m.body[0] - out.x, m.body[1] - out.y) > 4.0 * tol
+            or abs(math.remainder(m.yaw - out.phi, math.tau)) > 10.0 * tol
+        ):
+            return Reference.from_measurement(self.params, m)
+        for leg, f in enumerate(out.feet):
+            f[0], f[1] = move(f[0], f[1])
+            mf = m.feet[leg]
+            if math.hypot(mf[0] - f[0], mf[1] - f[1]) > tol:
+                out.feet[leg] = [mf[0], mf[1], min(mf[2], f[2])]
+        out.invalidate()
+        return out
+
+    def _slip(self, m: Measurement, legs: list[int]) -> _Rigid | None:
+        """Least-squares rigid planar motion of the commanded feet ``legs`` onto the measured
+        ones (Kabsch in 2D); None with fewer than two feet."""
+        if len(legs) < 2:
+            return None
+        cmd = np.array([self.feet[i][:2] for i in legs])
+        meas = np.array([m.feet[i][:2] for i in legs])
+        pc, qc = cmd.mean(axis=0), meas.mean(axis=0)
+        u, v = cmd - pc, meas - qc
+        ang = math.atan2(
+            float(np.sum(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])),
+            float(np.sum(u[:, 0] * v[:, 0] + u[:, 1] * v[:, 1])),
+        )
+        return _Rigid((float(pc[0]), float(pc[1])), (float(qc[0]), float(qc[1])), ang)
 
     def copy(self) -> Reference:
         return Reference(

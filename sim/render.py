@@ -15,7 +15,7 @@ from PIL import Image
 
 from .activation import run_activation
 from .env import QuadrupedDedsEnv
-from .model import Measurement, Reference
+from .model import Measurement
 
 
 @dataclass(frozen=True)
@@ -47,10 +47,11 @@ def record_frames(
         return env._monitor.update(m)
 
     for a in actions:
-        ref = Reference.from_measurement(env.robot, env.measurement)
+        ref = env.start_reference()
         env._monitor.reset()
         result = run_activation(world, env.controllers[a], ref, env.control, on_tick)
         env._meas = result.final
+        env._ref = ref
         env._state = env.evaluator.state(result.final, env._state)
         frames.append(world.render(width, height))
         if result.fell:

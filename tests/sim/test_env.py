@@ -163,3 +163,20 @@ def test_rewards_follow_the_task() -> None:
     assert r == pytest.approx(info["rotation"] - 2 * math.hypot(*info["translation_body"]))
     assert math.isfinite(float(r))
     env.close()
+
+
+def test_idle_activations_do_not_ratchet_the_body(env: QuadrupedDedsEnv) -> None:
+    """Activations that move nothing leave the robot where it is: the command is carried
+    from one activation to the next, not rebuilt from the (sagging) measured pose."""
+    env.reset(seed=0)
+    idle = env.spec_.action_index("phi2[0|0]")  # leg 0 is already in its neutral posture
+    m0 = env.measurement
+    for _ in range(150):
+        _, _, terminated, _, info = env.step(idle)
+        assert not terminated and info["lifted"] == ()
+    m1 = env.measurement
+    drift = math.hypot(m1.body[0] - m0.body[0], m1.body[1] - m0.body[1])
+    feet = max(
+        math.hypot(a[0] - b[0], a[1] - b[1]) for a, b in zip(m0.feet, m1.feet, strict=True)
+    )
+    assert drift < 2e-4 and feet < 2e-4, (drift, feet)

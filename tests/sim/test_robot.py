@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from sim.model import Reach, Reference
+from sim.model import Measurement, Reach, Reference
 from sim.robot import (
     IKError,
     RobotParams,
@@ -134,3 +135,53 @@ def test_ik_takes_a_barely_overstretched_foot_as_the_stretched_leg() -> None:
     assert abs(q[2]) < 1e-6  # knee straight
     with pytest.raises(IKError):
         planar_ik(p, full + 2 * IK_STRETCH_SLACK, z)
+
+
+def _moved(m: Measurement, dx: float, dy: float, ang: float, feet: bool = True) -> Measurement:
+    """The measurement of a robot slipped rigidly by (dx, dy) and ``ang`` about the origin
+    (the feet too unless ``feet`` is False: then only the body moved - the legs sagged)."""
+    c, s = math.cos(ang), math.sin(ang)
+
+    def tf(x: float, y: float) -> tuple[float, float]:
+        return c * x - s * y + dx, s * x + c * y + dy
+
+    bx, by = tf(m.body[0], m.body[1])
+    new_feet = tuple((*tf(f[0], f[1]), f[2]) for f in m.feet) if feet else m.feet
+    return replace(m, body=(bx, by, m.body[2]), yaw=m.yaw + ang, feet=new_feet)
+
+
+def test_resync_follows_a_rigid_slip_and_keeps_the_leg_geometry() -> None:
+    ref = Reference.neutral(P, 0.01, -0.02, 0.3)
+    m = _moved(ref.measurement(), 0.003, -0.002, 0.01)
+    out = ref.resynced(m, tol=0.005)
+    assert math.hypot(out.x - m.body[0], out.y - m.body[1]) < 1e-9
+    assert out.phi == pytest.approx(m.yaw, abs=1e-9)
+    for leg in range(4):
+        assert out.feet[leg][:2] == pytest.approx(list(m.feet[leg][:2]), abs=1e-9)
+        assert out.foot_body(leg) == pytest.approx(ref.foot_body(leg), abs=1e-9)
+
+
+def test_resync_keeps_the_command_when_only_the_body_sagged() -> None:
+    # the loaded legs' position error shows as a body offset with the feet where they
+    # were commanded: re-reading the body would move the command (the ratchet)
+    ref = Reference.neutral(P)
+    m = _moved(ref.measurement(), 0.001, 0.0005, 0.002, feet=False)
+    out = ref.resynced(m, tol=0.005)
+    assert (out.x, out.y, out.phi) == pytest.approx((ref.x, ref.y, ref.phi), abs=1e-12)
+    assert out.feet == ref.feet
+
+
+def test_resync_takes_a_displaced_foot_and_a_disturbed_body_as_measured() -> None:
+    ref = Reference.neutral(P)
+    m = ref.measurement()
+    feet = list(m.feet)
+    feet[2] = (feet[2][0] + 0.02, feet[2][1], feet[2][2])
+    out = ref.resynced(replace(m, feet=tuple(feet)), tol=0.005)
+    assert out.feet[2][:2] == pytest.approx(list(feet[2][:2]), abs=1e-9)
+    # the other three feet agree with the command: no slip, body and feet stay
+    assert (out.x, out.y, out.phi) == pytest.approx((ref.x, ref.y, ref.phi), abs=1e-9)
+    for leg in (0, 1, 3):
+        assert out.feet[leg][:2] == pytest.approx(ref.feet[leg][:2], abs=1e-9)
+    far = _moved(m, 0.05, 0.0, 0.0, feet=False)  # body 5 cm from where the feet say
+    full = ref.resynced(far, tol=0.005)
+    assert (full.x, full.y) == pytest.approx((far.body[0], far.body[1]))
