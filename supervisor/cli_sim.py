@@ -100,10 +100,12 @@ def cmd_learn(args: argparse.Namespace) -> int:
                 task=args.task, steps=steps, explore_until=explore, method=args.method,
                 supervised=not args.no_supervisor, seed=args.seed, alpha=args.alpha,
                 gamma=args.gamma, sweeps=args.sweeps, tau0=args.tau0, tau_min=args.tau_min,
-                q0=args.q0,
+                q0=args.q0, memory=args.memory,
                 checkpoint_every=args.checkpoint_every, snapshot_every=args.snapshot_every,
                 env=env_cfg)
             _ = cfg.schedule, cfg.params
+            if cfg.memory not in (0, 1):
+                raise ValueError(f"--memory must be 0 or 1, not {cfg.memory}")
         except ValueError as exc:
             raise SimCliError(str(exc)) from None
         resume_cfg = cfg
@@ -219,6 +221,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]:
     from .learning import read_config
     from .learning.fsm import build_fsm
+    from .learning.memory import learner_key
     from .learning.model import TransitionModel
     from .learning.runner import load_checkpoint_arrays, read_log
     from .loader import load_spec
@@ -233,8 +236,20 @@ def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]
     rows = read_log(run)
     # the controller is drawn from the robot's last state (on the executed gait); the
     # initial stance may only have been visited once, at step 0, with its greedy action untried
-    start = int(rows[-1]["s"]) if rows else states[0]
+    start = states[0]
+    if rows:
+        prev = int(rows[-2]["a"]) if len(rows) > 1 and not rows[-2]["reset"] else -1
+        start = learner_key(int(rows[-1]["s"]), prev, cfg.memory)
     return cfg, spec, build_fsm(policy, model, start, min_prob), policy
+
+
+def key_label(spec: Any, key: int) -> str:
+    """A learner state as text: the DEDS state, and with a memory the action before it."""
+    from .learning.memory import deds_state, previous_action
+
+    text = str(spec.format_state(deds_state(key)))
+    prev = previous_action(key)
+    return text if prev < 0 else f"{text} after {spec.actions[prev].name}"
 
 
 def gait_report(run: str, min_prob: float = 0.05, limit: int = 10, max_states: int = 40
@@ -242,7 +257,7 @@ def gait_report(run: str, min_prob: float = 0.05, limit: int = 10, max_states: i
     from .learning.fsm import cycle_probability, cycle_text, cycles, fsm_dot
 
     cfg, spec, fsm, _ = load_gait(run, min_prob)
-    slabel = {s: spec.format_state(s) for s in fsm.states}
+    slabel = {s: key_label(spec, s) for s in fsm.states}
     alabel = {a: spec.actions[a].name for a in set(fsm.policy.values())}
     cyc = cycles(fsm, limit=limit)
     named = [{"name": f"C{i + 1}", "length": len(c), "probability": cycle_probability(fsm, c),
@@ -292,6 +307,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from sim.env import QuadrupedDedsEnv
     from sim.render import render_gif
 
+    from .learning.memory import learner_key
+
     cfg, spec, _, policy = load_gait(args.run, 0.0)
     env = QuadrupedDedsEnv(spec=spec)
     obs, _ = env.reset(seed=cfg.seed)
@@ -303,7 +320,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             break
         actions.append(a)
         obs, _, term, _, _ = env.step(a)
-        s = int(obs["state"])
+        s = learner_key(int(obs["state"]), a, cfg.memory)
         if term:
             break
     env.close()
@@ -381,6 +398,10 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--q0", type=float, default=2.0,
                    help="initial Q-value of every (state, action) pair (default 2: "
                         "optimistic, so untried actions get explored; 0: textbook)")
+    p.add_argument("--memory", type=int, choices=(0, 1), default=0,
+                   help="1: the learner's state is (DEDS state, previous action), so a gait "
+                        "may pass one predicate state twice per cycle with different "
+                        "actions; 0 (default, the paper): the DEDS state alone")
     p.add_argument("--checkpoint-every", type=int, default=500)
     p.add_argument("--snapshot-every", type=int, default=100)
     p.add_argument("--world-seed", type=int, default=1234, help=argparse.SUPPRESS)

@@ -10,8 +10,10 @@
   expected backups over the whole model instead of sampled ones (deterministic, and cheap:
   a few numpy operations over the tried pairs).
 
-Untried allowed actions keep Q = 0. ``A(s)`` comes from the :class:`~supervisor.gate.Gate`
-(the supervisor), or is every action in the ablation.
+Untried allowed actions keep Q = ``q0``. ``A(s)`` comes from the
+:class:`~supervisor.gate.Gate` (the supervisor), or is every action in the ablation. The
+learner's states are DEDS states, or with a one-step memory (:mod:`.memory`) integer keys
+of (DEDS state, previous action) - the table does not care which.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..gate import Gate
+from .memory import MemoryGate
 from .model import FALL, TransitionModel, _grow
 from .schedule import boltzmann_choice
 
@@ -47,7 +50,7 @@ class LearnerParams:
 class QLearner:
     """Q-table over rows (one per state seen or supervised) × all actions."""
 
-    def __init__(self, gate: Gate, params: LearnerParams) -> None:
+    def __init__(self, gate: Gate | MemoryGate, params: LearnerParams) -> None:
         self.gate = gate
         self.params = params
         self.n_actions = gate.n_actions

@@ -87,7 +87,16 @@ def run_model(run_dir: str | os.PathLike[str]) -> TransitionModel:
 
 def learning_speed(run_dirs: list[str], horizon: int = 200,
                    model: TransitionModel | None = None) -> list[SpeedResult]:
+    """Score every run's snapshots on one pooled model (``model``, or the pooled counts of
+    the runs). Runs with and without a one-step memory have different learner states, so
+    they are pooled and scored separately."""
     if model is None:
+        groups: dict[int, list[str]] = {}
+        for d in run_dirs:
+            groups.setdefault(read_config(d).memory, []).append(d)
+        if len(groups) > 1:
+            scored = {r.run: r for g in groups.values() for r in learning_speed(g, horizon)}
+            return [scored[str(d)] for d in run_dirs]
         model = TransitionModel.merged([run_model(d) for d in run_dirs])
     start = visit_distribution(model)
     out: list[SpeedResult] = []

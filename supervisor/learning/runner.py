@@ -21,6 +21,7 @@ import json
 import os
 import time
 import traceback
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -32,7 +33,8 @@ from ..errors import DedsError
 from ..fileio import atomic_write_bytes, atomic_write_text
 from ..gate import Gate
 from .agent import LearnerParams, QLearner
-from .model import FALL
+from .memory import MemoryGate, deds_state, learner_gate, learner_key
+from .model import FALL, Violation
 from .schedule import TemperatureSchedule
 from .tasks import DEFAULT_WEIGHTS, TaskWeights, measures, progress_and_error, reward
 
@@ -66,6 +68,7 @@ class LearnConfig:
     tau0: float = 1.0
     tau_min: float = 0.05
     q0: float = 0.0
+    memory: int = 0  # 1: the learner's state is (DEDS state, previous action), see .memory
     checkpoint_every: int = 500
     snapshot_every: int = 100
     env: dict[str, Any] = field(default_factory=dict)  # how to rebuild the env (CLI-defined)
@@ -112,7 +115,7 @@ class Counters:
 class Trial:
     """The state of a learning trial that a checkpoint captures."""
 
-    def __init__(self, cfg: LearnConfig, gate: Gate) -> None:
+    def __init__(self, cfg: LearnConfig, gate: Gate | MemoryGate) -> None:
         self.cfg = cfg
         self.gate = gate
         self.weights = TaskWeights(**cfg.weights)
@@ -202,9 +205,15 @@ def run_trial(
     resume: bool = False,
     progress: ProgressFn | None = None,
 ) -> dict[str, Any]:
-    """Run (or resume) a trial to ``cfg.steps`` activations; returns the summary."""
+    """Run (or resume) a trial to ``cfg.steps`` activations; returns the summary.
+
+    ``gate`` gates by DEDS state; with ``cfg.memory`` the learner sees it through a
+    :class:`~supervisor.learning.memory.MemoryGate`. The log records DEDS states."""
     out = Path(run_dir)
-    trial = Trial(cfg, gate)
+    base_gate = gate
+    lgate = learner_gate(gate, cfg.memory)
+    trial = Trial(cfg, lgate)
+    prev = -1  # the action that led to the current state (-1 after a reset)
     ckpt = out / "checkpoint.npz"
     log_path = out / "log.jsonl"
     if resume:
@@ -218,6 +227,8 @@ def run_trial(
         if len(rows) < trial.t:
             raise RunError(f"{out}: the log has {len(rows)} lines, the checkpoint {trial.t}")
         obs = _replay(env, rows, obs)
+        if rows and not rows[-1]["reset"]:
+            prev = int(rows[-1]["a"])
         atomic_write_text(log_path, "".join(json.dumps(r) + "\n" for r in rows))
     else:
         out.mkdir(parents=True, exist_ok=True)
@@ -228,7 +239,8 @@ def run_trial(
     atomic_write_text(out / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
 
     sched = cfg.schedule
-    s = _state_of(obs)
+    mem = cfg.memory
+    s = learner_key(_state_of(obs), prev, mem)
     recent: list[float] = []
     t0 = time.perf_counter()
     t_start = trial.t
@@ -237,8 +249,8 @@ def run_trial(
             t = trial.t
             if t % cfg.snapshot_every == 0:
                 trial.snapshot()
-            if not gate.allowed(s):
-                raise RunError(f"state {s} allows no action right after a reset")
+            if not lgate.allowed(s):
+                raise RunError(f"state {deds_state(s)} allows no action right after a reset")
             tau = sched(t)
             u = float(trial.rng.random())
             a = trial.learner.select(s, tau, u)
@@ -246,28 +258,29 @@ def run_trial(
                 obs, _, term, trunc, info = env.step(a)
             except Exception as exc:  # a crash inside the simulator (see docs/learning.md)
                 trial.c.sim_errors += 1
-                log.write(json.dumps({"t": t, "s": s, "a": a, "s2": s, "r": 0.0, "rot": 0.0,
-                                      "fwd": 0.0, "lat": 0.0, "tau": round(tau, 6),
-                                      "fall": False, "pred": True, "reset": True,
-                                      "error": _describe(exc)}) + "\n")
+                log.write(json.dumps({"t": t, "s": deds_state(s), "a": a, "s2": deds_state(s),
+                                      "r": 0.0, "rot": 0.0, "fwd": 0.0, "lat": 0.0,
+                                      "tau": round(tau, 6), "fall": False, "pred": True,
+                                      "reset": True, "error": _describe(exc)}) + "\n")
                 trial.c.resets += 1
                 obs, _ = env.reset()
-                s = _state_of(obs)
+                s = learner_key(_state_of(obs), -1, mem)
                 trial.t += 1
                 continue
-            s2 = _state_of(obs)
+            s2_deds = _state_of(obs)
+            s2 = learner_key(s2_deds, a, mem)
             m = measures(info)
             r = reward(cfg.task, m, trial.weights)
             outcome = FALL if m.fall else s2
-            pred = gate.predicted(s, a)
+            pred = lgate.predicted(s, a)
             ok = trial.learner.learn(s, a, r, outcome, pred)
-            dead = not gate.allowed(s2)
+            dead = not base_gate.allowed(s2_deds)
             do_reset = bool(m.fall or term or trunc or dead)
             trial.c.falls += int(m.fall)
             trial.c.dead_ends += int(dead and not m.fall)
             trial.c.unpredicted += int(not ok)
             trial.c.reward_sum += r
-            row = {"t": t, "s": s, "a": a, "s2": s2, "r": round(r, 6),
+            row = {"t": t, "s": deds_state(s), "a": a, "s2": s2_deds, "r": round(r, 6),
                    "rot": round(m.rotation, 7), "fwd": round(m.forward, 7),
                    "lat": round(m.lateral, 7), "tau": round(tau, 6), "fall": m.fall,
                    "pred": ok, "reset": do_reset}
@@ -275,7 +288,7 @@ def run_trial(
             if do_reset:
                 trial.c.resets += 1
                 obs, _ = env.reset()
-                s = _state_of(obs)
+                s = learner_key(_state_of(obs), -1, mem)
             else:
                 s = s2
             trial.t += 1
@@ -334,6 +347,14 @@ def phase_means(task: str, rows: list[dict[str, Any]], lo: int, hi: int) -> dict
     }
 
 
+def _deds_violations(viol: list[Violation]) -> list[dict[str, int]]:
+    """Violations over DEDS states (a memory's keys of one DEDS state pooled)."""
+    pooled: Counter[tuple[int, int, int]] = Counter()
+    for v in viol:
+        pooled[(deds_state(v.state), v.action, deds_state(v.outcome))] += v.count
+    return [Violation(s, a, s2, c).to_dict() for (s, a, s2), c in sorted(pooled.items())]
+
+
 def summarize(out: Path, trial: Trial, wall: float, new_steps: int) -> dict[str, Any]:
     cfg = trial.cfg
     rows = read_log(out)
@@ -352,7 +373,9 @@ def summarize(out: Path, trial: Trial, wall: float, new_steps: int) -> dict[str,
         "sim_errors": trial.c.sim_errors,
         "sim_error_examples": [r["error"] for r in rows if "error" in r][:5],
         "unpredicted_transitions": trial.c.unpredicted,
-        "violations": [v.to_dict() for v in viol[:50]],
+        "violations": _deds_violations(viol)[:50],
+        "memory": cfg.memory,
+        "learner_states": trial.learner.n_rows,
         "distinct_pairs_tried": trial.learner.model.n_pairs,
         "exploring": phase_means(cfg.task, rows, 0, cfg.explore_until),
         "greedy": phase_means(cfg.task, rows, cfg.explore_until, cfg.steps),

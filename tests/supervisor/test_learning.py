@@ -11,7 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pytest
@@ -266,13 +266,22 @@ def test_cli_learn_plot_gait(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert main(_learn_argv(run, "--method", "dyna")) == 0  # complete, same config: no-op
     assert main(_learn_argv(run, "--seed", "5")) == 2  # another run lives there
     assert main(["plot", str(tmp_path / "nothing")]) == 2
+    # with a one-step memory the controller's states name the action that led there
+    mem = tmp_path / "mem"
+    assert main(_learn_argv(mem, "--memory", "1")) == 0
+    capsys.readouterr()
+    assert main(["gait", str(mem), "--json"]) == 0
+    named = json.loads(capsys.readouterr().out)
+    assert named and all(" after " in st for c in named for st in c["states"][1:])
     assert main(["learn", "--env", "abstract", "--out", str(tmp_path / "x")]) == 2  # no task
 
 
 # -- kill and resume --------------------------------------------------------------------------
 def test_killed_run_resumes_to_the_identical_result(tmp_path: Path, sup: Supervisor) -> None:
     killed = tmp_path / "killed"
+    # with the one-step memory: the resumed learner must also restore the previous action
     argv = [sys.executable, "-m", "supervisor", *_learn_argv(killed, "--method", "dyna",
+                                                           "--memory", "1",
                                                            "--throttle", "0.004")]
     proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -290,7 +299,8 @@ def test_killed_run_resumes_to_the_identical_result(tmp_path: Path, sup: Supervi
     # the resumed run replays the log to the checkpoint, then continues
     assert main(["learn", "--out", str(killed), "--resume", "--no-progress"]) == 0
     full = tmp_path / "full"
-    assert main(_learn_argv(full, "--method", "dyna", "--throttle", "0.004")) == 0
+    assert main(_learn_argv(full, "--method", "dyna", "--memory", "1",
+                            "--throttle", "0.004")) == 0
     a, b = np.load(killed / "checkpoint.npz"), np.load(full / "checkpoint.npz")
     for key in ("q", "row_states", "model_pair_n", "model_tr_n", "snaps"):
         assert np.array_equal(a[key], b[key]), key
@@ -318,3 +328,110 @@ def test_import_supervisor_stays_light() -> None:
             "if m in sys.modules]\n"
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+# -- one-step memory --------------------------------------------------------------------------
+class _HubSupervisor:
+    """A hub state A (1) with two loops, A -0-> B (2) -1-> A and A -2-> C (4) -3-> A."""
+
+    states = (1, 2, 4)
+    initial = (1,)
+    _allowed: ClassVar[dict[int, tuple[int, ...]]] = {1: (0, 2), 2: (1,), 4: (3,)}
+    _next: ClassVar[dict[tuple[int, int], int]] = {(1, 0): 2, (2, 1): 1, (1, 2): 4, (4, 3): 1}
+
+    def allowed(self, state: int) -> tuple[int, ...]:
+        return self._allowed.get(state, ())
+
+    def successors(self, state: int, action: int) -> tuple[int, ...]:
+        nxt = self._next.get((state, action))
+        return () if nxt is None else (nxt,)
+
+
+class _HubEnv:
+    """Leaving the hub turns the robot (+0.1 rad, reward +1) only into the loop it did not
+    just come from, and turns it back (−0.1 rad) otherwise: the best cycle A B A C needs to
+    know how A was reached."""
+
+    def __init__(self) -> None:
+        self.s, self.prev = 1, -1
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, Any], dict[str, Any]]:
+        self.s, self.prev = 1, -1
+        return {"state": 1}, {}
+
+    def step(self, a: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        rot = 0.0
+        if self.s == 1:
+            fresh = (a == 0 and self.prev != 1) or (a == 2 and self.prev != 3)
+            rot = 0.1 if fresh else -0.1
+        self.s, self.prev = _HubSupervisor._next[(self.s, a)], a
+        return ({"state": self.s}, 0.0, False, False,
+                {"rotation": rot, "translation_body": (0.0, 0.0), "fall": False})
+
+    def close(self) -> None:
+        return None
+
+
+def _mean_reward(policy: Any, steps: int = 400) -> float:
+    env, total = _HubEnv(), 0.0
+    env.reset()
+    for _ in range(steps):
+        _, _, _, _, info = env.step(policy(env.s, env.prev))
+        total += reward("turn", StepMeasures(info["rotation"], 0.0, 0.0, False))
+    return total / steps
+
+
+def test_memory_keys_round_trip_and_the_gate_answers_for_the_deds_state() -> None:
+    from supervisor.learning.memory import (
+        MemoryGate,
+        deds_state,
+        learner_gate,
+        learner_key,
+        previous_action,
+    )
+
+    for s, prev in itertools.product((0, 1, 5, 2**24 - 1), (-1, 0, 7, 481)):
+        k = learner_key(s, prev, 1)
+        assert (deds_state(k), previous_action(k)) == (s, prev)
+        assert learner_key(s, prev, 0) == s
+    assert deds_state(FALL) == FALL
+    gate = Gate(_HubSupervisor(), 4)
+    mg = learner_gate(gate, 1)
+    assert isinstance(mg, MemoryGate) and learner_gate(gate, 0) is gate
+    for s in (1, 2, 4):
+        for prev in (-1, 0, 1, 2, 3):
+            k = learner_key(s, prev, 1)
+            assert mg.allowed(k) == gate.allowed(s)
+            assert list(mg.allowed_array(k)) == list(gate.allowed_array(s))
+            for a in gate.allowed(s):
+                pred = mg.predicted(k, a)
+                assert pred is not None
+                assert {deds_state(x) for x in pred} == set(gate.predicted(s, a) or ())
+                assert {previous_action(x) for x in pred} == {a}
+    with pytest.raises(ValueError, match="memory"):
+        learner_gate(gate, 2)
+
+
+def test_memory_learns_a_cycle_no_memoryless_policy_can_follow(tmp_path: Path) -> None:
+    # oracle: every deterministic memoryless policy, by brute force, vs the best cycle
+    sup = _HubSupervisor()
+    memoryless = max(_mean_reward(lambda s, prev, pol=pol: pol[s])
+                     for pol in ({1: a, 2: 1, 4: 3} for a in (0, 2)))
+    best = _mean_reward(lambda s, prev: {2: 1, 4: 3}.get(s, 2 if prev == 1 else 0))
+    assert memoryless < 0.0 < best
+    from supervisor.learning.memory import learner_key
+
+    final = {}
+    for mem in (0, 1):
+        cfg = LearnConfig(task="turn", steps=1500, explore_until=1000, method="q", seed=0,
+                          memory=mem, q0=2.0, checkpoint_every=500, snapshot_every=100)
+        summary = run_trial(tmp_path / f"m{mem}", cfg, Gate(sup, 4), _HubEnv())
+        assert summary["memory"] == mem
+        ck = np.load(tmp_path / f"m{mem}" / "checkpoint.npz")
+        table = {int(k): int(a) for k, a in zip(ck["row_states"], ck["snaps"][-1], strict=True)
+                 if a >= 0}
+        final[mem] = _mean_reward(
+            lambda s, prev, table=table, mem=mem: table[learner_key(s, prev, mem)])
+    assert final[0] <= memoryless + 1e-9
+    assert final[1] == pytest.approx(best)
