@@ -109,7 +109,6 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
     # verdict are the same for every start of a class, only ``pre`` is per start
     succ_bits: dict[tuple[int, int], int] = {}
     for a, action in enumerate(spec.actions):
-        mask = sem.mask_of(a)
         during, effect = sem.table(action.during), sem.table(action.effect)
         pre = sem.table(action.pre)
         ok_sup = ok_x = 0
@@ -133,17 +132,16 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
         for s in _members(ok_x & pre & sup_bits & ~mine):
             fail("maximality", s, a, f"allowed at {fmt(s)} with respect to the safe set "
                                      "but not listed")
-        seen_class: set[int] = set()
-        for s in _members(mine):  # the automaton's successor sets against S(s, a)
-            base = s & ~mask
-            if base in seen_class:
+        for base in sem.classes(a):  # the automaton's successor sets against S(s, a)
+            here = mine & sem.frame_bits(base, a)  # the class's states that list a
+            if not here:
                 continue
-            seen_class.add(base)
+            s = (here & -here).bit_length() - 1  # S(s, a) is the same for the whole class
             got = tuple(sup.successors(s, a))
-            if got != sem.outcomes(s, a) and tuple(sorted(got)) != sem.outcomes(s, a):
+            want = succ_bits[base, a]
+            if _bits(got) != want or len(got) != want.bit_count():
                 fail("closure", s, a, f"listed successors at {fmt(s)} differ from S(s,a): "
-                                      f"{len(got)} listed, {len(sem.outcomes(s, a))} by "
-                                      "definition")
+                                      f"{len(got)} listed, {want.bit_count()} by definition")
 
     # removed states: legal, and removal forced by the states removed before them
     by_rank: dict[int, list[int]] = defaultdict(list)
@@ -196,42 +194,40 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
             counts["initial"] += 1
             fail("initial", s, None, f"initial state {fmt(s)} is neither supervised nor "
                                      "reported unrealizable")
-    seen = set(initial)
-    queue = deque(initial)
-    succ_of: dict[int, tuple[int, ...]] = {}
+    # reachability and nonblocking over bitsets: reach[s] = the union of S(s, a) over the
+    # actions allowed at s (from the definitional successor sets above)
+    reach: dict[int, int] = {}
     for s in sup.states:
-        reach = 0
+        union = 0
         for a in sup.allowed(s):
-            reach |= succ_bits[s & ~sem.mask_of(a), a]
-        succ_of[s] = _members(reach)
-    while queue:
-        s = queue.popleft()
-        for t in succ_of.get(s, ()):
-            if t not in seen:
-                seen.add(t)
-                queue.append(t)
+            union |= succ_bits[s & ~sem.mask_of(a), a]
+        reach[s] = union
+    seen_bits = frontier = _bits(initial)
+    while frontier:
+        nxt = 0
+        for s in _members(frontier):
+            nxt |= reach.get(s, 0)
+        frontier = nxt & ~seen_bits
+        seen_bits |= frontier
     counts["reachability"] += len(supervised)
-    for s in supervised - seen:
-        fail("reachability", s, None, f"{fmt(s)} is not reachable from an initial state")
+    for s in sorted(supervised):
+        if not seen_bits >> s & 1:
+            fail("reachability", s, None, f"{fmt(s)} is not reachable from an initial state")
 
     # nonblocking
     if spec.marked is not None:
-        marked = {s for s in sup.states if sem.holds(spec.marked, s)}
-        pred: dict[int, list[int]] = defaultdict(list)
-        for s, ts in succ_of.items():
-            for t in ts:
-                pred[t].append(s)
-        co = set(marked)
-        queue = deque(marked)
-        while queue:
-            t = queue.popleft()
-            for s in pred[t]:
-                if s not in co:
-                    co.add(s)
-                    queue.append(s)
+        co = _bits(s for s in sup.states if sem.holds(spec.marked, s))
+        grew = True
+        while grew:  # add every state with a successor that can reach a marked state
+            grew = False
+            for s, union in reach.items():
+                if union & co and not co >> s & 1:
+                    co |= 1 << s
+                    grew = True
         counts["nonblocking"] += len(supervised)
-        for s in supervised - co:
-            fail("nonblocking", s, None, f"no marked state is reachable from {fmt(s)}")
+        for s in sorted(supervised):
+            if not co >> s & 1:
+                fail("nonblocking", s, None, f"no marked state is reachable from {fmt(s)}")
 
     order = ("soundness", "transients", "closure", "deadlock", "maximality", "initial",
              "reachability", "nonblocking")

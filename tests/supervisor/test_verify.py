@@ -99,3 +99,51 @@ def test_wrong_successor_sets_are_caught(sup: Supervisor) -> None:
     report = verify(tampered)
     assert any(f.check == "closure" and "differ from S(s,a)" in f.message
                for f in report.findings), report.text()
+
+
+def test_unreachable_states_are_found_as_networkx_finds_them(sup: Supervisor) -> None:
+    import networkx as nx
+
+    g = sup.to_networkx()
+    for t in sup.states:
+        expected = set(sup.states) - nx.descendants(g, t) - {t}
+        if expected:
+            break
+    else:
+        pytest.skip("every state reaches every other one")
+    report = verify(dataclasses.replace(sup, initial=(t,)))
+    found = {f.state for f in report.findings if f.check == "reachability"}
+    assert found == expected
+
+
+def test_blocking_states_are_found_as_networkx_finds_them() -> None:
+    import networkx as nx
+
+    spec = loads_spec("""
+marked = "a & b"
+[predicates]
+a = "a"
+b = "b"
+[[actions]]
+name = "seta"
+effect = "a"
+modifies = ["a"]
+[[actions]]
+name = "setb"
+effect = "b"
+modifies = ["b"]
+""")
+    sup = compile_spec(spec)
+    assert verify(sup).ok
+    seta = spec.action_index("seta")
+    # forbid "seta" everywhere: the states with a = 0 can no longer reach a & b
+    tampered = dataclasses.replace(
+        sup, allowed_masks=tuple(m & ~(1 << seta) if m & ~(1 << seta) else m
+                                 for m in sup.allowed_masks))
+    g = tampered.to_networkx()
+    marked = {s for s in tampered.states if s == 0b11}
+    can = set(marked).union(*(nx.ancestors(g, m) for m in marked))
+    expected = set(tampered.states) - can
+    assert expected
+    found = {f.state for f in verify(tampered).findings if f.check == "nonblocking"}
+    assert found == expected
