@@ -78,30 +78,58 @@ def run(quick: bool = False) -> list[Timing]:
 
 
 RADIAL = r"""
-import sys, time
+import resource, sys, time
 sys.path.insert(0, {root!r})
 from supervisor import compile_spec, load_spec
 from supervisor.errors import EngineLimitError
 t0 = time.perf_counter(); spec = load_spec({path!r}); t1 = time.perf_counter()
 try:
     sup = compile_spec(spec)
-    print(f"ok|{{(t1 - t0) * 1000:.1f}}|{{(time.perf_counter() - t1) * 1000:.1f}}|"
-          f"{{spec.n}} predicates, {{len(spec.actions)}} actions, {{sup.n_states}} states")
+    t2 = time.perf_counter()
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"ok|{{(t1 - t0) * 1000:.1f}}|{{(t2 - t1) * 1000:.1f}}|"
+          f"{{spec.n}} predicates, {{len(spec.actions)}} actions, {{sup.n_states}} states, "
+          f"peak RSS {{rss:.0f}} MB")
 except EngineLimitError as exc:
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"limit|{{(t1 - t0) * 1000:.1f}}|0|{{spec.n}} predicates, {{len(spec.actions)}} "
-          f"actions: {{str(exc).split(';')[0]}}")
+          f"actions, peak RSS {{rss:.0f}} MB: {{str(exc).split(';')[0]}}")
 """
 
 
-def radial(path: Path, timeout: float = 300) -> Timing:
-    """One radial spec in a fresh process: load time, compile time or the limit error."""
-    code = RADIAL.format(root=str(ROOT), path=str(path))
+def _peak_rss_mb(pid: int) -> float | None:
+    """Peak resident memory of a live process (Linux ``VmHWM``), or None."""
     try:
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             check=True, timeout=timeout).stdout.strip().splitlines()[-1]
-    except subprocess.TimeoutExpired:
-        return Timing(f"load + compile {path.stem}", 1, 0, 0, 0, f"over {timeout:.0f} s")
-    kind, load_ms, compile_ms, note = out.split("|", 3)
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        return None
+    return None
+
+
+def radial(path: Path, timeout: float = 300) -> Timing:
+    """One radial spec in a fresh process: load time, compile time (or the limit error) and
+    peak memory; a run past ``timeout`` is stopped and its peak memory so far reported."""
+    code = RADIAL.format(root=str(ROOT), path=str(path))
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True)
+    t0 = time.perf_counter()
+    peak: float | None = None
+    while proc.poll() is None and time.perf_counter() - t0 < timeout:
+        peak = _peak_rss_mb(proc.pid) or peak
+        time.sleep(0.25)
+    if proc.poll() is None:
+        peak = _peak_rss_mb(proc.pid) or peak
+        proc.kill()
+        proc.wait()
+        mem = f", peak RSS {peak:.0f} MB when stopped" if peak else ""
+        return Timing(f"load + compile {path.stem}", 1, 0, 0, 0, f"over {timeout:.0f} s{mem}")
+    lines = (proc.stdout.read() if proc.stdout else "").strip().splitlines()
+    if proc.returncode != 0 or not lines:
+        raise RuntimeError(f"{path.name}: the compile process failed ({proc.returncode})")
+    kind, load_ms, compile_ms, note = lines[-1].split("|", 3)
     return Timing(f"compile {path.stem}", 1, float(compile_ms), float(compile_ms),
                   float(compile_ms), f"load {float(load_ms):.0f} ms; {note}"
                   + (" (engine limit)" if kind == "limit" else ""))
