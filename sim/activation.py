@@ -20,10 +20,11 @@ subordinate body motion stops with the dominant; a subordinate swing is complete
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 
@@ -214,6 +215,9 @@ def run_activation(
     # correction in _moved_body, the body is servoed back onto the *measured* start COM
     # (the compliant legs shift the load, and with it the COM, by a fraction of a mm)
     com_hold = m.com_xy if all(c.output.kind == "phi" for c in ctrls) else None
+    # ... and, more exactly, onto the start *margins* of the stances near stability: the
+    # feet roll a fraction of a mm as the legs re-pose, and the COM is moved with them
+    hold = _MarginHold.start(m) if com_hold is not None else None
     servo = [0.0, 0.0]  # body correction applied so far by the COM servo
     while True:
         elapsed = backend.time - t0
@@ -278,8 +282,11 @@ def run_activation(
             # bounded (no wind-up if the robot cannot follow) and through _apply_body, so
             # no foot leaves its reach region
             lim = cp.com_servo_step
-            cx = max(-lim, min(lim, cp.com_servo_gain * (com_hold[0] - m.com_xy[0])))
-            cy = max(-lim, min(lim, cp.com_servo_gain * (com_hold[1] - m.com_xy[1])))
+            ex, ey = com_hold[0] - m.com_xy[0], com_hold[1] - m.com_xy[1]
+            if hold is not None:
+                ex, ey = hold.correction(m, (ex, ey))
+            cx = max(-lim, min(lim, cp.com_servo_gain * ex))
+            cy = max(-lim, min(lim, cp.com_servo_gain * ey))
             room = cp.com_servo_range - math.hypot(servo[0] + cx, servo[1] + cy)
             if room >= 0.0 and (cx or cy):
                 corr = np.zeros(N_COORDS)
@@ -340,6 +347,50 @@ def run_activation(
         final=m,
         lost_contact=tuple(lost),
     )
+
+
+_STANCES = (*itertools.combinations(range(N_LEGS), 3), tuple(range(N_LEGS)))
+
+
+@dataclass(frozen=True)
+class _MarginHold:
+    """The stance margins a pure rotation must keep: those of the stances (all feet in
+    contact) whose margin at the start is above ``floor`` - the ones a stance predicate can
+    depend on."""
+
+    stances: tuple[tuple[int, ...], ...]
+    margins: tuple[float, ...]
+    floor: ClassVar[float] = -0.01
+
+    @classmethod
+    def start(cls, m: Measurement) -> _MarginHold | None:
+        keep = []
+        for legs in _STANCES:
+            if all(m.contacts[i] for i in legs):
+                v = stability_margin(m.com_xy, m.feet_xy(legs))
+                if v > cls.floor:
+                    keep.append((legs, v))
+        if not keep:
+            return None
+        return cls(tuple(k for k, _ in keep), tuple(v for _, v in keep))
+
+    def correction(self, m: Measurement, hold: tuple[float, float]) -> tuple[float, float]:
+        """The COM shift that restores the margins (least squares, linearised by finite
+        differences), regularised towards ``hold`` (the shift back onto the start COM), which
+        decides the directions the margins leave free."""
+        c = m.com_xy
+        h = 1e-4
+        w = 0.1
+        rows: list[tuple[float, float]] = [(w, 0.0), (0.0, w)]
+        err: list[float] = [w * hold[0], w * hold[1]]
+        for legs, want in zip(self.stances, self.margins, strict=True):
+            feet = m.feet_xy(legs)
+            v = stability_margin(c, feet)
+            rows.append(((stability_margin((c[0] + h, c[1]), feet) - v) / h,
+                         (stability_margin((c[0], c[1] + h), feet) - v) / h))
+            err.append(want - v)
+        sol = np.linalg.lstsq(np.asarray(rows), np.asarray(err), rcond=None)[0]
+        return float(sol[0]), float(sol[1])
 
 
 def _prioritise(

@@ -180,3 +180,26 @@ def test_idle_activations_do_not_ratchet_the_body(env: QuadrupedDedsEnv) -> None
         math.hypot(a[0] - b[0], a[1] - b[1]) for a, b in zip(m0.feet, m1.feet, strict=True)
     )
     assert drift < 2e-4 and feet < 2e-4, (drift, feet)
+
+
+def test_a_pure_rotation_keeps_the_stance_margins(env: QuadrupedDedsEnv) -> None:
+    """Φ2 on φ turns the body about the COM: the feet roll a fraction of a mm as the legs
+    re-pose, and the COM servo follows the margins of the near-stable stances, so a stance
+    predicate cannot flip at its threshold."""
+    import itertools
+
+    from sim.geometry import stability_margin
+
+    env.reset(seed=0)
+    spec = env.spec_
+    for name in ("phi1[xy|123]", "phi1[0|012]", "phi1[3|013]"):
+        env.step(spec.action_variants(name)[0])
+    m0 = env.measurement
+    _, _, _, _, info = env.step(spec.action_variants("phi2[phi|0123]")[0])
+    m1 = env.measurement
+    assert abs(info["rotation"]) > 0.2  # a real rotation (~18°)
+    stances = (*itertools.combinations(range(4), 3), (0, 1, 2, 3))
+    change = [abs(stability_margin(m1.com_xy, m1.feet_xy(s))
+                  - stability_margin(m0.com_xy, m0.feet_xy(s)))
+              for s in stances if stability_margin(m0.com_xy, m0.feet_xy(s)) > -0.01]
+    assert change and max(change) < 5e-4, change  # 0.66 mm holding the world COM only
