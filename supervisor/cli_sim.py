@@ -104,8 +104,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
                 checkpoint_every=args.checkpoint_every, snapshot_every=args.snapshot_every,
                 env=env_cfg)
             _ = cfg.schedule, cfg.params
-            if cfg.memory not in (0, 1):
-                raise ValueError(f"--memory must be 0 or 1, not {cfg.memory}")
+            from .learning.memory import check_memory
+
+            check_memory(cfg.memory)
         except ValueError as exc:
             raise SimCliError(str(exc)) from None
         resume_cfg = cfg
@@ -221,7 +222,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]:
     from .learning import read_config
     from .learning.fsm import build_fsm
-    from .learning.memory import learner_key
+    from .learning.memory import learner_key, remembered_of
     from .learning.model import TransitionModel
     from .learning.runner import load_checkpoint_arrays, read_log
     from .loader import load_spec
@@ -238,18 +239,23 @@ def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]
     # initial stance may only have been visited once, at step 0, with its greedy action untried
     start = states[0]
     if rows:
-        prev = int(rows[-2]["a"]) if len(rows) > 1 and not rows[-2]["reset"] else -1
+        prev = (remembered_of(cfg.memory, int(rows[-2]["s"]), int(rows[-2]["a"]))
+                if len(rows) > 1 and not rows[-2]["reset"] else -1)
         start = learner_key(int(rows[-1]["s"]), prev, cfg.memory)
     return cfg, spec, build_fsm(policy, model, start, min_prob), policy
 
 
-def key_label(spec: Any, key: int) -> str:
-    """A learner state as text: the DEDS state, and with a memory the action before it."""
-    from .learning.memory import deds_state, previous_action
+def key_label(spec: Any, key: int, memory: str) -> str:
+    """A learner state as text: the DEDS state, and with a memory what came before it."""
+    from .learning.memory import deds_state, remembered
 
     text = str(spec.format_state(deds_state(key)))
-    prev = previous_action(key)
-    return text if prev < 0 else f"{text} after {spec.actions[prev].name}"
+    prev = remembered(key)
+    if prev < 0 or memory == "none":
+        return text
+    if memory == "action":
+        return f"{text} after {spec.actions[prev].name}"
+    return f"{text} from {spec.format_state(prev)}"
 
 
 def gait_report(run: str, min_prob: float = 0.05, limit: int = 10, max_states: int = 40
@@ -257,7 +263,7 @@ def gait_report(run: str, min_prob: float = 0.05, limit: int = 10, max_states: i
     from .learning.fsm import cycle_probability, cycle_text, cycles, fsm_dot
 
     cfg, spec, fsm, _ = load_gait(run, min_prob)
-    slabel = {s: key_label(spec, s) for s in fsm.states}
+    slabel = {s: key_label(spec, s, cfg.memory) for s in fsm.states}
     alabel = {a: spec.actions[a].name for a in set(fsm.policy.values())}
     cyc = cycles(fsm, limit=limit)
     named = [{"name": f"C{i + 1}", "length": len(c), "probability": cycle_probability(fsm, c),
@@ -307,20 +313,21 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from sim.env import QuadrupedDedsEnv
     from sim.render import render_gif
 
-    from .learning.memory import learner_key
+    from .learning.memory import learner_key, remembered_of
 
     cfg, spec, _, policy = load_gait(args.run, 0.0)
     env = QuadrupedDedsEnv(spec=spec)
     obs, _ = env.reset(seed=cfg.seed)
     actions: list[int] = []
-    s = int(obs["state"])
+    s = d = int(obs["state"])
     for _ in range(args.steps):
         a = policy.get(s, -1)
         if a < 0:
             break
         actions.append(a)
         obs, _, term, _, _ = env.step(a)
-        s = learner_key(int(obs["state"]), a, cfg.memory)
+        s = learner_key(int(obs["state"]), remembered_of(cfg.memory, d, a), cfg.memory)
+        d = int(obs["state"])
         if term:
             break
     env.close()
@@ -398,10 +405,11 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--q0", type=float, default=2.0,
                    help="initial Q-value of every (state, action) pair (default 2: "
                         "optimistic, so untried actions get explored; 0: textbook)")
-    p.add_argument("--memory", type=int, choices=(0, 1), default=0,
-                   help="1: the learner's state is (DEDS state, previous action), so a gait "
-                        "may pass one predicate state twice per cycle with different "
-                        "actions; 0 (default, the paper): the DEDS state alone")
+    p.add_argument("--memory", choices=("none", "state", "action"), default="none",
+                   help="a one-step memory in the learner's state, so a gait may pass one "
+                        "predicate state twice per cycle with different actions: 'state' "
+                        "(the previous DEDS state) or 'action' (the previous action); "
+                        "'none' (default, the paper): the DEDS state alone")
     p.add_argument("--checkpoint-every", type=int, default=500)
     p.add_argument("--snapshot-every", type=int, default=100)
     p.add_argument("--world-seed", type=int, default=1234, help=argparse.SUPPRESS)

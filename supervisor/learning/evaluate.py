@@ -91,7 +91,7 @@ def learning_speed(run_dirs: list[str], horizon: int = 200,
     the runs). Runs with and without a one-step memory have different learner states, so
     they are pooled and scored separately."""
     if model is None:
-        groups: dict[int, list[str]] = {}
+        groups: dict[str, list[str]] = {}
         for d in run_dirs:
             groups.setdefault(read_config(d).memory, []).append(d)
         if len(groups) > 1:

@@ -1,17 +1,24 @@
-"""A one-step memory for the learner: its state is (DEDS state, previous action).
+"""A one-step memory for the learner: its state is (DEDS state, what came just before).
 
 The paper's learner acts on the DEDS state alone. A gait may need to pass the same
 predicate state twice per cycle with different actions - the hand-written creep gait passes
 ``{p3, p4, p5}`` once before swinging leg 3 and once before swinging leg 2 - and no
-memoryless policy can follow it. With ``memory=1`` the learner's state is the pair
-*(DEDS state, the action that led there)*, packed into one integer *key* so that the
-Q-table, the transition model, the learning-speed evaluation and the gait FSM work on keys
-unchanged. The supervisor still gates by the DEDS state: :class:`MemoryGate` answers for a
-key with the underlying :class:`~supervisor.gate.Gate`'s answer for its DEDS state, and
-predicts the keys of the predicted DEDS successors.
+memoryless policy can follow it. A memory makes the learner's state a pair:
 
-Keys: ``state | (previous + 1) << KEY_SHIFT``; ``previous = -1`` after a reset, so with no
-memory (or right after a reset) the key *is* the DEDS state.
+* ``"state"``: (DEDS state, the DEDS state before it) - coarse, so exploration stays
+  feasible (a gait's states have few predecessors);
+* ``"action"``: (DEDS state, the action that led there) - finer, and many more pairs to
+  explore (hundreds of actions);
+* ``"none"``: the DEDS state (the paper).
+
+The pair is packed into one integer *key* so that the Q-table, the transition model, the
+learning-speed evaluation and the gait FSM work on keys unchanged. The supervisor still
+gates by the DEDS state: :class:`MemoryGate` answers for a key with the underlying
+:class:`~supervisor.gate.Gate`'s answer for its DEDS state, and predicts the keys of the
+predicted DEDS successors.
+
+Keys: ``state | (remembered + 1) << KEY_SHIFT``; ``remembered = -1`` after a reset, so right
+after a reset (and without memory) the key *is* the DEDS state.
 """
 
 from __future__ import annotations
@@ -23,16 +30,28 @@ from .model import FALL
 
 KEY_SHIFT = 32
 _STATE_MASK = (1 << KEY_SHIFT) - 1
-MEMORIES = (0, 1)
+MEMORIES = ("none", "state", "action")
 
 
-def learner_key(state: int, previous: int, memory: int) -> int:
-    """The learner's state for DEDS ``state`` reached by action ``previous`` (−1: none)."""
-    if memory == 0 or previous < 0:
+def check_memory(memory: str) -> str:
+    if memory not in MEMORIES:
+        raise ValueError(f"memory must be one of {', '.join(MEMORIES)}, not {memory!r}")
+    return memory
+
+
+def learner_key(state: int, remembered: int, memory: str = "state") -> int:
+    """The learner's state for DEDS ``state`` with ``remembered`` (the previous DEDS state
+    or action, −1: none)."""
+    if memory == "none" or remembered < 0:
         return state
     if not 0 <= state <= _STATE_MASK:
         raise ValueError(f"DEDS state {state} does not fit in {KEY_SHIFT} bits")
-    return state | ((previous + 1) << KEY_SHIFT)
+    return state | ((remembered + 1) << KEY_SHIFT)
+
+
+def remembered_of(memory: str, state: int, action: int) -> int:
+    """What a key reached from ``state`` by ``action`` remembers."""
+    return action if memory == "action" else state if memory == "state" else -1
 
 
 def deds_state(key: int) -> int:
@@ -40,16 +59,17 @@ def deds_state(key: int) -> int:
     return FALL if key == FALL else key & _STATE_MASK
 
 
-def previous_action(key: int) -> int:
-    """The remembered action of a key (−1: none)."""
+def remembered(key: int) -> int:
+    """The remembered previous state or action of a key (−1: none)."""
     return -1 if key == FALL else (key >> KEY_SHIFT) - 1
 
 
 class MemoryGate:
     """The :class:`~supervisor.gate.Gate` interface over learner keys."""
 
-    def __init__(self, gate: Gate) -> None:
+    def __init__(self, gate: Gate, memory: str) -> None:
         self.base = gate
+        self.memory = check_memory(memory)
         self.n_actions = gate.n_actions
         self.gated = gate.gated
         self.states = gate.states  # the memory-free keys (start states after a reset)
@@ -70,15 +90,15 @@ class MemoryGate:
         return self.base.mask_of(deds_state(key))
 
     def predicted(self, key: int, action: int) -> frozenset[int] | None:
-        """Keys of the predicted DEDS successors, each remembering ``action``."""
-        pred = self.base.predicted(deds_state(key), action)
+        """Keys of the predicted DEDS successors, each with its memory of this step."""
+        s = deds_state(key)
+        pred = self.base.predicted(s, action)
         if pred is None:
             return None
-        return frozenset(learner_key(s, action, 1) for s in pred)
+        r = remembered_of(self.memory, s, action)
+        return frozenset(learner_key(t, r, self.memory) for t in pred)
 
 
-def learner_gate(gate: Gate, memory: int) -> Gate | MemoryGate:
+def learner_gate(gate: Gate, memory: str) -> Gate | MemoryGate:
     """The gate the learner consults: ``gate`` itself without memory."""
-    if memory not in MEMORIES:
-        raise ValueError(f"memory must be one of {MEMORIES}, not {memory!r}")
-    return gate if memory == 0 else MemoryGate(gate)
+    return gate if check_memory(memory) == "none" else MemoryGate(gate, memory)

@@ -33,7 +33,7 @@ from ..errors import DedsError
 from ..fileio import atomic_write_bytes, atomic_write_text
 from ..gate import Gate
 from .agent import LearnerParams, QLearner
-from .memory import MemoryGate, deds_state, learner_gate, learner_key
+from .memory import MemoryGate, deds_state, learner_gate, learner_key, remembered_of
 from .model import FALL, Violation
 from .schedule import TemperatureSchedule
 from .tasks import DEFAULT_WEIGHTS, TaskWeights, measures, progress_and_error, reward
@@ -68,7 +68,7 @@ class LearnConfig:
     tau0: float = 1.0
     tau_min: float = 0.05
     q0: float = 0.0
-    memory: int = 0  # 1: the learner's state is (DEDS state, previous action), see .memory
+    memory: str = "none"  # "state" / "action": a one-step memory in the learner's state (.memory)
     checkpoint_every: int = 500
     snapshot_every: int = 100
     env: dict[str, Any] = field(default_factory=dict)  # how to rebuild the env (CLI-defined)
@@ -213,7 +213,7 @@ def run_trial(
     base_gate = gate
     lgate = learner_gate(gate, cfg.memory)
     trial = Trial(cfg, lgate)
-    prev = -1  # the action that led to the current state (-1 after a reset)
+    prev = -1  # what the current learner state remembers (-1 after a reset)
     ckpt = out / "checkpoint.npz"
     log_path = out / "log.jsonl"
     if resume:
@@ -228,7 +228,7 @@ def run_trial(
             raise RunError(f"{out}: the log has {len(rows)} lines, the checkpoint {trial.t}")
         obs = _replay(env, rows, obs)
         if rows and not rows[-1]["reset"]:
-            prev = int(rows[-1]["a"])
+            prev = remembered_of(cfg.memory, int(rows[-1]["s"]), int(rows[-1]["a"]))
         atomic_write_text(log_path, "".join(json.dumps(r) + "\n" for r in rows))
     else:
         out.mkdir(parents=True, exist_ok=True)
@@ -268,7 +268,7 @@ def run_trial(
                 trial.t += 1
                 continue
             s2_deds = _state_of(obs)
-            s2 = learner_key(s2_deds, a, mem)
+            s2 = learner_key(s2_deds, remembered_of(mem, deds_state(s), a), mem)
             m = measures(info)
             r = reward(cfg.task, m, trial.weights)
             outcome = FALL if m.fall else s2

@@ -268,11 +268,12 @@ def test_cli_learn_plot_gait(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert main(["plot", str(tmp_path / "nothing")]) == 2
     # with a one-step memory the controller's states name the action that led there
     mem = tmp_path / "mem"
-    assert main(_learn_argv(mem, "--memory", "1")) == 0
-    capsys.readouterr()
-    assert main(["gait", str(mem), "--json"]) == 0
-    named = json.loads(capsys.readouterr().out)
-    assert named and all(" after " in st for c in named for st in c["states"][1:])
+    assert main(_learn_argv(mem, "--memory", "state")) == 0
+    mem_dot = tmp_path / "mem.dot"
+    assert main(["gait", str(mem), "-o", str(mem_dot)]) == 0
+    labels = [ln for ln in mem_dot.read_text().splitlines()
+              if ln.lstrip().startswith("s") and "label=" in ln and "->" not in ln]
+    assert labels and all(" from {" in ln for ln in labels), labels
     assert main(["learn", "--env", "abstract", "--out", str(tmp_path / "x")]) == 2  # no task
 
 
@@ -281,7 +282,7 @@ def test_killed_run_resumes_to_the_identical_result(tmp_path: Path, sup: Supervi
     killed = tmp_path / "killed"
     # with the one-step memory: the resumed learner must also restore the previous action
     argv = [sys.executable, "-m", "supervisor", *_learn_argv(killed, "--method", "dyna",
-                                                           "--memory", "1",
+                                                           "--memory", "state",
                                                            "--throttle", "0.004")]
     proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -299,7 +300,7 @@ def test_killed_run_resumes_to_the_identical_result(tmp_path: Path, sup: Supervi
     # the resumed run replays the log to the checkpoint, then continues
     assert main(["learn", "--out", str(killed), "--resume", "--no-progress"]) == 0
     full = tmp_path / "full"
-    assert main(_learn_argv(full, "--method", "dyna", "--memory", "1",
+    assert main(_learn_argv(full, "--method", "dyna", "--memory", "state",
                             "--throttle", "0.004")) == 0
     a, b = np.load(killed / "checkpoint.npz"), np.load(full / "checkpoint.npz")
     for key in ("q", "row_states", "model_pair_n", "model_tr_n", "snaps"):
@@ -382,56 +383,67 @@ def _mean_reward(policy: Any, steps: int = 400) -> float:
     return total / steps
 
 
-def test_memory_keys_round_trip_and_the_gate_answers_for_the_deds_state() -> None:
+@pytest.mark.parametrize("memory", ["state", "action"])
+def test_memory_keys_round_trip_and_the_gate_answers_for_the_deds_state(memory: str) -> None:
     from supervisor.learning.memory import (
         MemoryGate,
         deds_state,
         learner_gate,
         learner_key,
-        previous_action,
+        remembered,
+        remembered_of,
     )
 
     for s, prev in itertools.product((0, 1, 5, 2**24 - 1), (-1, 0, 7, 481)):
-        k = learner_key(s, prev, 1)
-        assert (deds_state(k), previous_action(k)) == (s, prev)
-        assert learner_key(s, prev, 0) == s
+        k = learner_key(s, prev, memory)
+        assert (deds_state(k), remembered(k)) == (s, prev)
+        assert learner_key(s, prev, "none") == s
     assert deds_state(FALL) == FALL
     gate = Gate(_HubSupervisor(), 4)
-    mg = learner_gate(gate, 1)
-    assert isinstance(mg, MemoryGate) and learner_gate(gate, 0) is gate
+    mg = learner_gate(gate, memory)
+    assert isinstance(mg, MemoryGate) and learner_gate(gate, "none") is gate
     for s in (1, 2, 4):
         for prev in (-1, 0, 1, 2, 3):
-            k = learner_key(s, prev, 1)
+            k = learner_key(s, prev, memory)
             assert mg.allowed(k) == gate.allowed(s)
             assert list(mg.allowed_array(k)) == list(gate.allowed_array(s))
             for a in gate.allowed(s):
                 pred = mg.predicted(k, a)
                 assert pred is not None
                 assert {deds_state(x) for x in pred} == set(gate.predicted(s, a) or ())
-                assert {previous_action(x) for x in pred} == {a}
+                assert {remembered(x) for x in pred} == {remembered_of(memory, s, a)}
+                assert remembered_of(memory, s, a) == (a if memory == "action" else s)
     with pytest.raises(ValueError, match="memory"):
-        learner_gate(gate, 2)
+        learner_gate(gate, "two")
 
 
-def test_memory_learns_a_cycle_no_memoryless_policy_can_follow(tmp_path: Path) -> None:
+@pytest.mark.parametrize("memory", ["state", "action"])
+def test_memory_learns_a_cycle_no_memoryless_policy_can_follow(tmp_path: Path,
+                                                                memory: str) -> None:
     # oracle: every deterministic memoryless policy, by brute force, vs the best cycle
+    from supervisor.learning.memory import learner_key, remembered_of
+
     sup = _HubSupervisor()
     memoryless = max(_mean_reward(lambda s, prev, pol=pol: pol[s])
                      for pol in ({1: a, 2: 1, 4: 3} for a in (0, 2)))
     best = _mean_reward(lambda s, prev: {2: 1, 4: 3}.get(s, 2 if prev == 1 else 0))
     assert memoryless < 0.0 < best
-    from supervisor.learning.memory import learner_key
-
     final = {}
-    for mem in (0, 1):
+    for mem in ("none", memory):
         cfg = LearnConfig(task="turn", steps=1500, explore_until=1000, method="q", seed=0,
                           memory=mem, q0=2.0, checkpoint_every=500, snapshot_every=100)
-        summary = run_trial(tmp_path / f"m{mem}", cfg, Gate(sup, 4), _HubEnv())
+        summary = run_trial(tmp_path / mem, cfg, Gate(sup, 4), _HubEnv())
         assert summary["memory"] == mem
-        ck = np.load(tmp_path / f"m{mem}" / "checkpoint.npz")
+        ck = np.load(tmp_path / mem / "checkpoint.npz")
         table = {int(k): int(a) for k, a in zip(ck["row_states"], ck["snaps"][-1], strict=True)
                  if a >= 0}
-        final[mem] = _mean_reward(
-            lambda s, prev, table=table, mem=mem: table[learner_key(s, prev, mem)])
-    assert final[0] <= memoryless + 1e-9
-    assert final[1] == pytest.approx(best)
+
+        def policy(s: int, prev: int, table: dict[int, int] = table, mem: str = mem) -> int:
+            # the env's ``prev`` is the previous action; the state before is its source
+            before = {-1: -1, 0: 1, 1: 2, 2: 1, 3: 4}[prev]
+            r = remembered_of(mem, before, prev) if prev >= 0 else -1
+            return table[learner_key(s, r, mem)]
+
+        final[mem] = _mean_reward(policy)
+    assert final["none"] <= memoryless + 1e-9
+    assert final[memory] == pytest.approx(best)
