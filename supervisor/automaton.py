@@ -185,6 +185,7 @@ class Outcomes:
         self.spec = spec
         self.masks = [spec.modifies_mask(a) for a in spec.actions]
         self._tables: dict[int, object] = {}
+        self._subs: dict[int, object] = {}
         self._memo: dict[tuple[int, int], tuple[int, ...]] = {}
         self._valuations: object = None
 
@@ -200,29 +201,44 @@ class Outcomes:
     def _compute(self, base: int, action: int, mask: int) -> tuple[int, ...]:
         import numpy as np
 
-        from .evaluate import Valuations, evaluate
+        from .evaluate import evaluate
 
-        a = self.spec.actions[action]
-        subs = [0]
-        for b in range(self.spec.n):
-            if mask >> b & 1:
-                subs += [x | 1 << b for x in subs]
-        cands = sorted(base | x for x in subs)
         if self.spec.n > self.TABLE_LIMIT:
+            a = self.spec.actions[action]
+
             def ok(t: int) -> bool:
                 val = self.spec.valuation(t)
                 return all(evaluate(c.expr, val) for c in self.spec.domain) and evaluate(
                     a.effect, val)
-            return tuple(t for t in cands if ok(t))
+            return tuple(t for t in sorted(base | x for x in _subsets(mask)) if ok(t))
+        table = self._table(action)
+        subs = self._subs.get(action)
+        if subs is None:  # the frame's free valuations, ascending (base has none of them)
+            subs = self._subs[action] = np.asarray(_subsets(mask), dtype=np.int64)
+        idx = base + subs  # type: ignore[operator]
+        return tuple(idx[table[idx]].tolist())  # type: ignore[index]
+
+    def _table(self, action: int) -> object:
+        """domain ∧ effect of ``action`` as a boolean truth table over all valuations."""
+        from .evaluate import Valuations
+
         table = self._tables.get(action)
         if table is None:
             if self._valuations is None:
                 self._valuations = Valuations(self.spec.predicate_names)
             v: Valuations = self._valuations  # type: ignore[assignment]
-            arr = v(a.effect).copy()
+            arr = v(self.spec.actions[action].effect).copy()
             for c in self.spec.domain:
                 arr &= v(c.expr)
             table = arr
             self._tables[action] = table
-        idx = np.asarray(cands, dtype=np.int64)
-        return tuple(int(t) for t in idx[table[idx]])  # type: ignore[index]
+        return table
+
+
+def _subsets(mask: int) -> list[int]:
+    """Every subset of the bits of ``mask``, ascending."""
+    subs = [0]
+    for b in range(mask.bit_length()):
+        if mask >> b & 1:
+            subs += [x | 1 << b for x in subs]
+    return sorted(subs)

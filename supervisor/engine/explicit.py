@@ -91,12 +91,14 @@ class _Run:
 
         The result is indexed by the valuation with ``bits`` deleted.
         """
-        x = arr
-        for b in reversed(bits):  # highest bit first keeps lower positions intact
-            lo = 1 << b
-            y = x.reshape(-1, 2, lo)
-            x = (y[:, 0, :] | y[:, 1, :]).reshape(-1)
-        return x
+        if not bits:
+            return arr
+        n = arr.size.bit_length() - 1
+        # one reduction over the axes of ``bits`` of the valuations viewed as a 2×…×2 array
+        # (axis k is bit n-1-k), instead of a halving per bit
+        cube = arr.reshape((2,) * n)
+        out: BoolArray = cube.any(axis=tuple(n - 1 - b for b in bits)).reshape(-1)
+        return out
 
     def spread(self, cls: BoolArray, bits: tuple[int, ...]) -> BoolArray:
         """A class-level array (from :meth:`any_class`) back to one value per valuation."""
