@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import TYPE_CHECKING, Literal
 
 from .errors import UnknownStateError
@@ -17,6 +17,8 @@ from .ir import Spec
 
 if TYPE_CHECKING:
     import networkx as nx
+    import numpy as np
+    import numpy.typing as npt
 
 RemovalKind = Literal["deadlock", "blocking"]
 
@@ -162,12 +164,16 @@ class Supervisor:
         }
 
 
+_BYTE_BITS = tuple(tuple(i for i in range(8) if b >> i & 1) for b in range(256))
+
+
 def _bits(mask: int) -> tuple[int, ...]:
-    out = []
-    while mask:
-        low = mask & -mask
-        out.append(low.bit_length() - 1)
-        mask ^= low
+    """The set bits of ``mask``, ascending (a byte at a time)."""
+    out: list[int] = []
+    for k, byte in enumerate(mask.to_bytes((mask.bit_length() + 7) // 8, "little")):
+        if byte:
+            base = k << 3
+            out.extend(base + i for i in _BYTE_BITS[byte])
     return tuple(out)
 
 
@@ -185,7 +191,6 @@ class Outcomes:
         self.spec = spec
         self.masks = [spec.modifies_mask(a) for a in spec.actions]
         self._tables: dict[int, object] = {}
-        self._subs: dict[int, object] = {}
         self._memo: dict[tuple[int, int], tuple[int, ...]] = {}
         self._valuations: object = None
 
@@ -199,7 +204,6 @@ class Outcomes:
         return hit
 
     def _compute(self, base: int, action: int, mask: int) -> tuple[int, ...]:
-        import numpy as np
 
         from .evaluate import evaluate
 
@@ -212,10 +216,7 @@ class Outcomes:
                     a.effect, val)
             return tuple(t for t in sorted(base | x for x in _subsets(mask)) if ok(t))
         table = self._table(action)
-        subs = self._subs.get(action)
-        if subs is None:  # the frame's free valuations, ascending (base has none of them)
-            subs = self._subs[action] = np.asarray(_subsets(mask), dtype=np.int64)
-        idx = base + subs  # type: ignore[operator]
+        idx = base + _subset_array(mask)  # the frame: base has none of mask's bits
         return tuple(idx[table[idx]].tolist())  # type: ignore[index]
 
     def _table(self, action: int) -> object:
@@ -233,6 +234,16 @@ class Outcomes:
             table = arr
             self._tables[action] = table
         return table
+
+
+@lru_cache(maxsize=4096)
+def _subset_array(mask: int) -> npt.NDArray[np.int64]:
+    """:func:`_subsets` as a read-only ``int64`` array (shared by every automaton)."""
+    import numpy as np
+
+    out = np.asarray(_subsets(mask), dtype=np.int64)
+    out.setflags(write=False)
+    return out
 
 
 def _subsets(mask: int) -> list[int]:

@@ -80,9 +80,15 @@ class Valuations:
             self._cache[expr] = hit
         return hit
 
+    #: up to this many predicates every sub-expression's table is cached and kept (≤ 64 KB
+    #: each): specs share sub-formulas across actions (the control basis' rules)
+    SHARE_LIMIT = 16
+
     def clear(self) -> None:
-        """Drop cached results (the engine calls this to bound memory)."""
-        self._cache.clear()
+        """Drop cached results (the engine calls this to bound memory; a no-op for small
+        tables, which are kept)."""
+        if self.n > self.SHARE_LIMIT:
+            self._cache.clear()
 
     def _eval(self, expr: Boolean) -> BoolArray:
         if isinstance(expr, BooleanTrue):
@@ -91,7 +97,8 @@ class Valuations:
             return np.zeros(self.size, dtype=np.bool_)
         if isinstance(expr, sympy.Symbol):
             return self._columns[expr.name]
-        args = [self._eval(a) for a in expr.args]
+        sub = self if self.n <= self.SHARE_LIMIT else self._eval
+        args = [sub(a) for a in expr.args]
         if isinstance(expr, Not):
             return ~args[0]
         out: BoolArray
