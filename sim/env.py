@@ -214,7 +214,10 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         result = run_activation(self._backend, self.controllers[a], ref, self.control, on_tick)
         self._meas = result.final
         self._ref = ref
-        self._state = self.evaluator.state(self._meas, last[0])
+        # the outcome is read from the settled robot, with the hysteresis of the state the
+        # activation started in: a threshold crossed only in passing (a tick of noise during
+        # the motion) does not latch; the ticks still feed ``visited`` and the safety checks
+        self._state = self.evaluator.state(self._meas, s0)
         self._steps += 1
         safety = self._monitor.report()
         if safety.fall:

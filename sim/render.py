@@ -40,7 +40,6 @@ def record_frames(
     counter = {"n": 0}
 
     def on_tick(m: Measurement) -> bool:
-        env._state = env.evaluator.state(m, env._state)
         counter["n"] += 1
         if counter["n"] % every == 0:
             frames.append(world.render(width, height))

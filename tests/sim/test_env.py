@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 from sim.activation import ControlParams
 from sim.control_basis import CONTACT, POSTURE, Controller, Output, default_predicates, make_action
 from sim.env import DisallowedActionError, QuadrupedDedsEnv, SupervisedEnv
+from sim.model import Measurement
 from supervisor.ir import Action, Predicate, Spec
 
 from .conftest import FakeSupervisor
@@ -203,3 +204,49 @@ def test_a_pure_rotation_keeps_the_stance_margins(env: QuadrupedDedsEnv) -> None
                   - stability_margin(m0.com_xy, m0.feet_xy(s)))
               for s in stances if stability_margin(m0.com_xy, m0.feet_xy(s)) > -0.01]
     assert change and max(change) < 5e-4, change  # 0.66 mm holding the world COM only
+
+
+def test_a_threshold_crossed_only_in_passing_does_not_latch(
+    env: QuadrupedDedsEnv, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The outcome is read from the settled robot with the start state's hysteresis; a
+    tick that crosses the strict threshold on the way shows in ``visited`` only."""
+    import dataclasses
+
+    import sim.env as env_mod
+    from sim.activation import run_activation as real_run
+
+    env.reset(seed=0)
+    idle = env.spec_.action_index("phi2[0|0]")
+    s0 = env.state
+    p1 = env.spec_.bit("p1")  # the predicate's bit mask
+    assert not s0 & p1  # four legs down, no triangle stable at the start
+
+    from sim.predicates import contact_margin_of
+
+    def com_at(m: Measurement, margin: float) -> Measurement:
+        """``m`` with the COM moved so that triangle {1,2,3} has this margin."""
+        hull = m.feet_xy((1, 2, 3))
+        cx, cy = sum(p[0] for p in hull) / 3, sum(p[1] for p in hull) / 3
+        ox, oy = m.com[0], m.com[1]  # on the diagonal: margin 0
+        lo, hi = 0.0, 1.0
+        for _ in range(60):  # bisection on the segment COM -> centroid
+            t = (lo + hi) / 2
+            trial = dataclasses.replace(m, com=(ox + t * (cx - ox), oy + t * (cy - oy), m.com[2]))
+            lo, hi = (t, hi) if contact_margin_of(trial, (1, 2, 3)) < margin else (lo, t)
+        return trial
+
+    def fake_run(backend, ctrls, ref, cp, on_tick=None):  # type: ignore[no-untyped-def]
+        result = real_run(backend, ctrls, ref, cp, on_tick)
+        assert on_tick is not None
+        # one tick past the strict threshold (25 mm > 20), then the robot settles at
+        # 15 mm: inside the hold band, below the strict threshold
+        on_tick(com_at(result.final, 0.025))
+        band = com_at(result.final, 0.015)
+        on_tick(band)
+        return dataclasses.replace(result, final=band)
+
+    monkeypatch.setattr(env_mod, "run_activation", fake_run)
+    _, _, _, _, info = env.step(idle)
+    assert any(v & p1 for v in info["visited"])  # the transient saw p1
+    assert not env.state & p1  # ... the settled outcome, 15 mm < 20 mm, does not
