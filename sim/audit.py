@@ -13,6 +13,7 @@ the other three legs hold a stable stance) — the input the spec writers need.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter, defaultdict
 from collections.abc import Sequence
@@ -26,7 +27,9 @@ from supervisor.ir import Spec
 
 from .control_basis import CONTACT, POSTURE, Controller, controllers_of
 from .env import QuadrupedDedsEnv, StepRecord, SupervisorLike
+from .model import Measurement
 from .predicates import PredicateRule
+from .robot import RobotParams
 
 ALL_LEGS = (0, 1, 2, 3)
 
@@ -211,6 +214,8 @@ class AuditReport:
     sim_time: float
     semantics: SemanticsReport = field(repr=False)
     sim_errors: tuple[tuple[str, str, str], ...] = ()  # (state, action, exception) - then reset
+    stick: float = 0.0
+    max_foot_reach: float = 0.0  # m, the largest measured hip-to-foot distance at rest
 
     @property
     def ok(self) -> bool:
@@ -235,6 +240,8 @@ class AuditReport:
             "safety_violations": [t.to_dict() for t in self.safety_violations],
             "fall_details": [list(f) for f in self.fall_details],
             "sim_errors": [list(e) for e in self.sim_errors],
+            "stick": self.stick,
+            "max_foot_reach": self.max_foot_reach,
             "activations_per_second": self.activations_per_second,
             "physics_steps_per_second": self.physics_steps_per_second,
             "wall_time": self.wall_time,
@@ -404,9 +411,14 @@ def run_audit(
     env: QuadrupedDedsEnv | None = None,
     max_episode_steps: int | None = None,
     progress: Any = None,
+    stick: float = 0.0,
     **env_kwargs: Any,
 ) -> AuditReport:
     """Run ``steps`` supervised activations choosing uniformly among allowed actions.
+
+    ``stick`` > 0 repeats the previous action with that probability while it is allowed -
+    the way a converging learner acts, which drives the robot into poses uniform choice
+    rarely reaches (the stress test of long runs).
 
     A fall or a state without allowed actions ends the episode (counted) and the robot is
     reset. ``max_episode_steps`` optionally resets every so many activations.
@@ -431,6 +443,8 @@ def run_audit(
     if not supervisor.is_supervised(env.state):
         unsup += 1
     done = 0
+    last_a = -1
+    reach = 0.0
     while done < steps:
         s = env.state
         allowed = tuple(supervisor.allowed(s)) if supervisor.is_supervised(s) else ()
@@ -444,7 +458,11 @@ def run_audit(
                 if not tuple(supervisor.allowed(env.state)):
                     break
             continue
-        a = int(allowed[int(rng.integers(len(allowed)))])
+        if stick > 0.0 and last_a in allowed and rng.random() < stick:
+            a = last_a
+        else:
+            a = int(allowed[int(rng.integers(len(allowed)))])
+        last_a = a
         try:
             _, _, terminated, _, info = env.step(a)
         except Exception as exc:  # a simulator failure: reported, the robot is reset
@@ -457,6 +475,7 @@ def run_audit(
         rec = env.last_record
         assert rec is not None
         collector.add(rec)
+        reach = max(reach, foot_reach(env.robot, env.measurement))
         done += 1
         phys += info["physics_steps"]
         sim_t += info["sim_time"]
@@ -511,10 +530,24 @@ def run_audit(
         sim_time=sim_t,
         semantics=collector.report(),
         sim_errors=tuple(sim_errors),
+        stick=stick,
+        max_foot_reach=reach,
     )
     if own:
         env.close()
     return report
+
+
+def foot_reach(params: RobotParams, m: Measurement) -> float:
+    """The largest horizontal hip-to-foot distance of a measured pose (m): how close a leg
+    is to its full stretch (the controllers' reach region ends at ``Reach.r_max``)."""
+    c, s = math.cos(m.yaw), math.sin(m.yaw)
+    out = 0.0
+    for leg, f in enumerate(m.feet):
+        dx, dy = f[0] - m.body[0], f[1] - m.body[1]
+        hx, hy = params.hip_position(leg)
+        out = max(out, math.hypot(c * dx + s * dy - hx, -s * dx + c * dy - hy))
+    return out
 
 
 def explore(spec: Spec, steps: int, seed: int = 0, **kwargs: Any) -> AuditReport:

@@ -343,7 +343,9 @@ def cmd_audit(args: argparse.Namespace) -> int:
     from sim.audit import run_audit
 
     spec, sup = _load(_resolve_spec(args.spec))
-    rep = run_audit(spec, sup, args.steps, args.seed)
+    if not 0.0 <= args.stick < 1.0:
+        raise SimCliError(f"--stick must be in [0, 1), not {args.stick}")
+    rep = run_audit(spec, sup, args.steps, args.seed, stick=args.stick)
     d = rep.to_dict()
     if args.json:
         _out(json.dumps(d, ensure_ascii=False, indent=2, default=str))
@@ -353,6 +355,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
              f"unpredicted {len(rep.unpredicted)} distinct, falls {rep.falls}, "
              f"transient safety violations {len(rep.safety_violations)}, "
              f"simulator errors {len(rep.sim_errors)}, "
+             f"max foot reach {rep.max_foot_reach * 1000:.1f} mm, "
              f"{rep.activations_per_second:.1f} act/s")
         for err in rep.sim_errors[:5]:
             _out(f"  simulator error: {err[0]} --{err[1]}--> {err[2]}")
@@ -445,6 +448,9 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("spec")
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--stick", type=float, default=0.0,
+                   help="repeat the previous action with this probability while it is "
+                        "allowed (a converging learner's habit; default 0: uniform)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_audit)
 

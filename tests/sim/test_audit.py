@@ -77,3 +77,32 @@ def test_heuristic_exploration_never_falls() -> None:
     rep = explore(SPEC, steps=600, seed=3)
     assert rep.falls == 0
     assert format_semantics(rep.semantics)
+
+
+def test_sticky_audit_repeats_actions_and_reports_the_reach() -> None:
+    import math
+
+    from sim.audit import foot_reach
+    from sim.env import QuadrupedDedsEnv
+
+    env = QuadrupedDedsEnv(SPEC)
+    picked: list[int] = []
+    real_step = env.step
+
+    def step(a: int):  # type: ignore[no-untyped-def]
+        picked.append(a)
+        return real_step(a)
+
+    env.step = step  # type: ignore[method-assign]
+    rep = run_audit(SPEC, Everything(SPEC), steps=40, seed=3, env=env, stick=0.9)
+    repeats = sum(a == b for a, b in zip(picked, picked[1:]))
+    assert repeats >= 20 and rep.stick == 0.9  # uniform choice among ~30 would repeat ~1
+    # the reach figure against a direct computation on the neutral stance
+    env.reset(seed=0)
+    m = env.measurement
+    p = env.robot
+    want = max(math.hypot(m.feet[i][0] - m.body[0] - p.hip_position(i)[0],
+                          m.feet[i][1] - m.body[1] - p.hip_position(i)[1]) for i in range(4))
+    assert foot_reach(p, m) == pytest.approx(want, abs=1e-6)  # yaw 0 at reset
+    assert 0.1 < rep.max_foot_reach < 0.3
+    env.close()
