@@ -211,10 +211,12 @@ def run_activation(
     lost: list[int] = []
     ticks = 0
     m = backend.measure()
-    # a pure rotation about the COM must leave every stance as it was: besides the model
+    # a rotation about the COM must leave every stance as it was: besides the model
     # correction in _moved_body, the body is servoed back onto the *measured* start COM
-    # (the compliant legs shift the load, and with it the COM, by a fraction of a mm)
-    com_hold = m.com_xy if all(c.output.kind == "phi" for c in ctrls) else None
+    # (the compliant legs shift the load, and with it the COM, by a fraction of a mm) in
+    # every tick with all feet down, whenever the body rotates and nothing translates it
+    kinds = {c.output.kind for c in ctrls}
+    com_hold = m.com_xy if "phi" in kinds and "xy" not in kinds else None
     # ... and, more exactly, onto the start *margins* of the stances near stability: the
     # feet roll a fraction of a mm as the legs re-pose, and the COM is moved with them
     hold = _MarginHold.start(m) if com_hold is not None else None
@@ -278,9 +280,10 @@ def run_activation(
                         lg.phase = LOWER
         m = backend.command(ref)
         ticks += 1
-        if com_hold is not None:
+        if com_hold is not None and not any(lg.lifted for lg in legs):
             # bounded (no wind-up if the robot cannot follow) and through _apply_body, so
-            # no foot leaves its reach region
+            # no foot leaves its reach region; not once a leg has been lifted (the swing
+            # moves the COM on purpose, and the swing guard keeps its support)
             lim = cp.com_servo_step
             ex, ey = com_hold[0] - m.com_xy[0], com_hold[1] - m.com_xy[1]
             if hold is not None:
