@@ -492,6 +492,7 @@ def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
         x, y = px + c * rx - s * ry, py + s * rx + c * ry
         phi += dphi
         saved = (ref.x, ref.y, ref.phi)
+        kinematics = (dict(ref._cache), ref._com)  # restored with the pose below
         try:
             for _ in range(2):
                 ref.x, ref.y, ref.phi = x, y, phi
@@ -503,7 +504,7 @@ def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
                 x, y = x + px - cx, y + py - cy
         finally:
             ref.x, ref.y, ref.phi = saved
-            ref.invalidate()
+            ref._cache, ref._com = kinematics
     return x + float(d[0]), y + float(d[1]), phi
 
 

@@ -197,9 +197,13 @@ class Reference:
         return _Rigid((float(pc[0]), float(pc[1])), (float(qc[0]), float(qc[1])), ang)
 
     def copy(self) -> Reference:
-        return Reference(
+        """An independent copy; it shares the (immutable) cached kinematics of this pose."""
+        out = Reference(
             self.params, self.x, self.y, self.phi, [list(f) for f in self.feet], self.z
         )
+        out._cache = dict(self._cache)
+        out._com = self._com
+        return out
 
     def invalidate(self) -> None:
         """Forget cached kinematics; call after changing the body pose or a foot."""
