@@ -77,6 +77,9 @@ class ControlParams:
     lift_guard: bool = True  # a foot is not lifted while the COM is closer than
     # support_margin to the edge of the other feet (off only for the ablation)
     resync_tol: float = 0.005  # m: a foot or body this far from its command is re-read
+    critical_margins: tuple[float, ...] = (0.01, 0.02)  # m: the stance predicates'
+    # thresholds (the env passes its Thresholds): the rotation servo protects the margins
+    # nearest to them first
     reach: Reach = field(default_factory=Reach)
 
 
@@ -219,7 +222,7 @@ def run_activation(
     com_hold = m.com_xy if "phi" in kinds and "xy" not in kinds else None
     # ... and, more exactly, onto the start *margins* of the stances near stability: the
     # feet roll a fraction of a mm as the legs re-pose, and the COM is moved with them
-    hold = _MarginHold.start(m) if com_hold is not None else None
+    hold = _MarginHold.start(m, cp.critical_margins) if com_hold is not None else None
     servo = [0.0, 0.0]  # body correction applied so far by the COM servo
     while True:
         elapsed = backend.time - t0
@@ -357,41 +360,46 @@ _STANCES = (*itertools.combinations(range(N_LEGS), 3), tuple(range(N_LEGS)))
 
 @dataclass(frozen=True)
 class _MarginHold:
-    """The stance margins a pure rotation must keep: those of the stances (all feet in
-    contact) whose margin at the start is above ``floor`` - the ones a stance predicate can
-    depend on."""
+    """The stance margins a rotation must keep: those of the stances (all feet in contact)
+    whose margin at the start is above ``floor`` - the ones a stance predicate can depend
+    on - each weighted by its closeness to a predicate threshold (a margin 0.4 mm above
+    the hold threshold matters, one 10 cm inside its polygon hardly)."""
 
     stances: tuple[tuple[int, ...], ...]
     margins: tuple[float, ...]
+    weights: tuple[float, ...]
     floor: ClassVar[float] = -0.01
+    near: ClassVar[float] = 0.001  # m: weight 1 / (distance to the nearest threshold + near)
 
     @classmethod
-    def start(cls, m: Measurement) -> _MarginHold | None:
+    def start(cls, m: Measurement, critical: tuple[float, ...]) -> _MarginHold | None:
         keep = []
         for legs in _STANCES:
             if all(m.contacts[i] for i in legs):
                 v = stability_margin(m.com_xy, m.feet_xy(legs))
                 if v > cls.floor:
-                    keep.append((legs, v))
+                    gap = min((abs(v - t) for t in critical), default=0.0)
+                    keep.append((legs, v, 1.0 / (gap + cls.near)))
         if not keep:
             return None
-        return cls(tuple(k for k, _ in keep), tuple(v for _, v in keep))
+        return cls(tuple(k[0] for k in keep), tuple(k[1] for k in keep),
+                   tuple(k[2] for k in keep))
 
     def correction(self, m: Measurement, hold: tuple[float, float]) -> tuple[float, float]:
-        """The COM shift that restores the margins (least squares, linearised by finite
-        differences), regularised towards ``hold`` (the shift back onto the start COM), which
-        decides the directions the margins leave free."""
+        """The COM shift that restores the margins (weighted least squares, linearised by
+        finite differences), regularised towards ``hold`` (the shift back onto the start
+        COM), which decides the directions the margins leave free."""
         c = m.com_xy
         h = 1e-4
         w = 0.1
         rows: list[tuple[float, float]] = [(w, 0.0), (0.0, w)]
         err: list[float] = [w * hold[0], w * hold[1]]
-        for legs, want in zip(self.stances, self.margins, strict=True):
+        for legs, want, k in zip(self.stances, self.margins, self.weights, strict=True):
             feet = m.feet_xy(legs)
             v = stability_margin(c, feet)
-            rows.append(((stability_margin((c[0] + h, c[1]), feet) - v) / h,
-                         (stability_margin((c[0], c[1] + h), feet) - v) / h))
-            err.append(want - v)
+            rows.append((k * (stability_margin((c[0] + h, c[1]), feet) - v) / h,
+                         k * (stability_margin((c[0], c[1] + h), feet) - v) / h))
+            err.append(k * (want - v))
         sol = np.linalg.lstsq(np.asarray(rows), np.asarray(err), rcond=None)[0]
         return float(sol[0]), float(sol[1])
 

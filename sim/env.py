@@ -6,6 +6,7 @@ predicates (bit i = predicate i). Action: an index into ``spec.actions``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -91,8 +92,13 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         self.spec_ = spec if spec is not None else default_spec()
         self.robot = robot or RobotParams()
         self.physics = physics or PhysicsParams()
-        self.control = control or ControlParams()
         self.thresholds = thresholds or Thresholds()
+        th = self.thresholds
+        # the controllers protect the stance margins nearest to the predicates' thresholds
+        self.control = dataclasses.replace(
+            control or ControlParams(),
+            critical_margins=(th.contact_margin_hold, th.contact_margin, th.contact_margin_all),
+        )
         if task not in ("none", "turn", "walk"):
             raise ValueError(f"task must be 'none', 'turn' or 'walk', not {task!r}")
         if backend not in ("pybullet", "kinematic"):
