@@ -124,3 +124,25 @@ def _stays_above(steps: list[int], scores: list[float], level: float) -> int | N
         if ok[i:].all():
             return steps[i]
     return None
+
+
+def model_optimal_policy(model: TransitionModel, gamma: float = 0.95, min_count: int = 1,
+                         sweeps: int = 400) -> dict[int, int]:
+    """The greedy policy of value iteration on ``model`` over pairs tried ≥ ``min_count``."""
+    by_state: dict[int, list[int]] = {}
+    for p in range(model.n_pairs):
+        if model.pair_n[p] >= min_count:
+            by_state.setdefault(int(model.pair_s[p]), []).append(p)
+    outs: dict[int, list[tuple[int, float]]] = {p: [] for ps in by_state.values() for p in ps}
+    for t in range(model.n_trans):
+        p = int(model.tr_pair[t])
+        if p in outs:
+            outs[p].append((int(model.tr_s2[t]), float(model.tr_n[t] / model.pair_n[p])))
+    reward = {p: float(model.pair_r[p] / model.pair_n[p]) for p in outs}
+    value = dict.fromkeys(by_state, 0.0)
+    q: dict[int, float] = {}
+    for _ in range(sweeps):
+        q = {p: reward[p] + gamma * sum(w * value.get(s2, 0.0) for s2, w in outs[p]
+                                        if s2 != FALL) for p in outs}
+        value = {s: max(q[p] for p in ps) for s, ps in by_state.items()}
+    return {s: int(model.pair_a[max(ps, key=lambda p: q[p])]) for s, ps in by_state.items()}

@@ -447,3 +447,31 @@ def test_memory_learns_a_cycle_no_memoryless_policy_can_follow(tmp_path: Path,
         final[mem] = _mean_reward(policy)
     assert final["none"] <= memoryless + 1e-9
     assert final[memory] == pytest.approx(best)
+
+
+def test_model_optimal_policy_is_the_brute_force_optimum() -> None:
+    from supervisor.learning.evaluate import model_optimal_policy
+
+    # two states; in 0: action 1 pays 1 and stays, action 2 pays 0 and moves to 1;
+    # in 1: action 3 pays 3 and returns to 0, action 4 pays 0.5 and stays
+    m = TransitionModel()
+    for _ in range(4):
+        m.observe(0, 1, 0, 1.0)
+        m.observe(0, 2, 1, 0.0)
+        m.observe(1, 3, 0, 3.0)
+        m.observe(1, 4, 1, 0.5)
+    m.observe(0, 9, 1, 100.0)  # tried once: excluded with min_count 2
+
+    def discounted(pol: dict[int, int], gamma: float = 0.95) -> float:
+        # exact value from state 0 of a deterministic policy on this chain (oracle)
+        step = {(0, 1): (0, 1.0), (0, 2): (1, 0.0), (1, 3): (0, 3.0), (1, 4): (1, 0.5)}
+        s, total, g = 0, 0.0, 1.0
+        for _ in range(2000):
+            s, r = step[(s, pol[s])]
+            total += g * r
+            g *= gamma
+        return total
+
+    best = max(({0: a, 1: b} for a in (1, 2) for b in (3, 4)), key=discounted)
+    assert model_optimal_policy(m, 0.95, min_count=2) == best == {0: 2, 1: 3}
+    assert model_optimal_policy(m, 0.95, min_count=1)[0] == 9  # the lucky single sample
