@@ -9,6 +9,8 @@ Rows:
   turning gait       the hand-written turning cycle (sim.gaits.TURN_GAIT)
   walking gait       the hand-written walking cycle (sim.gaits.WALK_GAIT)
   random safe        random actions allowed by the paper's safety rule (sim.audit.explore)
+  audit              random actions allowed by the compiled specs/quadruped.toml supervisor
+                     (the workload of ``deds audit``), outcomes checked
   kinematic backend  the same random run on the ideal rigid robot (no physics)
 Rates are given per wall-clock second and per CPU second of this process (the latter is
 less sensitive to other load on the machine).
@@ -92,6 +94,21 @@ def random_safe(n: int, seed: int, backend: str) -> Callable[[], tuple[int, int]
     return run
 
 
+def audit(n: int, seed: int) -> Callable[[], tuple[int, int]]:
+    from sim.audit import run_audit
+    from supervisor import compile_spec, load_spec
+
+    spec = load_spec(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..",
+                                  "specs", "quadruped.toml"))
+    sup = compile_spec(spec)  # not timed
+
+    def run() -> tuple[int, int]:
+        rep = run_audit(spec, sup, n, seed)
+        return rep.transitions_observed, int(rep.physics_steps_per_second * rep.wall_time)
+
+    return run
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -107,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         ("turning gait", gait("turn", args.cycles)),
         ("walking gait", gait("walk", args.cycles)),
         ("random safe", random_safe(args.activations, args.seed, "pybullet")),
+        ("audit", audit(args.activations, args.seed)),
         ("kinematic backend", random_safe(args.activations, args.seed, "kinematic")),
     ):
         acts, steps, wall, cpu = timed(fn)
