@@ -23,6 +23,7 @@ from ..ir import TRUE, Spec
 
 MAX_PREDICATES = 24
 SMALL = 14  # up to 2**14 valuations, spread frame classes by gather
+CUBE_LIMIT = 12  # up to 2**12 valuations, reduce frame classes in one numpy call
 MAX_WORK = 2**35  # valuations × actions; beyond this the explicit engine is not the right tool
 
 
@@ -91,14 +92,21 @@ class _Run:
 
         The result is indexed by the valuation with ``bits`` deleted.
         """
-        if not bits:
-            return arr
         n = arr.size.bit_length() - 1
-        # one reduction over the axes of ``bits`` of the valuations viewed as a 2×…×2 array
-        # (axis k is bit n-1-k), instead of a halving per bit
-        cube = arr.reshape((2,) * n)
-        out: BoolArray = cube.any(axis=tuple(n - 1 - b for b in bits)).reshape(-1)
-        return out
+        if bits and n <= CUBE_LIMIT:
+            # small tables: one reduction over the axes of ``bits`` of the valuations viewed
+            # as a 2×…×2 array (axis k is bit n-1-k) costs less than a halving per bit
+            # (measured: compile of specs/quadruped.toml 29 -> 23 ms); for large tables numpy's
+            # multi-axis reduction is up to 10× slower than the halvings
+            cube = arr.reshape((2,) * n)
+            out: BoolArray = np.asarray(cube.any(axis=tuple(n - 1 - b for b in bits)))
+            return out.reshape(-1)
+        x = arr
+        for b in reversed(bits):  # highest bit first keeps lower positions intact
+            lo = 1 << b
+            y = x.reshape(-1, 2, lo)
+            x = (y[:, 0, :] | y[:, 1, :]).reshape(-1)
+        return x
 
     def spread(self, cls: BoolArray, bits: tuple[int, ...]) -> BoolArray:
         """A class-level array (from :meth:`any_class`) back to one value per valuation."""
