@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import pytest
@@ -95,7 +96,7 @@ def test_sticky_audit_repeats_actions_and_reports_the_reach() -> None:
 
     env.step = step  # type: ignore[method-assign]
     rep = run_audit(SPEC, Everything(SPEC), steps=40, seed=3, env=env, stick=0.9)
-    repeats = sum(a == b for a, b in zip(picked, picked[1:]))
+    repeats = sum(a == b for a, b in itertools.pairwise(picked))
     assert repeats >= 20 and rep.stick == 0.9  # uniform choice among ~30 would repeat ~1
     # the reach figure against a direct computation on the neutral stance
     env.reset(seed=0)
