@@ -56,3 +56,7 @@ def test_audit_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert d["transitions_observed"] == 3
     assert rc == (1 if (d["unpredicted"] or d["falls"]) else 0)
     assert main(["audit", str(ROOT / "no-such.toml")]) == 2
+    assert main(["audit", str(SPEC), "--steps", "3", "--stick", "1.5"]) == 2
+    capsys.readouterr()
+    assert main(["audit", str(SPEC), "--steps", "4", "--stick", "0.5"]) in (0, 1)
+    assert "max foot reach" in capsys.readouterr().out
