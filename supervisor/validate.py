@@ -69,9 +69,15 @@ def validate_spec(spec: Spec) -> None:
     domain = [c.expr for c in spec.domain]
     if spec.initial is not None and not check.sat([*domain, spec.initial]):
         raise SpecError(f"initial {to_text(spec.initial)!r} selects no state the domain allows")
+    # actions share their formulas (a control basis derives thousands of actions from a few
+    # hundred distinct ones): one satisfiability question per distinct formula
+    verdict: dict[Boolean, bool] = {}
     for a in spec.actions:
         for what, expr in (("during", a.during), ("effect", a.effect)):
-            if not check.sat([*domain, expr]):
+            ok = verdict.get(expr)
+            if ok is None:
+                ok = verdict[expr] = check.sat([*domain, expr])
+            if not ok:
                 core = minimal_conflict(
                     (*spec.domain, Constraint(expr, f"{a.name}.{what}: {to_text(expr)}")))
                 raise SpecError(
