@@ -29,7 +29,7 @@ from supervisor.learning.evaluate import (  # noqa: E402
     run_model,
     visit_distribution,
 )
-from supervisor.learning.memory import learner_key, remembered_of  # noqa: E402
+from supervisor.learning.memory import step_key  # noqa: E402
 from supervisor.learning.model import TransitionModel  # noqa: E402
 from supervisor.learning.runner import read_config  # noqa: E402
 
@@ -61,7 +61,7 @@ def execute(policy: dict[int, int], spec_path: str, memory: str, task: str,
         _, _, term, _, info = env.step(a)
         fwd.append(float(info["translation_body"][0]))
         rot.append(float(info["rotation"]))
-        key = learner_key(env.state, remembered_of(memory, s, a), memory)
+        key = step_key(memory, s, a, env.state)
         if term:
             break
     env.close()

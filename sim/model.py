@@ -40,9 +40,8 @@ class Reach:
 
     def violation(self, p: RobotParams, leg: int, foot_body_xy: Vec2) -> float:
         """How far (m, approximately) a foot is outside the region; 0 inside."""
-        r, a = self._polar(p, leg, foot_body_xy)
-        v = max(0.0, self.r_min - r, r - self.r_max)
-        return v + max(0.0, abs(a) - self.yaw_max) * r
+        radial, angular = self.violations(p, leg, foot_body_xy)
+        return radial + angular
 
     def violations(self, p: RobotParams, leg: int, foot_body_xy: Vec2) -> tuple[float, float]:
         """The radial and the angular part of :meth:`violation` (m each, 0 inside): a motion

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Literal
 
 from .errors import UnknownStateError
 from .ir import Spec
+from .semantics import members as _bits
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -162,19 +163,6 @@ class Supervisor:
             "realizable": self.realizable,
             "engine": self.engine,
         }
-
-
-_BYTE_BITS = tuple(tuple(i for i in range(8) if b >> i & 1) for b in range(256))
-
-
-def _bits(mask: int) -> tuple[int, ...]:
-    """The set bits of ``mask``, ascending (a byte at a time)."""
-    out: list[int] = []
-    for k, byte in enumerate(mask.to_bytes((mask.bit_length() + 7) // 8, "little")):
-        if byte:
-            base = k << 3
-            out.extend(base + i for i in _BYTE_BITS[byte])
-    return tuple(out)
 
 
 class Outcomes:

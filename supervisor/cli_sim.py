@@ -222,7 +222,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]:
     from .learning import read_config
     from .learning.fsm import build_fsm
-    from .learning.memory import learner_key, remembered_of
+    from .learning.memory import step_key
     from .learning.model import TransitionModel
     from .learning.runner import load_checkpoint_arrays, read_log
     from .loader import load_spec
@@ -239,9 +239,9 @@ def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]
     # initial stance may only have been visited once, at step 0, with its greedy action untried
     start = states[0]
     if rows:
-        prev = (remembered_of(cfg.memory, int(rows[-2]["s"]), int(rows[-2]["a"]))
-                if len(rows) > 1 and not rows[-2]["reset"] else -1)
-        start = learner_key(int(rows[-1]["s"]), prev, cfg.memory)
+        start = int(rows[-1]["s"])
+        if len(rows) > 1 and not rows[-2]["reset"]:
+            start = step_key(cfg.memory, int(rows[-2]["s"]), int(rows[-2]["a"]), start)
     return cfg, spec, build_fsm(policy, model, start, min_prob), policy
 
 
@@ -313,7 +313,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from sim.env import QuadrupedDedsEnv
     from sim.render import render_gif
 
-    from .learning.memory import learner_key, remembered_of
+    from .learning.memory import step_key
 
     cfg, spec, _, policy = load_gait(args.run, 0.0)
     env = QuadrupedDedsEnv(spec=spec)
@@ -326,7 +326,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             break
         actions.append(a)
         obs, _, term, _, _ = env.step(a)
-        s = learner_key(int(obs["state"]), remembered_of(cfg.memory, d, a), cfg.memory)
+        s = step_key(cfg.memory, d, a, int(obs["state"]))
         d = int(obs["state"])
         if term:
             break

@@ -39,7 +39,7 @@ def check_memory(memory: str) -> str:
     return memory
 
 
-def learner_key(state: int, remembered: int, memory: str = "state") -> int:
+def learner_key(state: int, remembered: int, memory: str) -> int:
     """The learner's state for DEDS ``state`` with ``remembered`` (the previous DEDS state
     or action, −1: none)."""
     if memory == "none" or remembered < 0:
@@ -52,6 +52,11 @@ def learner_key(state: int, remembered: int, memory: str = "state") -> int:
 def remembered_of(memory: str, state: int, action: int) -> int:
     """What a key reached from ``state`` by ``action`` remembers."""
     return action if memory == "action" else state if memory == "state" else -1
+
+
+def step_key(memory: str, state: int, action: int, next_state: int) -> int:
+    """The learner key of ``next_state``, reached from DEDS ``state`` by ``action``."""
+    return learner_key(next_state, remembered_of(memory, state, action), memory)
 
 
 def deds_state(key: int) -> int:
@@ -95,8 +100,7 @@ class MemoryGate:
         pred = self.base.predicted(s, action)
         if pred is None:
             return None
-        r = remembered_of(self.memory, s, action)
-        return frozenset(learner_key(t, r, self.memory) for t in pred)
+        return frozenset(step_key(self.memory, s, action, t) for t in pred)
 
 
 def learner_gate(gate: Gate, memory: str) -> Gate | MemoryGate:

@@ -33,7 +33,7 @@ from ..errors import DedsError
 from ..fileio import atomic_write_bytes, atomic_write_text
 from ..gate import Gate
 from .agent import LearnerParams, QLearner
-from .memory import MemoryGate, deds_state, learner_gate, learner_key, remembered_of
+from .memory import MemoryGate, deds_state, learner_gate, learner_key, remembered_of, step_key
 from .model import FALL, Violation
 from .schedule import TemperatureSchedule
 from .tasks import DEFAULT_WEIGHTS, TaskWeights, measures, progress_and_error, reward
@@ -268,7 +268,7 @@ def run_trial(
                 trial.t += 1
                 continue
             s2_deds = _state_of(obs)
-            s2 = learner_key(s2_deds, remembered_of(mem, deds_state(s), a), mem)
+            s2 = step_key(mem, deds_state(s), a, s2_deds)
             m = measures(info)
             r = reward(cfg.task, m, trial.weights)
             outcome = FALL if m.fall else s2
