@@ -227,3 +227,36 @@ def run_gait(
     if own:
         env.close()
     return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sim.gaits``: both gaits under the compiled paper spec, cycles 2..N."""
+    import argparse
+    import statistics
+
+    from supervisor import compile_spec, load_spec
+
+    ap = argparse.ArgumentParser(description=main.__doc__)
+    ap.add_argument("--spec", default="specs/quadruped.toml")
+    ap.add_argument("--cycles", type=int, default=10)
+    args = ap.parse_args(argv)
+    spec = load_spec(args.spec)
+    sup = compile_spec(spec)
+    for gait in (TURN_GAIT, WALK_GAIT):
+        r = run_gait(gait, args.cycles, env=QuadrupedDedsEnv(spec), supervisor=sup)
+        cyc = r.cycles[1:] or r.cycles  # the first cycle holds the start transient
+        rot = [math.degrees(c.rotation) for c in cyc]
+        tr = [1000 * math.hypot(*c.translation) for c in cyc]
+        print(f"{gait.name}: falls {r.falls}, time-outs {r.timeouts}, unsafe ticks "
+              f"{r.unsafe_ticks}, disallowed {r.disallowed}, unsupervised {r.unsupervised}, "
+              f"unpredicted {r.unpredicted}; per cycle: rotation {statistics.mean(rot):+.1f}° "
+              f"({min(rot):+.1f}..{max(rot):+.1f}), translation {statistics.mean(tr):.1f} mm "
+              f"({min(tr):.1f}..{max(tr):.1f}), forward "
+              f"{1000 * statistics.mean(c.forward for c in cyc):+.1f} mm, lateral "
+              f"{1000 * statistics.mean(c.lateral for c in cyc):+.1f} mm, physics steps "
+              f"{statistics.mean(c.physics_steps for c in cyc):.0f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

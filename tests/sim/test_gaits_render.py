@@ -6,6 +6,7 @@ import functools
 import math
 from pathlib import Path
 
+import pytest
 from PIL import Image
 
 from sim.env import QuadrupedDedsEnv
@@ -72,3 +73,12 @@ def test_render_png_and_gif(tmp_path: Path) -> None:
         assert getattr(im, "n_frames", 1) == res.frames
     with Image.open(res.png_paths[0]) as im:
         assert im.size == (96, 72)
+
+
+def test_gaits_command_reports_both_gaits(capsys: pytest.CaptureFixture[str]) -> None:
+    from sim.gaits import main
+
+    assert main(["--spec", str(SPEC), "--cycles", "2"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [ln.split(":")[0] for ln in out] == ["turn", "walk"]
+    assert all("falls 0," in ln and "unpredicted 0;" in ln for ln in out)
