@@ -229,7 +229,7 @@ def run_activation(
         if elapsed > cp.max_time:
             timed_out = True
             break
-        ref.invalidate()
+        # (every change of ``ref`` below invalidates its kinematics: the cache is current)
         dirs = [direction(ref, c) for c in ctrls]
         movable = np.zeros(N_COORDS)
         for c in ctrls:
@@ -484,6 +484,9 @@ def _saturate(c: Controller, s: np.ndarray, cp: ControlParams, dt: float) -> np.
     return s * (lim / mag) if mag > lim else s
 
 
+_MOVED: dict[tuple[float, ...], tuple[object, float, float, float]] = {}
+
+
 def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
     """Body pose after translating by d[0:2] and rotating by d[2] about the COM.
 
@@ -494,6 +497,13 @@ def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
     x, y, phi = ref.x, ref.y, ref.phi
     dphi = float(d[PHI_IDX])
     if dphi != 0.0:
+        # a tick asks for the same move several times (the priority check's trial, then
+        # the body update): the result is a function of the pose and the step alone
+        key = (id(ref.params), x, y, phi, ref.z, dphi,
+               *(v for f in ref.feet for v in f))
+        hit = _MOVED.get(key)
+        if hit is not None:
+            return hit[1] + float(d[0]), hit[2] + float(d[1]), hit[3]
         px, py = ref.com_xy()
         c, s = math.cos(dphi), math.sin(dphi)
         rx, ry = x - px, y - py
@@ -513,18 +523,30 @@ def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
         finally:
             ref.x, ref.y, ref.phi = saved
             ref._cache, ref._com = kinematics
+        if len(_MOVED) >= 16:
+            _MOVED.clear()
+        _MOVED[key] = (ref.params, x, y, phi)  # the params keep their id() valid
     return x + float(d[0]), y + float(d[1]), phi
 
 
 def apply_step(ref: Reference, d: np.ndarray) -> None:
     """Apply an 11-vector step to a reference without any limits: body translation, body
     rotation about the COM (feet fixed) and planar foot displacements."""
-    ref.x, ref.y, ref.phi = _moved_body(ref, d)
+    body = float(d[0]) != 0.0 or float(d[1]) != 0.0 or float(d[PHI_IDX]) != 0.0
+    if body:
+        ref.x, ref.y, ref.phi = _moved_body(ref, d)
+    moved = []
     for leg in range(N_LEGS):
         a, b = leg_idx(leg)
-        ref.feet[leg][0] += float(d[a])
-        ref.feet[leg][1] += float(d[b])
-    ref.invalidate()
+        da, db = float(d[a]), float(d[b])
+        if da != 0.0 or db != 0.0:
+            ref.feet[leg][0] += da
+            ref.feet[leg][1] += db
+            moved.append(leg)
+    if body:
+        ref.invalidate()
+    else:  # the kinematics of the legs that did not move still hold
+        ref.invalidate_legs(moved)
 
 
 def _planar(ref: Reference) -> tuple[float, ...]:

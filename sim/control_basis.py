@@ -267,7 +267,12 @@ POSTURE_WEIGHTS: tuple[float, float, float] = (1.0, 1.0, 1.0)
 def posture_cost(params: RobotParams, q: Sequence[float]) -> float:
     """½ (q − q*)ᵀ W (q − q*) for one leg."""
     qn = params.neutral_joints()
-    return 0.5 * sum(w * (a - b) ** 2 for w, a, b in zip(POSTURE_WEIGHTS, q, qn, strict=True))
+    w = POSTURE_WEIGHTS
+    if len(q) != 3:
+        raise ValueError(f"a leg has 3 joints, not {len(q)}")
+    # the sum written out (same terms, same order): the innermost loop of the predicates
+    return 0.5 * (w[0] * (q[0] - qn[0]) ** 2 + w[1] * (q[1] - qn[1]) ** 2
+                  + w[2] * (q[2] - qn[2]) ** 2)
 
 
 def contact_objective_xy(
@@ -342,8 +347,8 @@ def posture_direction(ref: Reference, ctrl: Controller) -> Direction:
         e = (q[0] - qn[0], q[1] - qn[1], q[2] - qn[2])
         a = leg_ik_gradient(p, leg, q)  # rows: dq_k / d(foot_body_x, foot_body_y)
         # dJ/d(foot_body_xy) = Aᵀ W e
-        bbx = sum(w[k] * a[k][0] * e[k] for k in range(3))
-        bby = sum(w[k] * a[k][1] * e[k] for k in range(3))
+        bbx = w[0] * a[0][0] * e[0] + w[1] * a[1][0] * e[1] + w[2] * a[2][0] * e[2]
+        bby = w[0] * a[0][1] * e[0] + w[1] * a[1][1] * e[1] + w[2] * a[2][1] * e[2]
         gwx, gwy = c * bbx - s * bby, s * bbx + c * bby  # to the world frame
         ia, ib = leg_idx(leg)
         g[ia] += gwx
@@ -356,9 +361,9 @@ def posture_direction(ref: Reference, ctrl: Controller) -> Direction:
         dpx, dpy = -(c * ex_ + s * ey_), -(-s * ex_ + c * ey_)
         g[PHI_IDX] += bbx * dpx + bby * dpy
         if out.kind == "phi":
-            ap = [a[k][0] * dpx + a[k][1] * dpy for k in range(3)]
-            phi_num += sum(w[k] * ap[k] * e[k] for k in range(3))
-            phi_den += sum(w[k] * ap[k] * ap[k] for k in range(3))
+            ap0, ap1, ap2 = (a[k][0] * dpx + a[k][1] * dpy for k in range(3))
+            phi_num += w[0] * ap0 * e[0] + w[1] * ap1 * e[1] + w[2] * ap2 * e[2]
+            phi_den += w[0] * ap0 * ap0 + w[1] * ap1 * ap1 + w[2] * ap2 * ap2
         elif out.kind == "xy":
             # d(foot_body)/d(body_xy) = -R(-φ): columns (-c, s), (-s, -c)
             bm = [(-(a[k][0] * c + a[k][1] * -s), -(a[k][0] * s + a[k][1] * c)) for k in range(3)]

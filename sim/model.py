@@ -9,6 +9,7 @@ safety monitor only ever look at measurements.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -209,6 +210,15 @@ class Reference:
         self._cache.clear()
         self._com = None
 
+    def invalidate_legs(self, legs: Iterable[int]) -> None:
+        """Forget the kinematics of ``legs`` only; call after moving just those feet (the
+        body pose unchanged)."""
+        cache = self._cache
+        for leg in legs:
+            cache.pop(("q", leg), None)
+            cache.pop(("g", leg), None)
+        self._com = None
+
     # ---- frames -----------------------------------------------------------------------
     def body_to_world(self, xy: Vec2) -> Vec2:
         c, s = math.cos(self.phi), math.sin(self.phi)
@@ -246,7 +256,23 @@ class Reference:
         return q
 
     def all_joints(self) -> tuple[Joints, ...]:
-        return tuple(self.joints(leg) for leg in range(N_LEGS))
+        cache = self._cache
+        out = []
+        cs: tuple[float, float] | None = None
+        for leg in range(N_LEGS):
+            key = ("q", leg)
+            q = cache.get(key)
+            if q is None:
+                if cs is None:
+                    cs = (math.cos(self.phi), math.sin(self.phi))
+                c, s = cs
+                f = self.feet[leg]
+                dx, dy = f[0] - self.x, f[1] - self.y
+                # = foot_body(leg), the frame change written out (the controllers' hot path)
+                q = leg_ik(self.params, leg, (c * dx + s * dy, -s * dx + c * dy, f[2] - self.z))
+                cache[key] = q
+            out.append(q)
+        return tuple(out)
 
     def com_xy(self) -> Vec2:
         c = self.com()

@@ -92,6 +92,10 @@ class RobotParams:
         return tuple(math.atan2(sy, sx) for sx, sy in LEG_SIGNS)
 
     @cached_property
+    def _mount_cs(self) -> tuple[tuple[float, float], ...]:
+        return tuple((math.cos(a), math.sin(a)) for a in self._mounts)
+
+    @cached_property
     def _hips(self) -> tuple[tuple[float, float], ...]:
         return tuple((sx * self.hip_offset, sy * self.hip_offset) for sx, sy in LEG_SIGNS)
 
@@ -151,10 +155,9 @@ def leg_ik(
     p: RobotParams, leg: int, foot_body: tuple[float, float, float]
 ) -> tuple[float, float, float]:
     """Analytic inverse kinematics: foot centre in the body frame -> (yaw, pitch, knee)."""
-    hx, hy = p.hip_position(leg)
+    hx, hy = p._hips[leg]
     dx, dy, dz = foot_body[0] - hx, foot_body[1] - hy, foot_body[2]
-    a = p.mount_angle(leg)
-    ca, sa = math.cos(a), math.sin(a)
+    ca, sa = p._mount_cs[leg]
     lx, ly = ca * dx + sa * dy, -sa * dx + ca * dy  # leg-mount frame
     q1 = math.atan2(ly, lx)
     r = math.hypot(lx, ly)
@@ -242,7 +245,49 @@ def leg_link_coms(
 def com_body(
     p: RobotParams, joints: tuple[tuple[float, float, float], ...]
 ) -> tuple[float, float, float]:
-    """Whole-robot centre of mass in the body frame for the given joint angles of 4 legs."""
+    """Whole-robot centre of mass in the body frame for the given joint angles of 4 legs.
+
+    The same sums as over :func:`leg_link_coms` (body at the origin; coxa, femur, tibia and
+    foot of each leg in turn), written out: it is the innermost loop of the controllers.
+    """
+    m0, m1, m2, m3 = p.coxa_mass, p.femur_mass, p.tibia_mass, p.foot_mass
+    coxa, femur, tibia = p.coxa, p.femur, p.tibia
+    r0 = 0.5 * coxa
+    hf, ht = 0.5 * femur, 0.5 * tibia
+    mounts, hips = p._mounts, p._hips
+    cos, sin = math.cos, math.sin
+    sx = sy = sz = 0.0
+    for leg in range(N_LEGS):
+        q1, q2, q3 = joints[leg]
+        a = mounts[leg] + q1
+        ca, sa = cos(a), sin(a)
+        hx, hy = hips[leg]
+        c2, s2, c23, s23 = cos(q2), sin(q2), cos(q2 + q3), sin(q2 + q3)
+        knee_r = coxa + femur * c2
+        knee_z = femur * s2
+        r1, z1 = coxa + hf * c2, hf * s2
+        r2, z2 = knee_r + ht * c23, knee_z + ht * s23
+        r3, z3 = knee_r + tibia * c23, knee_z + tibia * s23
+        sx += m0 * (hx + r0 * ca)
+        sy += m0 * (hy + r0 * sa)
+        sz += m0 * 0.0
+        sx += m1 * (hx + r1 * ca)
+        sy += m1 * (hy + r1 * sa)
+        sz += m1 * z1
+        sx += m2 * (hx + r2 * ca)
+        sy += m2 * (hy + r2 * sa)
+        sz += m2 * z2
+        sx += m3 * (hx + r3 * ca)
+        sy += m3 * (hy + r3 * sa)
+        sz += m3 * z3
+    mt = p.total_mass
+    return (sx / mt, sy / mt, sz / mt)
+
+
+def com_body_of_links(
+    p: RobotParams, joints: tuple[tuple[float, float, float], ...]
+) -> tuple[float, float, float]:
+    """:func:`com_body` summed over :func:`leg_link_coms` (the reference for its tests)."""
     masses = (p.coxa_mass, p.femur_mass, p.tibia_mass, p.foot_mass)
     sx = sy = sz = 0.0
     for leg in range(N_LEGS):

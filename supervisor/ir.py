@@ -204,11 +204,16 @@ class Spec:
         return {p.name: bool(state >> i & 1) for i, p in enumerate(self.predicates)}
 
     # -- actions ---------------------------------------------------------------------------
+    @cached_property
+    def _squeezed_names(self) -> tuple[tuple[str, ...], ...]:
+        """Every action's names and aliases without whitespace (the lookups' keys)."""
+        return tuple(tuple("".join(n.split()) for n in a.names) for a in self.actions)
+
     def action_index(self, name: str) -> int:
         """Index of an action by its name or alias (whitespace-insensitive)."""
         wanted = "".join(name.split())
-        for i, a in enumerate(self.actions):
-            if any("".join(n.split()) == wanted for n in a.names):
+        for i, names in enumerate(self._squeezed_names):
+            if wanted in names:
                 return i
         every = [n for a in self.actions for n in a.names]
         raise UnknownStateError(f"unknown action {name!r}" + did_you_mean(name, every))
@@ -217,9 +222,9 @@ class Spec:
         """Indices of the action called ``name`` and of its start-condition variants
         (``NAME @ p4``, ``NAME @ ~p4`` from the control-basis layer), whitespace-insensitive."""
         wanted = "".join(name.split())
-        out = tuple(i for i, a in enumerate(self.actions)
-                    if any((m := "".join(n.split())) == wanted or m.startswith(wanted + "@")
-                           for n in a.names))
+        variant = wanted + "@"
+        out = tuple(i for i, names in enumerate(self._squeezed_names)
+                    if any(m == wanted or m.startswith(variant) for m in names))
         if not out:
             every = [n for a in self.actions for n in a.names]
             raise UnknownStateError(f"unknown action {name!r}" + did_you_mean(name, every))

@@ -7,12 +7,15 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from sim.model import Measurement, Reach, Reference
 from sim.robot import (
     IKError,
     RobotParams,
     com_body,
+    com_body_of_links,
     leg_fk,
     leg_ik,
     leg_ik_gradient,
@@ -185,3 +188,61 @@ def test_resync_takes_a_displaced_foot_and_a_disturbed_body_as_measured() -> Non
     far = _moved(m, 0.05, 0.0, 0.0, feet=False)  # body 5 cm from where the feet say
     full = ref.resynced(far, tol=0.005)
     assert (full.x, full.y) == pytest.approx((far.body[0], far.body[1]))
+
+
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(-1.0, 1.0), st.floats(-0.9, 1.5), st.floats(-2.7, -0.15)
+        ),
+        min_size=4,
+        max_size=4,
+    )
+)
+def test_com_body_is_exactly_the_sum_over_the_link_centres(joints: list) -> None:
+    # the written-out sums must keep the link-by-link order: trajectories depend on the bits
+    assert com_body(P, tuple(joints)) == com_body_of_links(P, tuple(joints))
+
+
+@given(
+    st.integers(0, 3),
+    st.floats(-0.02, 0.02),
+    st.floats(-0.02, 0.02),
+    st.floats(-0.03, 0.03),
+    st.floats(-0.2, 0.2),
+)
+def test_cached_kinematics_equal_fresh_ones_after_any_step(
+    leg: int, dx: float, dy: float, dxy: float, dphi: float
+) -> None:
+    from sim.activation import apply_step
+
+    ref = Reference.neutral(P, 0.01, -0.02, 0.3)
+    ref.com()  # fill the caches
+    d = np.zeros(11)
+    d[3 + 2 * leg], d[4 + 2 * leg] = dx, dy  # one foot
+    d[0] = dxy if leg % 2 else 0.0  # sometimes the body too
+    d[2] = dphi if leg > 1 else 0.0
+    apply_step(ref, d)
+    fresh = Reference(P, ref.x, ref.y, ref.phi, [list(f) for f in ref.feet], ref.z)
+    assert ref.all_joints() == fresh.all_joints()
+    assert ref.com() == fresh.com()
+
+
+@given(st.integers(0, 3), st.sampled_from([0, 1, 2]), st.floats(1e-6, 1e-2), st.floats(-0.2, 0.2))
+def test_a_memoised_body_move_is_that_of_its_own_pose(
+    leg: int, axis: int, delta: float, dphi: float
+) -> None:
+    import sim.activation as act
+
+    d = np.zeros(11)
+    d[2] = dphi
+    a = Reference.neutral(P, 0.01, -0.02, 0.3)
+    b = Reference.neutral(P, 0.01, -0.02, 0.3)
+    b.feet[leg][axis] += delta  # another pose, one coordinate apart
+    b.invalidate()
+    act._MOVED.clear()
+    want = act._moved_body(b, d)
+    act._MOVED.clear()
+    act._moved_body(a, d)  # remembered
+    assert act._moved_body(b, d) == want
+    assert act._moved_body(a, d) == act._moved_body(a, d)
