@@ -268,6 +268,7 @@ class HeuristicSupervisor:
         self.ctrls = tuple(controllers_of(a) for a in spec.actions)
         self._contact_bits = [i for i, r in enumerate(self.rules) if r.controller == CONTACT]
         self._support_bit: dict[int, int] = {}
+        self._allowed: dict[int, tuple[int, ...]] = {}
         for i, r in enumerate(self.rules):
             if r.controller == CONTACT and len(r.legs) == 3:
                 (missing,) = set(ALL_LEGS) - set(r.legs)
@@ -286,7 +287,12 @@ class HeuristicSupervisor:
         return all(not (c.output.kind == "xy" and set(c.legs) != support) for c in ctrls)
 
     def allowed(self, state: int) -> tuple[int, ...]:
-        return tuple(a for a, c in enumerate(self.ctrls) if self._ok(state, c))
+        out = self._allowed.get(state)
+        if out is None:  # a function of the state alone: computed once per state
+            out = self._allowed[state] = tuple(
+                a for a, c in enumerate(self.ctrls) if self._ok(state, c)
+            )
+        return out
 
     def successors(self, state: int, action: int) -> tuple[int, ...]:
         return tuple(range(1 << self.spec.n))

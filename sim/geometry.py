@@ -8,15 +8,26 @@ from collections.abc import Sequence
 Point = tuple[float, float]
 
 
+def _cross(o: Point, a: Point, b: Point) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
 def convex_hull(points: Sequence[Point]) -> list[Point]:
     """Counter-clockwise convex hull (Andrew's monotone chain); collinear points dropped."""
     pts = sorted(set(points))
     if len(pts) <= 2:
         return list(pts)
+    if len(pts) == 3:  # a support triangle: the chain below, unrolled (the common case)
+        p0, p1, p2 = pts
+        lower_keeps = _cross(p0, p1, p2) > 1e-15
+        upper_keeps = _cross(p2, p1, p0) > 1e-15
+        return [p0, *([p1] if lower_keeps else []), p2, *([p1] if upper_keeps else [])]
+    return _monotone_chain(pts)
 
-    def cross(o: Point, a: Point, b: Point) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
+def _monotone_chain(pts: list[Point]) -> list[Point]:
+    """Andrew's monotone chain over sorted, distinct points."""
+    cross = _cross
     lower: list[Point] = []
     for q in pts:
         while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 1e-15:

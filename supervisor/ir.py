@@ -209,6 +209,19 @@ class Spec:
         """Every action's names and aliases without whitespace (the lookups' keys)."""
         return tuple(tuple("".join(n.split()) for n in a.names) for a in self.actions)
 
+    @cached_property
+    def _variants_of(self) -> dict[str, tuple[int, ...]]:
+        """Squeezed name -> indices of the actions called that or ``that@…``, in order."""
+        table: dict[str, list[int]] = {}
+        for i, names in enumerate(self._squeezed_names):
+            keys = set()
+            for m in names:
+                keys.add(m)
+                keys.update(m[:k] for k, ch in enumerate(m) if ch == "@")
+            for key in keys:
+                table.setdefault(key, []).append(i)
+        return {k: tuple(v) for k, v in table.items()}
+
     def action_index(self, name: str) -> int:
         """Index of an action by its name or alias (whitespace-insensitive)."""
         wanted = "".join(name.split())
@@ -221,10 +234,7 @@ class Spec:
     def action_variants(self, name: str) -> tuple[int, ...]:
         """Indices of the action called ``name`` and of its start-condition variants
         (``NAME @ p4``, ``NAME @ ~p4`` from the control-basis layer), whitespace-insensitive."""
-        wanted = "".join(name.split())
-        variant = wanted + "@"
-        out = tuple(i for i, names in enumerate(self._squeezed_names)
-                    if any(m == wanted or m.startswith(variant) for m in names))
+        out = self._variants_of.get("".join(name.split()), ())
         if not out:
             every = [n for a in self.actions for n in a.names]
             raise UnknownStateError(f"unknown action {name!r}" + did_you_mean(name, every))

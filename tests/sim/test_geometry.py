@@ -3,6 +3,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from sim.geometry import centroid, convex_hull, stability_margin, tilt_from_quaternion, wrap_angle
 
@@ -28,3 +30,17 @@ def test_angles() -> None:
     assert tilt_from_quaternion((0.0, 0.0, 0.0, 1.0)) == pytest.approx(0.0)
     s = math.sin(0.25)
     assert tilt_from_quaternion((s, 0.0, 0.0, math.cos(0.25))) == pytest.approx(0.5)
+
+
+_coord = st.floats(-0.3, 0.3, allow_nan=False)
+
+
+@given(st.lists(st.tuples(_coord, _coord), min_size=3, max_size=3),
+       st.floats(-1e-3, 1e-3))
+def test_triangle_hull_is_the_general_chain(pts: list, bend: float) -> None:
+    from sim.geometry import _monotone_chain
+
+    near = [pts[0], pts[1], ((pts[0][0] + pts[1][0]) / 2 + bend * 1e-12,
+                             (pts[0][1] + pts[1][1]) / 2)]  # (nearly) collinear, too
+    for ps in (pts, near):
+        assert convex_hull(ps) == _monotone_chain(sorted(set(ps))) or len(set(ps)) < 3

@@ -207,3 +207,20 @@ def test_supervisor_size_is_every_legal_state() -> None:
     # towards a triangle that is already stable, or the rotation), so nothing is removed
     s = sup()
     assert s.safe_count == s.legal_count == 288 and not s.removed
+
+
+def test_action_lookup_matches_a_scan_of_every_name() -> None:
+    # oracle: the definition, a scan over all names and aliases (whitespace-insensitive)
+    s = spec()
+
+    def scan(name: str) -> tuple[int, ...]:
+        want = "".join(name.split())
+        return tuple(i for i, a in enumerate(s.actions)
+                     if any((m := "".join(n.split())) == want or m.startswith(want + "@")
+                            for n in a.names))
+
+    queries = {n for a in s.actions for n in a.names}
+    queries |= {n.split("@")[0].strip() for n in queries}
+    queries |= {" ".join(q) for q in list(queries)[:50]}  # spaced-out spellings
+    for q in sorted(queries):
+        assert s.action_variants(q) == scan(q), q
