@@ -23,7 +23,7 @@ from .activation import ActivationResult, Backend, ControlParams, KinematicBacke
 from .control_basis import Controller, controllers_of, default_spec
 from .geometry import wrap_angle
 from .model import Measurement, Reference
-from .physics import PhysicsParams, PyBulletWorld
+from .physics import PhysicsParams, PyBulletWorld, WorldState
 from .predicates import PredicateEvaluator, Thresholds, decode, encode
 from .robot import N_LEGS, RobotParams
 from .safety import SafetyMonitor
@@ -58,6 +58,19 @@ class StepRecord:
     result: ActivationResult
     rotation: float
     translation: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class EnvState:
+    """A saved environment (:meth:`QuadrupedDedsEnv.save_state`)."""
+
+    world: WorldState
+    ref: Reference | None
+    measurement: Measurement
+    state: int
+    steps: int
+    falls: int
+    last_record: StepRecord | None
 
 
 class QuadrupedDedsEnv(gym.Env[Obs, int]):
@@ -158,6 +171,34 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
 
     def action_name(self, action: int) -> str:
         return self.spec_.actions[action].name
+
+    def save_state(self) -> EnvState:
+        """Everything the next steps depend on: the physics (PyBullet ``saveState``), the
+        command, the measurement, the DEDS state and the counters. With
+        :meth:`restore_state` the same actions then give the same trajectory - to ask
+        "what would each action do from here?" without replaying the whole run."""
+        if self._world is None or self._meas is None:
+            raise RuntimeError("save_state needs the pybullet backend after reset()")
+        return EnvState(self._world.save(), None if self._ref is None else self._ref.copy(),
+                        self._meas, self._state, self._steps, self.falls, self.last_record)
+
+    def restore_state(self, saved: EnvState) -> None:
+        """Return to a state from :meth:`save_state` (made since the last reset)."""
+        if self._world is None:
+            raise RuntimeError("restore_state needs the pybullet backend")
+        self._world.restore(saved.world)
+        self._backend = self._world
+        self._ref = None if saved.ref is None else saved.ref.copy()
+        self._meas = saved.measurement
+        self._state = saved.state
+        self._steps = saved.steps
+        self.falls = saved.falls
+        self.last_record = saved.last_record
+
+    def discard_state(self, saved: EnvState) -> None:
+        """Free the physics memory of a saved state."""
+        if self._world is not None:
+            self._world.discard(saved.world)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

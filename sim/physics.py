@@ -48,6 +48,17 @@ def urdf_path(params: RobotParams) -> str:
     return path
 
 
+@dataclass(frozen=True)
+class WorldState:
+    """A saved PyBullet world (:meth:`PyBulletWorld.save`): valid until the world is reset."""
+
+    client: int
+    epoch: int
+    state_id: int
+    steps: int
+    last: Measurement | None
+
+
 class PyBulletWorld:
     """A :class:`~sim.activation.Backend` backed by PyBullet."""
 
@@ -67,6 +78,7 @@ class PyBulletWorld:
         self.robot = -1
         self.plane = -1
         self._steps = 0
+        self._epoch = 0  # counts resets: a saved state belongs to one epoch
         self._masses: list[float] = []
         self._last: Measurement | None = None
         self._joint_idx = list(ACTUATED_JOINTS)
@@ -140,10 +152,31 @@ class PyBulletWorld:
         return meas
 
     # ---- life cycle -------------------------------------------------------------------
+    def save(self) -> WorldState:
+        """The world as it is now (PyBullet's in-memory ``saveState``: positions,
+        velocities, contacts and solver warm start), to :meth:`restore` later."""
+        sid = pb.saveState(physicsClientId=self.client)
+        return WorldState(self.client, self._epoch, sid, self._steps, self._last)
+
+    def restore(self, state: WorldState) -> None:
+        """Put the world back into a state saved since the last :meth:`reset`."""
+        if state.client != self.client or state.epoch != self._epoch:
+            raise ValueError("the saved world state belongs to another world or was made "
+                             "before the last reset")
+        pb.restoreState(stateId=state.state_id, physicsClientId=self.client)
+        self._steps = state.steps
+        self._last = state.last
+
+    def discard(self, state: WorldState) -> None:
+        """Free a saved state (PyBullet keeps it in memory until then or a reset)."""
+        if state.client == self.client and state.epoch == self._epoch:
+            pb.removeState(state.state_id, physicsClientId=self.client)
+
     def reset(self, ref: Reference) -> Measurement:
         """Rebuild the world with the robot in configuration ``ref`` and let it settle."""
         c = self.client
         ph = self.physics
+        self._epoch += 1
         pb.resetSimulation(physicsClientId=c)
         pb.setGravity(0.0, 0.0, -ph.gravity, physicsClientId=c)
         pb.setPhysicsEngineParameter(

@@ -86,6 +86,26 @@ def test_same_seed_same_trajectory() -> None:
     assert c[0][1] != a[0][1]
 
 
+def test_a_restored_state_replays_the_same_trajectory() -> None:
+    # oracle: the uninterrupted run from a fresh reset with the same seed
+    plain = _trajectory(5)
+    env = QuadrupedDedsEnv(init_noise=0.004)
+    env.reset(seed=5)
+    env.step(env.spec_.action_index(TURN[0]))
+    saved = env.save_state()
+    env.step(env.spec_.action_index("phi1[xy|0123]"))  # a detour, then back
+    env.step(env.spec_.action_index(TURN[1]))
+    env.restore_state(saved)
+    assert env.measurement == plain[1][1] and env.state == plain[1][0]
+    for k, name in enumerate(TURN[1:], start=2):
+        _, r, _, _, info = env.step(env.spec_.action_index(name))
+        assert (info["state"], env.measurement, info["physics_steps"], r) == plain[k]
+    env.reset(seed=5)
+    with pytest.raises(ValueError, match="before the last reset"):
+        env.restore_state(saved)
+    env.close()
+
+
 def test_unsafe_unsupervised_action_is_a_fall() -> None:
     env = QuadrupedDedsEnv(control=ControlParams(lift_guard=False))
     env.reset(seed=0)

@@ -1,0 +1,167 @@
+"""Walking trials on a restricted action set, and where a stalled walking run is stuck.
+
+``run``: a supervised walking trial (the library's ``run_trial``, as ``deds learn --task
+walk``) on the paper's spec or on a *restricted* action set - the primitives plus the
+composites ``Φ2[φ|0123] ◁ Φ1[…]`` (rotation subordinate to a contact controller), the
+actions the hand-written gaits use (64 of 482 actions, 24 allowed per state (median)
+instead of 81-127). The supervisor is compiled for the action set it gates.
+
+``trap``: replays a run's log to the start of its final stretch without motion (or to
+``--at T``), prints the robot's configuration there (feet in the body frame, stance
+margins), and tries every allowed action from that configuration
+(``QuadrupedDedsEnv.save_state`` / ``restore_state``): which of them move the robot, and
+what each costs in reward.
+
+    python benchmarks/walk_trials.py run --out out/walk/r-dyna-state-s0 --actions restricted \
+        --method dyna --memory state
+    python benchmarks/walk_trials.py trap out/walk/r-dyna-state-s0
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import itertools
+import math
+import statistics
+import sys
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from supervisor import compile_spec, load_spec  # noqa: E402
+from supervisor.ir import Spec  # noqa: E402
+
+ROTATION_SUB = "Φ2[φ|0123]"
+
+
+def keeps(name: str) -> bool:
+    """The restricted set: every primitive, and composites with ``Φ2[φ|0123]`` subordinate
+    to a contact (Φ1) controller."""
+    base = name.split("@", maxsplit=1)[0].strip()
+    if "◁" not in base:
+        return True
+    sub, dom = (x.strip() for x in base.split("◁"))
+    return sub == ROTATION_SUB and dom.startswith("Φ1")
+
+
+def action_set(spec_path: str, actions: str) -> Spec:
+    spec = load_spec(spec_path)
+    if actions == "paper":
+        return spec
+    if actions != "restricted":
+        raise SystemExit(f"--actions must be 'paper' or 'restricted', not {actions!r}")
+    kept = tuple(a for a in spec.actions if keeps(a.name))
+    return dataclasses.replace(spec, actions=kept, name=f"{spec.name}-restricted")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from sim import QuadrupedDedsEnv
+    from supervisor.gate import Gate
+    from supervisor.learning.runner import LearnConfig, run_trial
+
+    spec = action_set(args.spec, args.actions)
+    sup = compile_spec(spec)
+    allowed = [len(sup.allowed(s)) for s in sup.states]
+    print(f"{len(spec.actions)} actions, {len(sup.states)} supervised states, allowed per "
+          f"state: median {statistics.median(allowed):g}, {min(allowed)}..{max(allowed)}")
+    cfg = LearnConfig(task="walk", steps=args.steps, explore_until=args.explore_until,
+                      method=args.method, seed=args.seed, gamma=args.gamma, q0=args.q0,
+                      memory=args.memory,
+                      env={"kind": "pybullet", "spec": args.spec, "actions": args.actions})
+    env = QuadrupedDedsEnv(spec, task="walk")
+    try:
+        summary = run_trial(args.out, cfg, Gate(sup, len(spec.actions)), env)
+    finally:
+        env.close()
+    g = summary["greedy"]
+    print(f"{args.out}: falls {summary['falls']}, unpredicted "
+          f"{summary['unpredicted_transitions']}, {summary['activations_per_second']} act/s; "
+          f"greedy forward {1000 * g.get('progress', 0.0):.2f} mm/act, |rotation| "
+          f"{g.get('error', 0.0):.4f} rad/act")
+    return 0
+
+
+def _still(row: dict[str, Any]) -> bool:
+    return row["s"] == row["s2"] and abs(row["fwd"]) < 1e-4 and abs(row["lat"]) < 1e-4
+
+
+def cmd_trap(args: argparse.Namespace) -> int:
+    from sim import QuadrupedDedsEnv
+    from sim.geometry import stability_margin
+    from supervisor.learning.runner import read_config, read_log
+    from supervisor.learning.tasks import measures, reward
+
+    cfg = read_config(args.run)
+    rows = read_log(args.run)
+    at = args.at
+    if at is None:
+        at = len(rows)
+        while at > 0 and _still(rows[at - 1]):
+            at -= 1
+        print(f"the last {len(rows) - at} of {len(rows)} activations did not move the robot")
+    spec = action_set(cfg.env.get("spec", "specs/quadruped.toml"),
+                      cfg.env.get("actions", "paper"))
+    sup = compile_spec(spec)
+    env = QuadrupedDedsEnv(spec, task="walk")
+    env.reset(seed=cfg.seed)
+    for row in rows[:at]:
+        if row["reset"]:
+            raise SystemExit("the log has a reset before that step: not replayable here")
+        env.step(int(row["a"]))
+    if at < len(rows) and env.state != rows[at]["s"]:
+        raise SystemExit(f"replay diverged: state {env.state}, log {rows[at]['s']}")
+    m = env.measurement
+    c, s = math.cos(m.yaw), math.sin(m.yaw)
+    print(f"after {at} activations: state {{{', '.join(env.true_names(env.state))}}}")
+    for i, f in enumerate(m.feet):
+        dx, dy = f[0] - m.body[0], f[1] - m.body[1]
+        print(f"  foot {i}: ({1000 * (c * dx + s * dy):+.1f}, {1000 * (-s * dx + c * dy):+.1f})"
+              " mm in the body frame")
+    for legs in (*itertools.combinations(range(4), 3), (0, 1, 2, 3)):
+        v = stability_margin(m.com_xy, m.feet_xy(legs))
+        print(f"  stance {''.join(map(str, legs))}: margin {1000 * v:+.1f} mm")
+    saved = env.save_state()
+    moved = 0
+    for a in sup.allowed(env.state):
+        env.restore_state(saved)
+        _, _, _, _, info = env.step(a)
+        ms = measures(info)
+        r = reward("walk", ms)
+        moves = env.state != saved.state or math.hypot(ms.forward, ms.lateral) > 1e-4
+        moved += moves
+        print(f"  {spec.actions[a].name:44s} -> {{{', '.join(env.true_names(env.state))}}} "
+              f"forward {1000 * ms.forward:+6.1f} mm, reward {r:+.3f}"
+              f"{'' if moves else '  (no motion)'}{'  at limit' if info['at_limit'] else ''}")
+    env.discard_state(saved)
+    env.close()
+    print(f"{moved} of {len(sup.allowed(saved.state))} allowed actions move the robot")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="a supervised walking trial")
+    r.add_argument("--out", required=True)
+    r.add_argument("--spec", default="specs/quadruped.toml")
+    r.add_argument("--actions", default="restricted", choices=("paper", "restricted"))
+    r.add_argument("--method", default="dyna", choices=("q", "dyna"))
+    r.add_argument("--memory", default="state", choices=("none", "state", "action"))
+    r.add_argument("--gamma", type=float, default=0.9)
+    r.add_argument("--q0", type=float, default=2.0)
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--steps", type=int, default=45_000)
+    r.add_argument("--explore-until", type=int, default=40_000)
+    t = sub.add_parser("trap", help="where a stalled run is stuck, and what each action does")
+    t.add_argument("run")
+    t.add_argument("--at", type=int, default=None, help="activation index (default: the "
+                   "start of the final stretch without motion)")
+    args = ap.parse_args(argv)
+    return cmd_run(args) if args.cmd == "run" else cmd_trap(args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
