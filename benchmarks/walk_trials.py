@@ -1,10 +1,11 @@
-"""Walking trials on a restricted action set, and where a stalled walking run is stuck.
+"""Walking trials on a restricted action set, where a stalled walking run is stuck, and
+whether the learner keeps a demonstrated gait.
 
 ``run``: a supervised walking trial (the library's ``run_trial``, as ``deds learn --task
 walk``) on the paper's spec or on a *restricted* action set - the primitives plus the
 composites ``Φ2[φ|0123] ◁ Φ1[…]`` (rotation subordinate to a contact controller), the
-actions the hand-written gaits use (64 of 482 actions, 24 allowed per state (median)
-instead of 81-127). The supervisor is compiled for the action set it gates.
+actions the hand-written gaits use: 64 of 482 actions, 24 allowed per state (median;
+15..33) instead of 81 (35..127). The supervisor is compiled for the action set it gates.
 
 ``trap``: replays a run's log to the start of its final stretch without motion (or to
 ``--at T``), prints the robot's configuration there (feet in the body frame, stance
@@ -15,6 +16,10 @@ what each costs in reward.
     python benchmarks/walk_trials.py run --out out/walk/r-dyna-state-s0 --actions restricted \
         --method dyna --memory state
     python benchmarks/walk_trials.py trap out/walk/r-dyna-state-s0
+    python benchmarks/walk_trials.py demo --memory state     # the hand gait as a demonstration
+
+``demo``: is the hand gait a stable point of the learner at all? The learner is seeded
+with demonstrated cycles of ``sim.gaits.WALK_GAIT``, then acts greedily (still learning).
 """
 
 from __future__ import annotations
@@ -141,6 +146,52 @@ def cmd_trap(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_demo(args: argparse.Namespace) -> int:
+    """Seed a learner with ``--cycles`` cycles of the hand-written WALK_GAIT (its updates
+    applied as if it had chosen them), then let it act greedily (still learning)."""
+    import numpy as np
+
+    from sim import QuadrupedDedsEnv
+    from sim.gaits import WALK_GAIT
+    from supervisor.gate import Gate
+    from supervisor.learning.agent import LearnerParams, QLearner
+    from supervisor.learning.memory import deds_state, learner_gate, learner_key, step_key
+    from supervisor.learning.tasks import measures, reward
+
+    spec = action_set(args.spec, args.actions)
+    sup = compile_spec(spec)
+    gate = learner_gate(Gate(sup, len(spec.actions)), args.memory)
+    learner = QLearner(gate, LearnerParams(method=args.method, q0=args.q0))
+    env = QuadrupedDedsEnv(spec, task="walk")
+    env.reset(seed=args.seed)
+    key = learner_key(env.state, -1, args.memory)
+    fwd: list[float] = []
+
+    def act(a: int) -> None:
+        nonlocal key
+        _, _, _, _, info = env.step(a)
+        ms = measures(info)
+        nxt = step_key(args.memory, deds_state(key), a, env.state)
+        learner.learn(key, a, reward("walk", ms), nxt, gate.predicted(key, a))
+        if args.method == "dyna":
+            learner.plan(3)
+        key = nxt
+        fwd.append(ms.forward)
+
+    for _ in range(args.cycles):
+        for name in WALK_GAIT.cycle:
+            act(next(v for v in spec.action_variants(name) if gate.is_allowed(key, v)))
+    fwd.clear()
+    for _ in range(args.greedy):
+        act(learner.greedy(key))
+    env.close()
+    per = np.asarray(fwd) * 1000.0
+    blocks = " ".join(f"{per[i:i + 100].mean():.2f}" for i in range(0, len(per), 100))
+    print(f"{args.method}, memory {args.memory}, {args.cycles} demonstrated cycles, then "
+          f"greedy: forward mm/act per 100 activations: {blocks}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -159,8 +210,17 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("run")
     t.add_argument("--at", type=int, default=None, help="activation index (default: the "
                    "start of the final stretch without motion)")
+    d = sub.add_parser("demo", help="seed a learner with the hand gait, then act greedily")
+    d.add_argument("--spec", default="specs/quadruped.toml")
+    d.add_argument("--actions", default="paper", choices=("paper", "restricted"))
+    d.add_argument("--method", default="q", choices=("q", "dyna"))
+    d.add_argument("--memory", default="state", choices=("none", "state", "action"))
+    d.add_argument("--q0", type=float, default=2.0)
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--cycles", type=int, default=30)
+    d.add_argument("--greedy", type=int, default=600)
     args = ap.parse_args(argv)
-    return cmd_run(args) if args.cmd == "run" else cmd_trap(args)
+    return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo}[args.cmd](args)
 
 
 if __name__ == "__main__":

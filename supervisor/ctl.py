@@ -25,9 +25,12 @@ import networkx as nx
 
 from .automaton import Supervisor
 from .errors import CTLSyntaxError, did_you_mean
+from .ir import RESERVED
 
 UNARY = ("EX", "AX", "EF", "AF", "EG", "AG")
 KEYWORDS = (*UNARY, "E", "A", "U", "true", "false")
+if set(KEYWORDS) != RESERVED:  # predicate names are checked against ir.RESERVED
+    raise AssertionError("supervisor.ir.RESERVED must be the CTL keywords")
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ order of declaration and never changes, so encodings are stable across runs.
 
 from __future__ import annotations
 
+import unicodedata
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -20,7 +21,11 @@ from .errors import SpecError, UnknownStateError, did_you_mean
 if TYPE_CHECKING:
     from .errors import Location
 
-RESERVED = frozenset({"true", "false"})
+#: the operators of the CTL language (``deds check``): a predicate named so could not be
+#: named in a formula
+CTL_OPERATORS = ("EX", "AX", "EF", "AF", "EG", "AG", "E", "A", "U")
+#: names no predicate may have: the constants of the expression language and the CTL operators
+RESERVED = frozenset({"true", "false", *CTL_OPERATORS})
 TRUE: Boolean = sympy.true
 FALSE: Boolean = sympy.false
 
@@ -66,9 +71,12 @@ class Predicate:
                 f"predicate name {self.name!r} is not an identifier "
                 "(letters, digits, '_', starting with a letter or '_')"
             )
-        if self.name in RESERVED:
+        if self.name in ("true", "false"):
             raise SpecError(f"predicate name {self.name!r} is reserved: 'true' and 'false' "
                             "are the boolean constants of the expression language")
+        if self.name in RESERVED:
+            raise SpecError(f"predicate name {self.name!r} is reserved: it is a CTL operator "
+                            f"({' '.join(CTL_OPERATORS)}), so no CTL formula could name it")
 
 
 @dataclass(frozen=True)
@@ -102,6 +110,14 @@ class Action:
     def __post_init__(self) -> None:
         if not self.name:
             raise SpecError("an action needs a non-empty name")
+        for what, text in (("name", self.name), ("alias", self.alias or "")):
+            for k, c in enumerate(text):
+                if unicodedata.category(c) in ("Cc", "Cf"):
+                    raise SpecError(
+                        f"action {what} {text!r} contains the control character "
+                        f"U+{ord(c):04X} at position {k} (names are printed in DOT, JSON and "
+                        "logs; use visible characters)"
+                    )
         full = frozenset(self.modifies) | symbols_of(self.during) | symbols_of(self.effect)
         object.__setattr__(self, "modifies", full)
 

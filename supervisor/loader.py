@@ -355,9 +355,13 @@ def _action(ctx: SourceContext, i: int, table: object, names: tuple[str, ...]) -
                 outputs=tuple(_string_list(ctx, f"{bk}.outputs", b.get("outputs", [])))))
         except SpecError as exc:
             raise _err(ctx, bk, exc.message) from None
-    return Action(name=aname, alias=alias, doc=_string(ctx, f"{key}.doc", table.get("doc", "")),
-                  modifies=frozenset(modifies), location=ctx.locate(f"{key}.name", aname),
-                  bindings=tuple(bindings), **exprs)
+    try:
+        return Action(name=aname, alias=alias,
+                      doc=_string(ctx, f"{key}.doc", table.get("doc", "")),
+                      modifies=frozenset(modifies), location=ctx.locate(f"{key}.name", aname),
+                      bindings=tuple(bindings), **exprs)
+    except SpecError as exc:
+        raise _err(ctx, f"{key}.name", exc.message) from None
 
 
 # -- writing ------------------------------------------------------------------------------

@@ -56,7 +56,7 @@ from sympy.logic.boolalg import (  # noqa: E402
 
 from .automaton import Supervisor  # noqa: E402
 from .evaluate import Valuations  # noqa: E402
-from .ir import Action, Binding, Constraint, Predicate, Spec, is_identifier  # noqa: E402
+from .ir import RESERVED, Action, Binding, Constraint, Predicate, Spec, is_identifier  # noqa: E402
 from .syntax import to_text  # noqa: E402
 
 __all__ = [
@@ -84,9 +84,6 @@ __all__ = [
     "valuations",
 ]
 
-#: Identifiers that cannot name a predicate usefully: the constants of the expression
-#: language and the keywords of the CTL language.
-RESERVED = frozenset({"true", "false", "EX", "AX", "EF", "AF", "EG", "AG", "E", "A", "U"})
 
 #: A formula as a plain tree: ``("var", name)``, ``("const", bool)``, ``("not", t)``, or
 #: ``(op, t1, t2, ...)`` with ``op`` in ``and or xor`` (two or more children) and
@@ -233,7 +230,8 @@ def _docs(enabled: bool) -> st.SearchStrategy[str]:
 def _action_names() -> st.SearchStrategy[str]:
     return st.one_of(
         identifiers(),
-        st.text(min_size=1, max_size=10).filter(lambda s: bool(s.strip())),
+        st.text(st.characters(exclude_categories=("Cc", "Cf", "Cs")), min_size=1,
+                max_size=10).filter(lambda s: bool(s.strip())),  # no control characters
         st.sampled_from(["Φ1[0|012]", "Φ2 ◁ Φ1", "lift leg 0", 'say "go"', "a\\b"]),
     )
 

@@ -133,3 +133,25 @@ def test_non_utf8_file(tmp_path: Path) -> None:
     p.write_bytes(b"name = \"\xff\"\n")
     with pytest.raises(SpecSyntaxError, match="UTF-8"):
         load_spec(p)
+
+
+@pytest.mark.parametrize("name", ["AG", "EF", "E", "A", "U", "EX"])
+def test_a_predicate_named_like_a_ctl_operator_is_rejected_with_its_key(
+    name: str, tmp_path: Path
+) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(f'[predicates]\np = ""\n{name} = ""\n[[actions]]\nname = "a"\n')
+    with pytest.raises(SpecError, match=rf"predicates\.{name}.*CTL operator") as info:
+        load_spec(path)
+    assert str(path) in str(info.value)
+    loads_spec(f'[predicates]\n{name}x = ""\n[[actions]]\nname = "a"\n')  # a longer name is fine
+
+
+@pytest.mark.parametrize("bad", ["\\u0007", "\\n", "\\t", "\\u200b", "\\u0000"])
+@pytest.mark.parametrize("field", ["name", "alias"])
+def test_control_characters_in_action_names_are_rejected(bad: str, field: str) -> None:
+    other = 'alias = "b"' if field == "name" else 'name = "b"'
+    text = f'[predicates]\np = ""\n[[actions]]\n{field} = "go{bad}x"\n{other}\n'
+    with pytest.raises(SpecError, match=r"actions\[0\]\.name.*control character U\+.*position 2"):
+        loads_spec(text)
+    loads_spec(f'[predicates]\np = ""\n[[actions]]\n{field} = "go Φ2 ◁ x"\n{other}\n')

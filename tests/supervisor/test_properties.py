@@ -51,6 +51,7 @@ from supervisor import (
 from supervisor.automaton import Supervisor
 from supervisor.ctl import Formula, ModelChecker, parse_ctl
 from supervisor.dot import supervisor_dot, visible_text
+from supervisor.errors import SpecError
 from supervisor.evaluate import Valuations, evaluate
 from supervisor.ir import Action, Constraint, Predicate
 from supervisor.serialize import dumps, supervisor_from_dict, supervisor_to_dict
@@ -539,8 +540,10 @@ def test_p7_graphviz_reads_the_same_graph(spec: Spec) -> None:
 
 @requires_dot
 def test_p7_graphviz_accepts_nul_in_names() -> None:
-    spec = Spec("s", (Predicate("p1"),), (Action("a\x00b"),))
+    spec = Spec("a\x00b", (Predicate("p1"),), (Action("a"),))
     _graphviz_json(supervisor_dot(compile_spec(spec)))
+    with pytest.raises(SpecError, match="control character U\\+0000"):  # actions: rejected
+        Action("a\x00b")
 
 
 @requires_dot
