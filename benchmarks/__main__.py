@@ -31,7 +31,8 @@ SECTIONS = [
      "generated specs of 10-25 predicates: compile time and peak RSS, and the limit error"),
     ("Gate and learner overhead", "benchmarks/bench_gate.py", [], ["--quick"],
      "gate lookup per learning step and the learner's own overhead per step"),
-    ("Physics", "benchmarks/bench_sim.py", [], ["--activations", "100", "--cycles", "2"],
+    ("Physics", "benchmarks/bench_sim.py", [],
+     ["--activations", "100", "--cycles", "2", "--repeats", "2"],
      "physics steps/s and activations/s on one core"),
     ("Learning efficiency", "benchmarks/bench_learning.py", [], ["--quick"],
      "real activations to 90% of final return, Q vs model-based, turn and walk"),
@@ -82,7 +83,7 @@ def main() -> int:
             json_out = Path(tmp) / "rows.json"
             cmd = [sys.executable, str(path), *(quick if args.quick else full)]
             supports_json = "--json" in path.read_text()
-            if supports_json and stem != "bench_sim":
+            if supports_json:
                 cmd += ["--json", str(json_out)]
             print(f"== {title}: {' '.join(cmd[1:])}", flush=True)
             proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, check=False)

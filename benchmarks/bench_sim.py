@@ -1,8 +1,8 @@
 """Benchmark of the physics side: physics steps/s and activations/s on one core.
 
     python benchmarks/bench_sim.py            # table
-    python benchmarks/bench_sim.py --json     # machine-readable
-    python benchmarks/bench_sim.py --activations 400 --seed 1
+    python benchmarks/bench_sim.py --json rows.json   # and every run as JSON
+    python benchmarks/bench_sim.py --activations 400 --seed 1 --repeats 3
 
 Rows:
   raw physics        stepSimulation of the standing robot (12 position-controlled joints)
@@ -12,8 +12,9 @@ Rows:
   audit              random actions allowed by the compiled specs/quadruped.toml supervisor
                      (the workload of ``deds audit``), outcomes checked
   kinematic backend  the same random run on the ideal rigid robot (no physics)
-Rates are given per wall-clock second and per CPU second of this process (the latter is
-less sensitive to other load on the machine).
+Every row runs ``--repeats`` times (the trajectories are identical, the timings are not):
+the median with the spread (min-max). Rates are given per wall-clock second and per CPU
+second of this process (the latter is less sensitive to other load on the machine).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import sys
 import time
 from collections.abc import Callable
@@ -109,16 +111,24 @@ def audit(n: int, seed: int) -> Callable[[], tuple[int, int]]:
     return run
 
 
+def spread(values: list[float]) -> tuple[float, float, float]:
+    """Median, min and max."""
+    return statistics.median(values), min(values), max(values)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--activations", type=int, default=300, help="random activations per row")
     ap.add_argument("--cycles", type=int, default=6, help="gait cycles per gait row")
+    ap.add_argument("--repeats", type=int, default=5, help="runs of every row (median, min-max)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--json", metavar="PATH", help="also write the rows (every run) as JSON")
     args = ap.parse_args(argv)
-    rows = []
+    if args.repeats < 1:
+        ap.error(f"--repeats must be at least 1, got {args.repeats}")
+    table: list[tuple[str, list[Row]]] = []
     for name, fn in (
         ("raw physics", raw_physics),
         ("turning gait", gait("turn", args.cycles)),
@@ -127,25 +137,36 @@ def main(argv: list[str] | None = None) -> int:
         ("audit", audit(args.activations, args.seed)),
         ("kinematic backend", random_safe(args.activations, args.seed, "kinematic")),
     ):
-        acts, steps, wall, cpu = timed(fn)
-        rows.append(Row(name, acts, steps, wall, cpu))
+        runs = []
+        for _ in range(args.repeats):
+            acts, steps, wall, cpu = timed(fn)
+            runs.append(Row(name, acts, steps, wall, cpu))
+        table.append((name, runs))
     if args.json:
-        print(json.dumps([r.to_dict() for r in rows], indent=2))
-        return 0
-    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cpus, load {os.getloadavg()[0]:.2f}")
-    head = (
-        f"{'row':18s} {'acts':>5s} {'steps/act':>9s} {'act/s wall':>10s} {'act/s cpu':>9s} "
-        f"{'steps/s wall':>12s} {'steps/s cpu':>11s}"
-    )
+        from supervisor.fileio import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(
+            [{"name": name, "runs": [r.to_dict() for r in runs]} for name, runs in table],
+            indent=1) + "\n")
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cpus, load "
+          f"{os.getloadavg()[0]:.2f}; median (min-max) of {args.repeats} runs per row")
+    head = (f"{'row':18s} {'acts':>5s} {'steps/act':>9s} {'act/s wall':>19s} "
+            f"{'act/s cpu':>9s} {'steps/s wall':>21s}")
     print(head)
     print("-" * len(head))
-    for r in rows:
-        d = r.to_dict()
-        print(
-            f"{r.name:18s} {r.activations:5d} {d['steps_per_activation']:9.0f} "
-            f"{d['activations_per_s_wall']:10.1f} {d['activations_per_s_cpu']:9.1f} "
-            f"{d['steps_per_s_wall']:12.0f} {d['steps_per_s_cpu']:11.0f}"
-        )
+    for name, runs in table:
+        d = [r.to_dict() for r in runs]
+        aw = spread([float(x["activations_per_s_wall"]) for x in d])
+        ac = spread([float(x["activations_per_s_cpu"]) for x in d])
+        sw = spread([float(x["steps_per_s_wall"]) for x in d])
+        acts = f"{runs[0].activations:5d}" if runs[0].activations else f"{'-':>5s}"
+        per = f"{float(d[0]['steps_per_activation']):9.0f}" if runs[0].activations else \
+            f"{'-':>9s}"
+        rate = f"{aw[0]:6.1f} ({aw[1]:.1f}-{aw[2]:.1f})" if runs[0].activations else \
+            f"{'-':>19s}"
+        cpu = f"{ac[0]:9.1f}" if runs[0].activations else f"{'-':>9s}"
+        print(f"{name:18s} {acts} {per} {rate:>19s} {cpu} "
+              f"{f'{sw[0]:7.0f} ({sw[1]:.0f}-{sw[2]:.0f})':>21s}")
     return 0
 
 
