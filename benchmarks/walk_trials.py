@@ -31,7 +31,6 @@ import math
 import statistics
 import sys
 from pathlib import Path
-from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -89,23 +88,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _still(row: dict[str, Any]) -> bool:
-    return row["s"] == row["s2"] and abs(row["fwd"]) < 1e-4 and abs(row["lat"]) < 1e-4
-
-
 def cmd_trap(args: argparse.Namespace) -> int:
     from sim import QuadrupedDedsEnv
     from sim.geometry import stability_margin
-    from supervisor.learning.runner import read_config, read_log
+    from supervisor.learning.runner import read_config, read_log, still_tail
     from supervisor.learning.tasks import measures, reward
 
     cfg = read_config(args.run)
     rows = read_log(args.run)
     at = args.at
     if at is None:
-        at = len(rows)
-        while at > 0 and _still(rows[at - 1]):
-            at -= 1
+        at = len(rows) - still_tail(rows, translation=1e-4, rotation=math.inf)
         print(f"the last {len(rows) - at} of {len(rows)} activations did not move the robot")
     spec = action_set(cfg.env.get("spec", "specs/quadruped.toml"),
                       cfg.env.get("actions", "paper"))

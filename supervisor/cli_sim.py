@@ -19,6 +19,8 @@ from .fileio import atomic_write_text
 EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
 ENV_KINDS = ("pybullet", "kinematic", "abstract")
 DEFAULT_SPEC = "specs/quadruped.toml"
+#: report a stalled robot after this many trailing activations that changed nothing
+STALL_REPORT = 100
 
 
 class SimCliError(DedsError, ValueError):
@@ -147,6 +149,10 @@ def cmd_learn(args: argparse.Namespace) -> int:
     if g.get("steps"):
         _out(f"greedy phase ({g['steps']} steps): progress/step {g['progress']:.5f}, "
              f"error/step {g['error']:.5f}, reward/step {g['reward']:.4f}")
+    still = int(summary.get("still_at_end", 0))
+    if still >= STALL_REPORT:
+        _out(f"stalled: the last {still} activations changed nothing (same state, no body "
+             "motion); see docs/learning.md, 'Stalls'")
     return EXIT_OK
 
 

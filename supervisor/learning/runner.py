@@ -347,6 +347,31 @@ def phase_means(task: str, rows: list[dict[str, Any]], lo: int, hi: int) -> dict
     }
 
 
+#: an activation that left the DEDS state as it was and moved the body less than this
+#: (m forward and sideways; rad) changed nothing: a no-op (its controllers stopped at a
+#: limit)
+STILL_TRANSLATION = 5e-4
+STILL_ROTATION = 5e-3
+
+
+def is_still(row: dict[str, Any], translation: float = STILL_TRANSLATION,
+             rotation: float = STILL_ROTATION) -> bool:
+    """Whether the activation of a log row changed nothing (see ``STILL_TRANSLATION``)."""
+    return bool(row["s"] == row["s2"] and abs(row["fwd"]) < translation
+                and abs(row["lat"]) < translation and abs(row["rot"]) < rotation)
+
+
+def still_tail(rows: list[dict[str, Any]], translation: float = STILL_TRANSLATION,
+               rotation: float = STILL_ROTATION) -> int:
+    """How many activations at the end of the log changed nothing (a stalled robot)."""
+    n = 0
+    for row in reversed(rows):
+        if not is_still(row, translation, rotation):
+            break
+        n += 1
+    return n
+
+
 def _deds_violations(viol: list[Violation]) -> list[dict[str, int]]:
     """Violations over DEDS states (a memory's keys of one DEDS state pooled)."""
     pooled: Counter[tuple[int, int, int]] = Counter()
@@ -380,6 +405,7 @@ def summarize(out: Path, trial: Trial, wall: float, new_steps: int) -> dict[str,
         "exploring": phase_means(cfg.task, rows, 0, cfg.explore_until),
         "greedy": phase_means(cfg.task, rows, cfg.explore_until, cfg.steps),
         "last_1000": phase_means(cfg.task, rows, max(0, trial.t - 1000), trial.t),
+        "still_at_end": still_tail(rows),
         "wall_seconds_this_session": round(wall, 2),
         "activations_per_second": round(new_steps / wall, 2) if wall > 0 else None,
     }

@@ -475,3 +475,19 @@ def test_model_optimal_policy_is_the_brute_force_optimum() -> None:
     best = max(({0: a, 1: b} for a in (1, 2) for b in (3, 4)), key=discounted)
     assert model_optimal_policy(m, 0.95, min_count=2) == best == {0: 2, 1: 3}
     assert model_optimal_policy(m, 0.95, min_count=1)[0] == 9  # the lucky single sample
+
+
+def test_a_stall_is_the_tail_of_activations_that_changed_nothing() -> None:
+    from supervisor.learning.runner import is_still, still_tail
+
+    def row(s: int, s2: int, fwd: float = 0.0, lat: float = 0.0, rot: float = 0.0) -> dict:
+        return {"s": s, "s2": s2, "fwd": fwd, "lat": lat, "rot": rot}
+
+    moving = [row(1, 2), row(2, 2, fwd=0.01), row(2, 2, rot=0.1), row(2, 2, lat=-0.001)]
+    quiet = [row(2, 2), row(2, 2, fwd=1e-4, lat=-1e-4, rot=1e-3)]
+    assert not any(is_still(r) for r in moving) and all(is_still(r) for r in quiet)
+    assert still_tail(moving) == 0 and still_tail([]) == 0
+    assert still_tail(moving + quiet * 3) == 6
+    assert still_tail(quiet + moving[:1] + quiet) == 2
+    assert still_tail(quiet, translation=1e-5) == 0  # the tolerances are the caller's
+    assert still_tail(quiet[::-1], translation=1e-5) == 1
