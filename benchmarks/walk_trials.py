@@ -185,18 +185,23 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _learner_options(p: argparse.ArgumentParser, actions: str, method: str) -> None:
+    """The spec, action set and learner options ``run`` and ``demo`` share."""
+    p.add_argument("--spec", default="specs/quadruped.toml")
+    p.add_argument("--actions", default=actions, choices=("paper", "restricted"))
+    p.add_argument("--method", default=method, choices=("q", "dyna"))
+    p.add_argument("--memory", default="state", choices=("none", "state", "action"))
+    p.add_argument("--q0", type=float, default=2.0)
+    p.add_argument("--seed", type=int, default=0)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="a supervised walking trial")
     r.add_argument("--out", required=True)
-    r.add_argument("--spec", default="specs/quadruped.toml")
-    r.add_argument("--actions", default="restricted", choices=("paper", "restricted"))
-    r.add_argument("--method", default="dyna", choices=("q", "dyna"))
-    r.add_argument("--memory", default="state", choices=("none", "state", "action"))
+    _learner_options(r, actions="restricted", method="dyna")
     r.add_argument("--gamma", type=float, default=0.9)
-    r.add_argument("--q0", type=float, default=2.0)
-    r.add_argument("--seed", type=int, default=0)
     r.add_argument("--steps", type=int, default=45_000)
     r.add_argument("--explore-until", type=int, default=40_000)
     t = sub.add_parser("trap", help="where a stalled run is stuck, and what each action does")
@@ -204,12 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--at", type=int, default=None, help="activation index (default: the "
                    "start of the final stretch without motion)")
     d = sub.add_parser("demo", help="seed a learner with the hand gait, then act greedily")
-    d.add_argument("--spec", default="specs/quadruped.toml")
-    d.add_argument("--actions", default="paper", choices=("paper", "restricted"))
-    d.add_argument("--method", default="q", choices=("q", "dyna"))
-    d.add_argument("--memory", default="state", choices=("none", "state", "action"))
-    d.add_argument("--q0", type=float, default=2.0)
-    d.add_argument("--seed", type=int, default=0)
+    _learner_options(d, actions="paper", method="q")
     d.add_argument("--cycles", type=int, default=30)
     d.add_argument("--greedy", type=int, default=600)
     args = ap.parse_args(argv)
