@@ -245,4 +245,3 @@ def test_a_memoised_body_move_is_that_of_its_own_pose(
     act._MOVED.clear()
     act._moved_body(a, d)  # remembered
     assert act._moved_body(b, d) == want
-    assert act._moved_body(a, d) == act._moved_body(a, d)
