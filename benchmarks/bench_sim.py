@@ -6,12 +6,14 @@
 
 Rows:
   raw physics        stepSimulation of the standing robot (12 position-controlled joints)
-  turning gait       the hand-written turning cycle (sim.gaits.TURN_GAIT)
-  walking gait       the hand-written walking cycle (sim.gaits.WALK_GAIT)
+  turning gait       the hand-written turning cycle (sim.gaits.TURN_GAIT), timed inside
+                     env.step: the activations alone, without building and resetting the env
+  walking gait       the hand-written walking cycle (sim.gaits.WALK_GAIT), timed the same way
   random safe        random actions allowed by the paper's safety rule (sim.audit.explore)
   audit              random actions allowed by the compiled specs/quadruped.toml supervisor
                      (the workload of ``deds audit``), outcomes checked
   kinematic backend  the same random run on the ideal rigid robot (no physics)
+The random and audit rows time their whole run (env, resets, bookkeeping included).
 Every row runs ``--repeats`` times (the trajectories are identical, the timings are not):
 the median with the spread (min-max). Rates are given per wall-clock second and per CPU
 second of this process (the latter is less sensitive to other load on the machine).
@@ -63,10 +65,18 @@ class Row:
         }
 
 
-def timed(fn: Callable[[], tuple[int, int]]) -> tuple[int, int, float, float]:
+Workload = Callable[[], tuple[int, int] | tuple[int, int, float, float]]
+
+
+def timed(fn: Workload) -> tuple[int, int, float, float]:
+    """Activations, physics steps, wall and CPU seconds: the workload's own timing of its
+    activations where it gives one, else the whole call."""
     w0, c0 = time.perf_counter(), time.process_time()
-    acts, steps = fn()
-    return acts, steps, time.perf_counter() - w0, time.process_time() - c0
+    out = fn()
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    if len(out) == 4:
+        return out
+    return out[0], out[1], wall, cpu
 
 
 def raw_physics(n: int = 5000) -> tuple[int, int]:
@@ -80,10 +90,10 @@ def raw_physics(n: int = 5000) -> tuple[int, int]:
     return 0, n
 
 
-def gait(which: str, cycles: int) -> Callable[[], tuple[int, int]]:
-    def run() -> tuple[int, int]:
+def gait(which: str, cycles: int) -> Callable[[], tuple[int, int, float, float]]:
+    def run() -> tuple[int, int, float, float]:
         rep = run_gait(TURN_GAIT if which == "turn" else WALK_GAIT, cycles)
-        return rep.activations, rep.physics_steps
+        return rep.activations, rep.physics_steps, rep.step_time, rep.step_cpu
 
     return run
 

@@ -39,7 +39,7 @@ from .control_basis import (
 )
 from .geometry import stability_margin
 from .model import Measurement, Reach, Reference
-from .robot import N_LEGS, IKError
+from .robot import N_LEGS, IKError, RobotParams
 
 
 @dataclass(frozen=True)
@@ -414,8 +414,10 @@ def _prioritise(
     total = steps[0].copy()
     if len(steps) == 1:
         return total, False
-    sub: np.ndarray = np.sum(steps[1:], axis=0)
-    if float(np.abs(sub).max()) < 1e-7:
+    sub = steps[1]  # the subordinates summed in order (np.sum of a list of rows, without it)
+    for extra in steps[2:]:
+        sub = sub + extra
+    if all(abs(v) < 1e-7 for v in sub.tolist()):
         return np.asarray(total + sub), False
     base = ref.copy()
     apply_step(base, total)
@@ -425,9 +427,10 @@ def _prioritise(
     scale = 1.0
     for _ in range(cp.backtrack):
         trial = ref.copy()
-        apply_step(trial, total + scale * sub)
+        cand = total + scale * sub
+        apply_step(trial, cand)
         if _feasible_objective(trial, dom) <= j_base + cp.priority_slack:
-            return np.asarray(total + scale * sub), False
+            return cand, False
         scale *= 0.5
     return total, True
 
@@ -587,6 +590,35 @@ def _ramp(
     return v, w
 
 
+def _foot_violations(
+    reach: Reach, p: RobotParams, feet: Sequence[Sequence[float]], x: float, y: float,
+    phi: float,
+) -> list[float]:
+    """``reach.violations`` (radial, angular) of every foot for a body at (x, y, phi), in
+    leg order: the frame change and :class:`~sim.model.Reach`'s polar form written out (the
+    body update tries every step with it; a test compares the two)."""
+    c, s = math.cos(phi), math.sin(phi)
+    out: list[float] = []
+    if type(reach) is not Reach:  # a subclass may define its own region
+        for i in range(N_LEGS):
+            dx, dy = feet[i][0] - x, feet[i][1] - y
+            out.extend(reach.violations(p, i, (c * dx + s * dy, -s * dx + c * dy)))
+        return out
+    r_min, r_max, yaw_max = reach.r_min, reach.r_max, reach.yaw_max
+    hips, mounts = p._hips, p._mounts
+    atan2, hypot = math.atan2, math.hypot
+    for i in range(N_LEGS):
+        dx, dy = feet[i][0] - x, feet[i][1] - y
+        bx, by = c * dx + s * dy, -s * dx + c * dy
+        hx, hy = hips[i]
+        ux, uy = bx - hx, by - hy
+        a = atan2(uy, ux) - mounts[i]
+        r, a = hypot(ux, uy), atan2(math.sin(a), math.cos(a))
+        out.append(max(0.0, r_min - r, r - r_max))
+        out.append(max(0.0, abs(a) - yaw_max) * r)
+    return out
+
+
 def _apply_body(ref: Reference, total: np.ndarray, cp: ControlParams) -> bool:
     """Move the body by the (scaled-back if needed) step; True when it had to be limited."""
     d = np.zeros(N_COORDS)
@@ -598,12 +630,7 @@ def _apply_body(ref: Reference, total: np.ndarray, cp: ControlParams) -> bool:
     # it out of the leg's reach (an infeasible command) before it is put down
 
     def violations(x: float, y: float, phi: float) -> list[float]:
-        c, s = math.cos(phi), math.sin(phi)
-        out: list[float] = []
-        for i in range(N_LEGS):
-            dx, dy = ref.feet[i][0] - x, ref.feet[i][1] - y
-            out.extend(cp.reach.violations(p, i, (c * dx + s * dy, -s * dx + c * dy)))
-        return out
+        return _foot_violations(cp.reach, p, ref.feet, x, y, phi)
 
     # per foot and per component (radial, angular): a foot already outside its region (a
     # measured pose) may not go further out, and no other foot may leave its region - a

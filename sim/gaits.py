@@ -90,6 +90,8 @@ class GaitReport:
     physics_steps: int = 0
     unsupervised: int = 0  # actions the given compiled supervisor did not allow
     unpredicted: int = 0  # outcomes outside the given supervisor's predicted successors
+    step_time: float = 0.0  # s of wall-clock time inside env.step (the activations alone)
+    step_cpu: float = 0.0  # s of this process's CPU time inside env.step
 
     @property
     def mean_rotation(self) -> float:
@@ -122,6 +124,8 @@ class GaitReport:
             "mean_forward_m": self.mean_forward,
             "mean_lateral_m": self.mean_lateral,
             "wall_time": self.wall_time,
+            "step_time": self.step_time,
+            "step_cpu": self.step_cpu,
             "physics_steps": self.physics_steps,
             "cycles": [
                 {
@@ -161,9 +165,11 @@ def run_gait(
     t0 = time.perf_counter()
     env.reset(seed=seed)
     falls = timeouts = unsafe = disallowed = n = total_steps = unsup = unpred = 0
+    step_time = step_cpu = 0.0
 
     def do(name: str) -> tuple[bool, int]:
         nonlocal falls, timeouts, unsafe, disallowed, n, total_steps, unsup, unpred
+        nonlocal step_time, step_cpu
         s = env.state
         variants = spec.action_variants(name)
         a = variants[0]
@@ -176,7 +182,10 @@ def run_gait(
                 unsup += 1
         if a not in heuristic.allowed(s):
             disallowed += 1
+        w0, c0 = time.perf_counter(), time.process_time()
         _, _, terminated, _, info = env.step(a)
+        step_time += time.perf_counter() - w0
+        step_cpu += time.process_time() - c0
         if supervisor is not None and env.state not in tuple(supervisor.successors(s, a)):
             unpred += 1
         n += 1
@@ -223,6 +232,8 @@ def run_gait(
         total_steps,
         unsup,
         unpred,
+        step_time,
+        step_cpu,
     )
     if own:
         env.close()

@@ -66,13 +66,23 @@ def stability_margin(p: Point, support: Sequence[Point]) -> float:
         return -_segment_distance(p, hull[0], hull[1])
     inside = True
     best = math.inf
-    n = len(hull)
-    for k in range(n):
-        a, b = hull[k], hull[(k + 1) % n]
-        ex, ey = b[0] - a[0], b[1] - a[1]
-        if ex * (p[1] - a[1]) - ey * (p[0] - a[0]) < 0.0:
+    px, py = p
+    hypot = math.hypot
+    a = hull[-1]
+    for b in hull:  # the edges (a, b), the closing one first (min is order-free)
+        ax, ay = a
+        ex, ey = b[0] - ax, b[1] - ay
+        if ex * (py - ay) - ey * (px - ax) < 0.0:
             inside = False
-        best = min(best, _segment_distance(p, a, b))
+        # = _segment_distance(p, a, b), inlined (every predicate evaluates this)
+        l2 = ex * ex + ey * ey
+        if l2 <= 0.0:
+            d = hypot(px - ax, py - ay)
+        else:
+            t = max(0.0, min(1.0, ((px - ax) * ex + (py - ay) * ey) / l2))
+            d = hypot(px - ax - t * ex, py - ay - t * ey)
+        best = min(best, d)
+        a = b
     return best if inside else -best
 
 

@@ -14,7 +14,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .robot import N_LEGS, IKError, RobotParams, com_body, leg_fk, leg_ik
+from .robot import (
+    IK_STRETCH_SLACK,
+    N_LEGS,
+    IKError,
+    RobotParams,
+    com_body,
+    leg_fk,
+    leg_ik,
+)
 
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
@@ -106,6 +114,31 @@ class _Rigid:
     def residual(self, cmd: list[float], meas: Vec3) -> float:
         x, y = self.apply(cmd[0], cmd[1])
         return math.hypot(meas[0] - x, meas[1] - y)
+
+
+_Q_KEYS: tuple[tuple[str, int], ...] = tuple(("q", leg) for leg in range(N_LEGS))
+_G_KEYS: tuple[tuple[str, int], ...] = tuple(("g", leg) for leg in range(N_LEGS))
+
+
+def _leg_ik_xyz(p: RobotParams, leg: int, fx: float, fy: float, fz: float) -> Joints:
+    """:func:`~sim.robot.leg_ik` with :func:`~sim.robot.planar_ik` inlined: the same
+    operations in the same order, so the same bits."""
+    hx, hy = p._hips[leg]
+    dx, dy, dz = fx - hx, fy - hy, fz
+    ca, sa = p._mount_cs[leg]
+    lx, ly = ca * dx + sa * dy, -sa * dx + ca * dy
+    q1 = math.atan2(ly, lx)
+    r = math.hypot(lx, ly)
+    u = r - p.coxa
+    d2 = u * u + dz * dz
+    l1, l2 = p.femur, p.tibia
+    c3 = (d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    if c3 < -1.0 - 1e-9 or (c3 > 1.0 + 1e-9 and math.sqrt(d2) > l1 + l2 + IK_STRETCH_SLACK):
+        raise IKError(f"foot at r={r:.4f} z={dz:.4f} is out of reach")
+    c3 = min(1.0, max(-1.0, c3))
+    q3 = -math.acos(c3)
+    q2 = math.atan2(dz, u) - math.atan2(l2 * math.sin(q3), l1 + l2 * math.cos(q3))
+    return (q1, q2, q3)
 
 
 @dataclass
@@ -248,10 +281,15 @@ class Reference:
         return q
 
     def ground_joints(self, leg: int) -> Joints:
-        key = ("g", leg)
+        key = _G_KEYS[leg]
         q = self._cache.get(key)
         if q is None:
-            q = leg_ik(self.params, leg, self.ground_foot_body(leg))
+            c, s = math.cos(self.phi), math.sin(self.phi)
+            f = self.feet[leg]
+            dx, dy = f[0] - self.x, f[1] - self.y
+            # = leg_ik(params, leg, ground_foot_body(leg)), written out
+            q = _leg_ik_xyz(self.params, leg, c * dx + s * dy, -s * dx + c * dy,
+                            self.params.foot_height() - self.z)
             self._cache[key] = q
         return q
 
@@ -259,8 +297,8 @@ class Reference:
         cache = self._cache
         out = []
         cs: tuple[float, float] | None = None
-        for leg in range(N_LEGS):
-            key = ("q", leg)
+        p = self.params
+        for leg, key in enumerate(_Q_KEYS):
             q = cache.get(key)
             if q is None:
                 if cs is None:
@@ -268,8 +306,9 @@ class Reference:
                 c, s = cs
                 f = self.feet[leg]
                 dx, dy = f[0] - self.x, f[1] - self.y
-                # = foot_body(leg), the frame change written out (the controllers' hot path)
-                q = leg_ik(self.params, leg, (c * dx + s * dy, -s * dx + c * dy, f[2] - self.z))
+                # = leg_ik(p, leg, foot_body(leg)), written out (the controllers' hot path;
+                # a test compares it with the two functions)
+                q = _leg_ik_xyz(p, leg, c * dx + s * dy, -s * dx + c * dy, f[2] - self.z)
                 cache[key] = q
             out.append(q)
         return tuple(out)
@@ -283,8 +322,9 @@ class Reference:
         cached = self._com
         if cached is None:
             cx, cy, cz = com_body(self.params, self.all_joints())
-            wx, wy = self.body_to_world((cx, cy))
-            cached = self._com = (wx, wy, self.z + cz)
+            c, s = math.cos(self.phi), math.sin(self.phi)  # = body_to_world((cx, cy))
+            cached = self._com = (self.x + c * cx - s * cy, self.y + s * cx + c * cy,
+                                  self.z + cz)
         return cached
 
     def feasible(self) -> bool:

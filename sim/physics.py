@@ -75,6 +75,9 @@ class PyBulletWorld:
         self.contact_force = contact_force
         self.contact_height = contact_height
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        # the constant motor arguments of _set_targets, with the values they were made from
+        self._gains: tuple[tuple[float, float, float, int], list[float], list[float],
+                           list[float]] | None = None
         self.robot = -1
         self.plane = -1
         self._steps = 0
@@ -220,15 +223,19 @@ class PyBulletWorld:
         return self.measure()
 
     def _set_targets(self, targets: list[float]) -> None:
-        ph = self.physics
+        ph, n = self.physics, len(targets)
+        key = (self.params.max_torque, ph.position_gain, ph.velocity_gain, n)
+        if self._gains is None or self._gains[0] != key:
+            self._gains = (key, [key[0]] * n, [key[1]] * n, [key[2]] * n)
+        gains = self._gains[1:]
         pb.setJointMotorControlArray(
             self.robot,
             self._joint_idx,
             pb.POSITION_CONTROL,
             targetPositions=targets,
-            forces=[self.params.max_torque] * len(targets),
-            positionGains=[ph.position_gain] * len(targets),
-            velocityGains=[ph.velocity_gain] * len(targets),
+            forces=gains[0],
+            positionGains=gains[1],
+            velocityGains=gains[2],
             physicsClientId=self.client,
         )
 

@@ -151,6 +151,19 @@ class PredicateEvaluator:
         self.rules = tuple(PredicateRule.from_predicate(p) for p in predicates)
         self.params = params
         self.thresholds = thresholds
+        th = thresholds
+        # per rule, what :meth:`state` needs (the thresholds exactly as :func:`holds` forms
+        # them): contact (legs, strict margin, hold margin), posture (legs, strict, hold)
+        self._contact: tuple[tuple[int, tuple[int, ...], float, float], ...] = tuple(
+            (i, r.legs, th.contact_margin_all if len(r.legs) > 3 else th.contact_margin,
+             th.contact_margin_all if len(r.legs) > 3 else th.contact_margin_hold)
+            for i, r in enumerate(self.rules) if r.controller == CONTACT
+        )
+        self._posture: tuple[tuple[int, tuple[int, ...], float, float], ...] = tuple(
+            (i, r.legs, tol, tol * th.posture_hold)
+            for i, r in enumerate(self.rules) if r.controller != CONTACT
+            for tol in (th.posture_tol_leg if len(r.legs) == 1 else th.posture_tol_all,)
+        )
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -164,8 +177,41 @@ class PredicateEvaluator:
                      for i, r in enumerate(self.rules))
 
     def state(self, m: Measurement, previous: int | None = None) -> int:
-        """Bitmask of the predicates, updated from ``previous`` (see :class:`Thresholds`)."""
-        return encode(self.values(m, previous))
+        """Bitmask of the predicates, updated from ``previous`` (see :class:`Thresholds`).
+
+        The same values as :func:`holds` on every rule (a test compares them), computed in
+        one pass: every control tick evaluates all predicates, so each leg's posture cost
+        is computed once and shared by the rules that contain the leg.
+        """
+        prev = 0 if previous is None else previous
+        contacts, feet = m.contacts, m.feet
+        lift = self.params.foot_height() + self.thresholds.contact_height_hold
+        com = (m.com[0], m.com[1])
+        out = 0
+        for i, legs, strict, hold in self._contact:
+            if prev >> i & 1:
+                if not all(contacts[k] or feet[k][2] <= lift for k in legs):
+                    continue
+                margin = hold
+            else:
+                if not all(contacts[k] for k in legs):
+                    continue
+                margin = strict
+            if stability_margin(com, [(feet[k][0], feet[k][1]) for k in legs]) >= margin:
+                out |= 1 << i
+        if self._posture:
+            params, joints = self.params, m.joints
+            cost: dict[int, float] = {}
+            for i, legs, strict, hold in self._posture:
+                total: float = 0  # an int, as sum() starts: the same bits
+                for k in legs:
+                    c = cost.get(k)
+                    if c is None:
+                        c = cost[k] = posture_cost(params, joints[k])
+                    total += c
+                if total <= (hold if prev >> i & 1 else strict):
+                    out |= 1 << i
+        return out
 
 
 def encode(values: Sequence[bool]) -> int:

@@ -44,3 +44,22 @@ def test_triangle_hull_is_the_general_chain(pts: list, bend: float) -> None:
                              (pts[0][1] + pts[1][1]) / 2)]  # (nearly) collinear, too
     for ps in (pts, near):
         assert convex_hull(ps) == _monotone_chain(sorted(set(ps))) or len(set(ps)) < 3
+
+
+def _margin_reference(p: tuple, support: list) -> float:
+    """stability_margin as defined: every hull edge through _segment_distance."""
+    from sim.geometry import _segment_distance
+
+    hull = convex_hull(support)
+    if len(hull) < 3:
+        return stability_margin(p, support)
+    inside = all((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0.0
+                 for a, b in zip(hull, hull[1:] + hull[:1], strict=True))
+    best = min(_segment_distance(p, a, b) for a, b in zip(hull, hull[1:] + hull[:1],
+                                                          strict=True))
+    return best if inside else -best
+
+
+@given(st.tuples(_coord, _coord), st.lists(st.tuples(_coord, _coord), min_size=3, max_size=6))
+def test_margin_is_its_definition_bit_for_bit(p: tuple, pts: list) -> None:
+    assert stability_margin(p, pts) == _margin_reference(p, pts)

@@ -6,11 +6,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from sim.control_basis import STANCES, default_predicates
 from sim.geometry import stability_margin
 from sim.model import Measurement, Reference
-from sim.predicates import PredicateEvaluator, Thresholds, decode, encode
+from sim.predicates import PredicateEvaluator, Thresholds, decode, encode, holds
 from sim.robot import RobotParams
 
 P = RobotParams()
@@ -160,3 +162,25 @@ def test_only_control_basis_predicates_are_accepted() -> None:
     with pytest.raises(ValueError):
         PredicateEvaluator([Predicate("q", controller="contact", inputs=("0", "1"))], P, TH)
     assert len(STANCES) == 5
+
+
+@given(st.floats(-0.08, 0.08), st.floats(-0.08, 0.08), st.floats(-0.4, 0.4),
+       st.lists(st.floats(-0.002, 0.012), min_size=4, max_size=4),
+       st.lists(st.booleans(), min_size=4, max_size=4), st.integers(0, 2**10 - 1))
+def test_state_is_every_rule_of_holds(dx: float, dy: float, dphi: float, lift: list,
+                                      contact: list, previous: int) -> None:
+    """The one-pass bitmask equals :func:`holds` rule by rule, with and without history."""
+    ref = Reference.neutral(P)
+    ref.x, ref.y, ref.phi = dx, dy, dphi
+    for leg in range(4):
+        ref.feet[leg][2] += lift[leg]
+    ref.invalidate()
+    try:
+        m = ref.measurement()
+    except ValueError:  # out of reach
+        return
+    m = dataclasses.replace(m, contacts=tuple(contact))
+    for prev in (None, previous):
+        bits = 0 if prev is None else prev
+        want = encode([holds(r, m, P, TH, bool(bits >> i & 1)) for i, r in enumerate(EV.rules)])
+        assert EV.state(m, prev) == want

@@ -245,3 +245,58 @@ def test_a_memoised_body_move_is_that_of_its_own_pose(
     act._MOVED.clear()
     act._moved_body(a, d)  # remembered
     assert act._moved_body(b, d) == want
+
+
+_foot = st.tuples(st.floats(-0.35, 0.35), st.floats(-0.35, 0.35), st.floats(-0.2, 0.05))
+
+
+@given(st.integers(0, 3), _foot)
+def test_written_out_ik_is_leg_ik_bit_for_bit(leg: int, foot: tuple) -> None:
+    from sim.model import _leg_ik_xyz
+
+    try:
+        want = leg_ik(P, leg, foot)
+    except IKError:
+        with pytest.raises(IKError):
+            _leg_ik_xyz(P, leg, *foot)
+        return
+    assert _leg_ik_xyz(P, leg, *foot) == want
+
+
+@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-3.2, 3.2),
+       st.lists(st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)), min_size=4, max_size=4))
+def test_written_out_reach_violations_are_reach_violations(
+    x: float, y: float, phi: float, feet: list
+) -> None:
+    from sim.activation import _foot_violations
+
+    ref = Reference(P, x, y, phi, [[fx, fy, P.foot_height()] for fx, fy in feet])
+    reach = Reach()
+    want: list[float] = []
+    for i in range(4):
+        want.extend(reach.violations(P, i, ref.world_to_body((feet[i][0], feet[i][1]))))
+    assert _foot_violations(reach, P, ref.feet, x, y, phi) == want
+
+    class Wider(Reach):  # a subclass keeps its own region
+        def violations(self, p: RobotParams, leg: int, xy: tuple) -> tuple[float, float]:
+            return (float(leg), 1.0)
+
+    assert _foot_violations(Wider(), P, ref.feet, x, y, phi) == [0.0, 1.0, 1.0, 1.0,
+                                                                  2.0, 1.0, 3.0, 1.0]
+
+
+@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-3.2, 3.2),
+       st.lists(st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)), min_size=4, max_size=4))
+def test_cached_com_is_the_frame_change_of_com_body(
+    x: float, y: float, phi: float, feet: list
+) -> None:
+    ref = Reference(P, x, y, phi, [[fx, fy, P.foot_height()] for fx, fy in feet])
+    try:
+        joints = tuple(leg_ik(P, leg, ref.foot_body(leg)) for leg in range(4))
+    except IKError:
+        return
+    cx, cy, cz = com_body(P, joints)
+    wx, wy = ref.body_to_world((cx, cy))
+    assert ref.com() == (wx, wy, ref.z + cz)
+    assert all(ref.ground_joints(leg) == leg_ik(P, leg, ref.ground_foot_body(leg))
+               for leg in range(4))
