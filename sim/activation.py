@@ -512,20 +512,12 @@ def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
         rx, ry = x - px, y - py
         x, y = px + c * rx - s * ry, py + s * rx + c * ry
         phi += dphi
-        saved = (ref.x, ref.y, ref.phi)
-        kinematics = (dict(ref._cache), ref._com)  # restored with the pose below
-        try:
-            for _ in range(2):
-                ref.x, ref.y, ref.phi = x, y, phi
-                ref.invalidate()
-                try:
-                    cx, cy = ref.com_xy()
-                except IKError:
-                    break
-                x, y = x + px - cx, y + py - cy
-        finally:
-            ref.x, ref.y, ref.phi = saved
-            ref._cache, ref._com = kinematics
+        for _ in range(2):
+            try:
+                cx, cy = ref.com_xy_at(x, y, phi)
+            except IKError:
+                break
+            x, y = x + px - cx, y + py - cy
         if len(_MOVED) >= 16:
             _MOVED.clear()
         _MOVED[key] = (ref.params, x, y, phi)  # the params keep their id() valid
@@ -548,8 +540,9 @@ def apply_step(ref: Reference, d: np.ndarray) -> None:
             moved.append(leg)
     if body:
         ref.invalidate()
-    else:  # the kinematics of the legs that did not move still hold
+    elif moved:  # the kinematics of the legs that did not move still hold
         ref.invalidate_legs(moved)
+    # (a zero step changes nothing: every cached value still holds)
 
 
 def _planar(ref: Reference) -> tuple[float, ...]:

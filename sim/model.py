@@ -327,6 +327,19 @@ class Reference:
                                   self.z + cz)
         return cached
 
+    def com_xy_at(self, x: float, y: float, phi: float) -> Vec2:
+        """The COM (world x, y) with the body at (x, y, phi) and the feet where they are:
+        :meth:`com_xy` of that pose, without touching this reference or its caches."""
+        p = self.params
+        c, s = math.cos(phi), math.sin(phi)
+        joints = []
+        for leg in range(N_LEGS):
+            f = self.feet[leg]
+            dx, dy = f[0] - x, f[1] - y
+            joints.append(_leg_ik_xyz(p, leg, c * dx + s * dy, -s * dx + c * dy, f[2] - self.z))
+        cx, cy, _ = com_body(p, tuple(joints))
+        return (x + c * cx - s * cy, y + s * cx + c * cy)
+
     def feasible(self) -> bool:
         """True when every foot's inverse kinematics has a solution."""
         try:

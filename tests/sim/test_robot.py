@@ -300,3 +300,19 @@ def test_cached_com_is_the_frame_change_of_com_body(
     assert ref.com() == (wx, wy, ref.z + cz)
     assert all(ref.ground_joints(leg) == leg_ik(P, leg, ref.ground_foot_body(leg))
                for leg in range(4))
+
+
+@given(st.floats(-0.02, 0.02), st.floats(-0.02, 0.02), st.floats(-0.3, 0.3))
+def test_com_at_another_body_pose_is_that_pose_com(dx: float, dy: float, dphi: float) -> None:
+    ref = Reference.neutral(P, 0.01, -0.02, 0.3)
+    before = ref.com()
+    moved = Reference(P, ref.x + dx, ref.y + dy, ref.phi + dphi, [list(f) for f in ref.feet],
+                      ref.z)
+    try:
+        want = moved.com_xy()
+    except IKError:
+        with pytest.raises(IKError):
+            ref.com_xy_at(moved.x, moved.y, moved.phi)
+        return
+    assert ref.com_xy_at(moved.x, moved.y, moved.phi) == want
+    assert ref.com() == before and ref._com is not None  # the reference is untouched
