@@ -246,6 +246,8 @@ def run_activation(
             if clamped and body_converged[k] and movable[c.output.coords[0]]:
                 at_limit = True  # a swing foot converged on the boundary of its reach
             steps.append(_saturate(c, s * frac, cp, dt))
+            if k == len(ctrls) - 1:
+                break  # no controller below this one needs its nullspace
             gm = d.gradient * movable
             for g in basis:
                 gm = gm - g * float(g @ gm)
