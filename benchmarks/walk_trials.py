@@ -2,10 +2,12 @@
 whether the learner keeps a demonstrated gait.
 
 ``run``: a supervised walking trial (the library's ``run_trial``, as ``deds learn --task
-walk``) on the paper's spec or on a *restricted* action set - the primitives plus the
-composites ``Φ2[φ|0123] ◁ Φ1[…]`` (rotation subordinate to a contact controller), the
-actions the hand-written gaits use: 64 of 482 actions, 24 allowed per state (median;
-15..33) instead of 81 (35..127). The supervisor is compiled for the action set it gates.
+walk``; ``--backend kinematic`` on the ideal rigid robot) on the paper's spec, on a
+*shift-reset* set (``keeps_shift_reset``: no Φ1 foot placements), or on a *restricted*
+set - the primitives plus the composites ``Φ2[φ|0123] ◁ Φ1[…]`` (rotation subordinate
+to a contact controller), the actions the hand-written gaits use: 64 of 482 actions, 24
+allowed per state (median; 15..33) instead of 81 (35..127). The supervisor is compiled
+for the action set it gates.
 
 ``trap``: replays a run's log to the start of its final stretch without motion (or to
 ``--at T``), prints the robot's configuration there (feet in the body frame, stance
@@ -51,14 +53,32 @@ def keeps(name: str) -> bool:
     return sub == ROTATION_SUB and dom.startswith("Φ1")
 
 
+def keeps_shift_reset(name: str) -> bool:
+    """The shift-reset set: no foot placements by Φ1; the body shifts onto a stance (Φ1 on
+    xy, alone or with ``Φ2[φ|0123]`` subordinate) and a leg returns to its neutral posture
+    (``Φ2[l|l]``), or the body turns to balance all legs (``Φ2[φ|0123]``)."""
+    base = name.split("@", maxsplit=1)[0].strip()
+    if "◁" in base:
+        sub, dom = (x.strip() for x in base.split("◁"))
+        return sub == ROTATION_SUB and dom.startswith("Φ1[xy|")
+    if base.startswith("Φ1["):
+        return base.startswith("Φ1[xy|")
+    out, legs = base[3:-1].split("|")
+    return out == legs or (out == "φ" and legs == "0123")
+
+
+ACTION_SETS = {"restricted": keeps, "shift-reset": keeps_shift_reset}
+
+
 def action_set(spec_path: str, actions: str) -> Spec:
     spec = load_spec(spec_path)
     if actions == "paper":
         return spec
-    if actions != "restricted":
-        raise SystemExit(f"--actions must be 'paper' or 'restricted', not {actions!r}")
-    kept = tuple(a for a in spec.actions if keeps(a.name))
-    return dataclasses.replace(spec, actions=kept, name=f"{spec.name}-restricted")
+    if actions not in ACTION_SETS:
+        raise SystemExit(f"--actions must be one of paper, {', '.join(ACTION_SETS)}, "
+                         f"not {actions!r}")
+    kept = tuple(a for a in spec.actions if ACTION_SETS[actions](a.name))
+    return dataclasses.replace(spec, actions=kept, name=f"{spec.name}-{actions}")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -74,8 +94,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     cfg = LearnConfig(task="walk", steps=args.steps, explore_until=args.explore_until,
                       method=args.method, seed=args.seed, gamma=args.gamma, q0=args.q0,
                       memory=args.memory,
-                      env={"kind": "pybullet", "spec": args.spec, "actions": args.actions})
-    env = QuadrupedDedsEnv(spec, task="walk")
+                      env={"kind": args.backend, "spec": args.spec, "actions": args.actions})
+    env = QuadrupedDedsEnv(spec, task="walk", backend=args.backend)
     try:
         summary = run_trial(args.out, cfg, Gate(sup, len(spec.actions)), env)
     finally:
@@ -103,7 +123,7 @@ def cmd_trap(args: argparse.Namespace) -> int:
     spec = action_set(cfg.env.get("spec", "specs/quadruped.toml"),
                       cfg.env.get("actions", "paper"))
     sup = compile_spec(spec)
-    env = QuadrupedDedsEnv(spec, task="walk")
+    env = QuadrupedDedsEnv(spec, task="walk", backend=str(cfg.env.get("kind", "pybullet")))
     env.reset(seed=cfg.seed)
     for row in rows[:at]:
         if row["reset"]:
@@ -188,7 +208,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def _learner_options(p: argparse.ArgumentParser, actions: str, method: str) -> None:
     """The spec, action set and learner options ``run`` and ``demo`` share."""
     p.add_argument("--spec", default="specs/quadruped.toml")
-    p.add_argument("--actions", default=actions, choices=("paper", "restricted"))
+    p.add_argument("--actions", default=actions, choices=("paper", *ACTION_SETS))
     p.add_argument("--method", default=method, choices=("q", "dyna"))
     p.add_argument("--memory", default="state", choices=("none", "state", "action"))
     p.add_argument("--q0", type=float, default=2.0)
@@ -204,6 +224,8 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--gamma", type=float, default=0.9)
     r.add_argument("--steps", type=int, default=45_000)
     r.add_argument("--explore-until", type=int, default=40_000)
+    r.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"),
+                   help="kinematic: the ideal rigid robot (no physics), ~3x faster")
     t = sub.add_parser("trap", help="where a stalled run is stuck, and what each action does")
     t.add_argument("run")
     t.add_argument("--at", type=int, default=None, help="activation index (default: the "

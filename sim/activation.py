@@ -128,6 +128,13 @@ class KinematicBackend:
     def measure(self) -> Measurement:
         return self._last
 
+    def save(self) -> tuple[int, Measurement]:
+        """All the state this backend has (the measurement is immutable)."""
+        return (self._ticks, self._last)
+
+    def restore(self, saved: tuple[int, Measurement]) -> None:
+        self._ticks, self._last = saved
+
 
 STANCE, LIFT, TRANSFER, LOWER, PLACED = "stance", "lift", "transfer", "lower", "placed"
 

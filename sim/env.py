@@ -61,10 +61,19 @@ class StepRecord:
 
 
 @dataclass(frozen=True)
+class KinematicState:
+    """A saved :class:`~sim.activation.KinematicBackend` (valid for that backend only: a
+    reset makes a new one)."""
+
+    backend: KinematicBackend
+    saved: tuple[int, Measurement]
+
+
+@dataclass(frozen=True)
 class EnvState:
     """A saved environment (:meth:`QuadrupedDedsEnv.save_state`)."""
 
-    world: WorldState
+    world: WorldState | KinematicState
     ref: Reference | None
     measurement: Measurement
     state: int
@@ -177,17 +186,32 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         command, the measurement, the DEDS state and the counters. With
         :meth:`restore_state` the same actions then give the same trajectory - to ask
         "what would each action do from here?" without replaying the whole run."""
-        if self._world is None or self._meas is None:
-            raise RuntimeError("save_state needs the pybullet backend after reset()")
-        return EnvState(self._world.save(), None if self._ref is None else self._ref.copy(),
+        if self._backend is None or self._meas is None:
+            raise RuntimeError("call reset() before save_state()")
+        world: WorldState | KinematicState
+        if self._world is not None:
+            world = self._world.save()
+        else:
+            if not isinstance(self._backend, KinematicBackend):
+                raise AssertionError(f"unexpected backend {type(self._backend).__name__}")
+            world = KinematicState(self._backend, self._backend.save())
+        return EnvState(world, None if self._ref is None else self._ref.copy(),
                         self._meas, self._state, self._steps, self.falls, self.last_record)
 
     def restore_state(self, saved: EnvState) -> None:
         """Return to a state from :meth:`save_state` (made since the last reset)."""
-        if self._world is None:
-            raise RuntimeError("restore_state needs the pybullet backend")
-        self._world.restore(saved.world)
-        self._backend = self._world
+        w = saved.world
+        if isinstance(w, KinematicState):
+            if w.backend is not self._backend:
+                raise ValueError("the saved state belongs to another environment or was made "
+                                 "before the last reset")
+            w.backend.restore(w.saved)
+        else:
+            if self._world is None:
+                raise ValueError("the saved state is of a pybullet world, this environment "
+                                 "runs the kinematic backend")
+            self._world.restore(w)
+            self._backend = self._world
         self._ref = None if saved.ref is None else saved.ref.copy()
         self._meas = saved.measurement
         self._state = saved.state
@@ -197,7 +221,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
 
     def discard_state(self, saved: EnvState) -> None:
         """Free the physics memory of a saved state."""
-        if self._world is not None:
+        if self._world is not None and isinstance(saved.world, WorldState):
             self._world.discard(saved.world)
 
     def reset(

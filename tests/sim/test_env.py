@@ -67,8 +67,8 @@ def test_start_state_and_info(env: QuadrupedDedsEnv) -> None:
     assert info["held_throughout"] & 1  # p1 held while leg 0 was in the air
 
 
-def _trajectory(seed: int) -> list[tuple[object, ...]]:
-    env = QuadrupedDedsEnv(init_noise=0.004)
+def _trajectory(seed: int, backend: str = "pybullet") -> list[tuple[object, ...]]:
+    env = QuadrupedDedsEnv(init_noise=0.004, backend=backend)
     out: list[tuple[object, ...]] = []
     _, info = env.reset(seed=seed)
     out.append((info["state"], env.measurement))
@@ -86,10 +86,11 @@ def test_same_seed_same_trajectory() -> None:
     assert c[0][1] != a[0][1]
 
 
-def test_a_restored_state_replays_the_same_trajectory() -> None:
+@pytest.mark.parametrize("backend", ["pybullet", "kinematic"])
+def test_a_restored_state_replays_the_same_trajectory(backend: str) -> None:
     # oracle: the uninterrupted run from a fresh reset with the same seed
-    plain = _trajectory(5)
-    env = QuadrupedDedsEnv(init_noise=0.004)
+    plain = _trajectory(5, backend)
+    env = QuadrupedDedsEnv(init_noise=0.004, backend=backend)
     env.reset(seed=5)
     env.step(env.spec_.action_index(TURN[0]))
     saved = env.save_state()
