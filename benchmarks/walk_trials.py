@@ -20,6 +20,9 @@ what each costs in reward.
     python benchmarks/walk_trials.py trap out/walk/r-dyna-state-s0
     python benchmarks/walk_trials.py demo --memory state     # the hand gait as a demonstration
 
+``cycle``: what a hand-written cycle of actions does per cycle (forward, lateral, rotation)
+- whether an action set can walk at all.
+
 ``demo``: is the hand gait a stable point of the learner at all? The learner is seeded
 with demonstrated cycles of ``sim.gaits.WALK_GAIT``, then acts greedily (still learning).
 """
@@ -205,6 +208,23 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_cycle(args: argparse.Namespace) -> int:
+    """Run a hand-written cycle of actions (names as in ``sim.gaits``) and print what each
+    cycle does: can an action set walk at all?"""
+    from sim import QuadrupedDedsEnv
+    from sim.gaits import Gait, run_gait
+
+    gait = Gait("cycle", prelude=(), cycle=tuple(n.strip() for n in args.actions.split(",")))
+    env = QuadrupedDedsEnv(load_spec(args.spec), task="walk", backend=args.backend)
+    rep = run_gait(gait, args.cycles, env=env, seed=args.seed)
+    env.close()
+    for k, c in enumerate(rep.cycles, start=1):
+        print(f"cycle {k}: forward {1000 * c.forward:+7.1f} mm, lateral {1000 * c.lateral:+7.1f} "
+              f"mm, rotation {math.degrees(c.rotation):+6.1f} deg")
+    print(f"falls {rep.falls}, actions the paper's safety rule forbids {rep.disallowed}")
+    return 0
+
+
 def _learner_options(p: argparse.ArgumentParser, actions: str, method: str) -> None:
     """The spec, action set and learner options ``run`` and ``demo`` share."""
     p.add_argument("--spec", default="specs/quadruped.toml")
@@ -234,8 +254,16 @@ def main(argv: list[str] | None = None) -> int:
     _learner_options(d, actions="paper", method="q")
     d.add_argument("--cycles", type=int, default=30)
     d.add_argument("--greedy", type=int, default=600)
+    c = sub.add_parser("cycle", help="what a hand-written cycle of actions does")
+    c.add_argument("actions", help="comma-separated action names, e.g. "
+                   "'phi2[phi|0123]<phi1[xy|012],phi2[3|3]'")
+    c.add_argument("--spec", default="specs/quadruped.toml")
+    c.add_argument("--cycles", type=int, default=6)
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"))
     args = ap.parse_args(argv)
-    return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo}[args.cmd](args)
+    return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle}[args.cmd](
+        args)
 
 
 if __name__ == "__main__":

@@ -29,11 +29,11 @@ from typing import ClassVar, Protocol
 import numpy as np
 
 from .control_basis import (
+    LEG_IDX,
     N_COORDS,
     PHI_IDX,
     Controller,
     direction,
-    leg_idx,
     nullspace_project,
     objective,
 )
@@ -194,7 +194,7 @@ def run_activation(
     for c in ctrls:
         if c.output.kind == "leg":
             st = direction(ref, c).step
-            a, b = leg_idx(c.output.leg)
+            a, b = LEG_IDX[c.output.leg]
             target = _clamp_foot(
                 ref,
                 c.output.leg,
@@ -467,7 +467,7 @@ def _own_step(
     if c.output.kind != "leg":
         return step, False
     leg = c.output.leg
-    a, b = leg_idx(leg)
+    a, b = LEG_IDX[leg]
     fx, fy = ref.feet[leg][0], ref.feet[leg][1]
     ux, uy = fx + step[a], fy + step[b]
     tx, ty = _clamp_foot(ref, leg, cp, ux, uy)
@@ -481,7 +481,7 @@ def _step_small(c: Controller, s: np.ndarray, cp: ControlParams) -> bool:
         return math.hypot(s[0], s[1]) < cp.tol_body
     if c.output.kind == "phi":
         return bool(abs(s[PHI_IDX]) < cp.tol_phi)
-    a, b = leg_idx(c.output.leg)
+    a, b = LEG_IDX[c.output.leg]
     return bool(math.hypot(s[a], s[b]) < cp.tol_foot)
 
 
@@ -491,7 +491,7 @@ def _saturate(c: Controller, s: np.ndarray, cp: ControlParams, dt: float) -> np.
     elif c.output.kind == "phi":
         lim, mag = cp.body_rate * dt, abs(s[PHI_IDX])
     else:
-        a, b = leg_idx(c.output.leg)
+        a, b = LEG_IDX[c.output.leg]
         lim, mag = cp.foot_speed * dt, math.hypot(s[a], s[b])
     return s * (lim / mag) if mag > lim else s
 
@@ -541,7 +541,7 @@ def apply_step(ref: Reference, d: np.ndarray) -> None:
         ref.x, ref.y, ref.phi = _moved_body(ref, d)
     moved = []
     for leg in range(N_LEGS):
-        a, b = leg_idx(leg)
+        a, b = LEG_IDX[leg]
         da, db = float(d[a]), float(d[b])
         if da != 0.0 or db != 0.0:
             ref.feet[leg][0] += da
@@ -623,10 +623,11 @@ def _foot_violations(
 
 def _apply_body(ref: Reference, total: np.ndarray, cp: ControlParams) -> bool:
     """Move the body by the (scaled-back if needed) step; True when it had to be limited."""
-    d = np.zeros(N_COORDS)
-    d[0], d[1], d[PHI_IDX] = total[0], total[1], total[PHI_IDX]
-    if not d.any():
+    dx, dy, dphi = float(total[0]), float(total[1]), float(total[PHI_IDX])
+    if dx == 0.0 and dy == 0.0 and dphi == 0.0:  # (NaN counts as a move, as in ndarray.any)
         return False
+    d = np.zeros(N_COORDS)
+    d[0], d[1], d[PHI_IDX] = dx, dy, dphi
     p = ref.params
     # every foot, the airborne ones too: a body moving away from a lifted foot would leave
     # it out of the leg's reach (an infeasible command) before it is put down
@@ -672,7 +673,7 @@ def _apply_legs(
             if f[2] >= top - 1e-9:
                 st.phase = TRANSFER
         elif st.phase == TRANSFER:
-            a, b = leg_idx(leg)
+            a, b = LEG_IDX[leg]
             tx, ty = _clamp_foot(ref, leg, cp, f[0] + total[a], f[1] + total[b])
             f[0], f[1] = tx, ty
             if converged[k]:

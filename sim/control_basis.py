@@ -58,6 +58,10 @@ def leg_idx(leg: int) -> tuple[int, int]:
     return (3 + 2 * leg, 4 + 2 * leg)
 
 
+#: ``leg_idx`` of every leg, for the control loop
+LEG_IDX: tuple[tuple[int, int], ...] = tuple(leg_idx(leg) for leg in range(4))
+
+
 # ---- bindings ------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Output:
@@ -317,14 +321,14 @@ def contact_direction(ref: Reference, ctrl: Controller) -> Direction:
     g = np.zeros(N_COORDS)
     g[0], g[1] = ex, ey
     for i in ctrl.legs:
-        a, b = leg_idx(i)
+        a, b = LEG_IDX[i]
         g[a], g[b] = -ex / n, -ey / n
     step = np.zeros(N_COORDS)
     out = ctrl.output
     if out.kind == "xy":
         step[0], step[1] = -ex, -ey
     elif out.kind == "leg" and out.leg in ctrl.legs:
-        a, b = leg_idx(out.leg)
+        a, b = LEG_IDX[out.leg]
         step[a], step[b] = n * ex, n * ey
     return Direction(g, step)
 
@@ -350,7 +354,7 @@ def posture_direction(ref: Reference, ctrl: Controller) -> Direction:
         bbx = w[0] * a[0][0] * e[0] + w[1] * a[1][0] * e[1] + w[2] * a[2][0] * e[2]
         bby = w[0] * a[0][1] * e[0] + w[1] * a[1][1] * e[1] + w[2] * a[2][1] * e[2]
         gwx, gwy = c * bbx - s * bby, s * bbx + c * bby  # to the world frame
-        ia, ib = leg_idx(leg)
+        ia, ib = LEG_IDX[leg]
         g[ia] += gwx
         g[ib] += gwy
         g[0] -= gwx
