@@ -44,10 +44,11 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import sympy
-from sympy.logic.boolalg import And, Boolean, Not, Or, to_cnf
+from sympy.logic.boolalg import And, Boolean, Not
 
 from .errors import SpecError, SpecSyntaxError, did_you_mean
 from .ir import Action, Binding, Predicate, symbols_of
+from .sat import Clauses
 from .syntax import ExprError, parse_expr, to_text
 
 if TYPE_CHECKING:
@@ -700,8 +701,7 @@ class Logic:
         self.safety: Boolean = And(*safety)
         self.mentioned = frozenset().union(*(symbols_of(e) for e in (*domain, *safety)))
         self._cache: dict[frozenset[Boolean], bool] = {}
-        self._cnf: dict[Boolean, list[frozenset[int]]] = {}
-        self._var = {n: i + 1 for i, n in enumerate(names)}
+        self._clauses = Clauses(names)
         self._vals = None
         if len(names) <= BRUTE_FORCE_MAX:
             from .evaluate import Valuations
@@ -718,70 +718,13 @@ class Logic:
                     acc = acc & self._vals(e)
                 hit = bool(acc.any())
             else:
-                clauses: list[frozenset[int]] = []
-                for e in exprs:
-                    clauses.extend(self.clauses(e))
-                hit = dpll(clauses)
+                hit = self._clauses.sat(exprs)
             self._cache[key] = hit
         return hit
 
     def clauses(self, expr: Boolean) -> list[frozenset[int]]:
         """CNF clauses of ``expr`` as sets of signed variable numbers (cached)."""
-        hit = self._cnf.get(expr)
-        if hit is None:
-            hit = []
-            cnf = to_cnf(expr, simplify=False)
-            if cnf == sympy.false:
-                hit = [frozenset()]
-            elif cnf != sympy.true:
-                for clause in (cnf.args if isinstance(cnf, And) else (cnf,)):
-                    lits = clause.args if isinstance(clause, Or) else (clause,)
-                    c = frozenset(-self._var[str(lit.args[0])] if isinstance(lit, Not)
-                                  else self._var[str(lit)] for lit in lits)
-                    if not any(-x in c for x in c):  # drop tautologies once
-                        hit.append(c)
-            self._cnf[expr] = hit
-        return hit
-
-
-def dpll(clauses: Sequence[frozenset[int]]) -> bool:
-    """Whether the clause set (no tautologies) is satisfiable.
-
-    DPLL with batch unit propagation and pure literals, which decide the nearly-Horn
-    queries of the layer (implications, exclusions, unit guards) without branching.
-    """
-    return _dpll(list(clauses))
-
-
-def _dpll(clauses: list[frozenset[int]]) -> bool:
-    if any(not c for c in clauses):
-        return False
-    while True:
-        if not clauses:
-            return True
-        units = {next(iter(c)) for c in clauses if len(c) == 1}
-        if not units:
-            lits = {x for c in clauses for x in c}
-            units = {x for x in lits if -x not in lits}  # pure literals
-            if not units:
-                break
-        if any(-x in units for x in units):
-            return False
-        neg = frozenset(-x for x in units)
-        nxt: list[frozenset[int]] = []
-        for c in clauses:
-            if c.isdisjoint(units):
-                r = c - neg
-                if not r:
-                    return False
-                nxt.append(r)
-        clauses = nxt
-    counts: dict[int, int] = {}
-    for c in clauses:
-        for x in c:
-            counts[x] = counts.get(x, 0) + 1
-    lit = max(counts, key=lambda x: (counts[x], -abs(x)))
-    return any(_dpll([*clauses, frozenset({choice})]) for choice in (lit, -lit))
+        return self._clauses.of(expr)
 
 
 def _logic_of(data: Mapping[str, Any], basis: Basis, ctx: SourceContext) -> Logic:

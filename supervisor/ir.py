@@ -7,6 +7,7 @@ order of declaration and never changes, so encodings are stable across runs.
 
 from __future__ import annotations
 
+import functools
 import unicodedata
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -30,8 +31,11 @@ TRUE: Boolean = sympy.true
 FALSE: Boolean = sympy.false
 
 
+@functools.lru_cache(maxsize=1 << 16)
 def symbols_of(expr: Boolean) -> frozenset[str]:
-    """Names of the predicates an expression mentions."""
+    """Names of the predicates an expression mentions (memoised: sympy recomputes
+    ``free_symbols`` on every call, and a control basis derives thousands of actions from
+    a few hundred distinct formulas)."""
     return frozenset(s.name for s in expr.free_symbols)
 
 

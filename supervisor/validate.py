@@ -1,7 +1,8 @@
 """Semantic checks of a spec before synthesis: contradictions are bad input, not empty results.
 
-Satisfiability is decided by sympy's SAT solver on the formulas themselves, so these
-checks do not depend on the number of predicates.
+Satisfiability is decided by truth tables up to ``TRUTH_TABLE_LIMIT`` predicates and by
+DPLL on cached CNF clauses beyond (:mod:`supervisor.sat`), so these checks do not depend on
+the number of predicates.
 """
 
 from __future__ import annotations
@@ -9,30 +10,37 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from sympy.logic.boolalg import And, Boolean
-from sympy.logic.inference import satisfiable
+from sympy.logic.boolalg import Boolean
 
 from .errors import SpecError
 from .evaluate import Valuations
 from .ir import Constraint, Spec
+from .sat import Clauses
 from .syntax import to_text
 
 TRUTH_TABLE_LIMIT = 16
 
 
 def _sat(exprs: Sequence[Boolean]) -> bool:
-    return satisfiable(And(*exprs)) is not False
+    return _clauses_for(exprs).sat(exprs)
+
+
+def _clauses_for(exprs: Sequence[Boolean]) -> Clauses:
+    names = sorted({str(s) for e in exprs for s in e.free_symbols})
+    return Clauses(names)
 
 
 class _Checker:
-    """Satisfiability by truth tables for small specs (fast), by SAT beyond."""
+    """Satisfiability by truth tables for small specs (fast), by DPLL on cached clauses
+    beyond (the domain's clauses are converted once, not once per question)."""
 
     def __init__(self, spec: Spec) -> None:
         self.v = Valuations(spec.predicate_names) if spec.n <= TRUTH_TABLE_LIMIT else None
+        self.clauses = Clauses(spec.predicate_names)
 
     def sat(self, exprs: Sequence[Boolean]) -> bool:
         if self.v is None:
-            return _sat(exprs)
+            return self.clauses.sat(exprs)
         acc = np.ones(self.v.size, dtype=np.bool_)
         for e in exprs:
             acc &= self.v(e)

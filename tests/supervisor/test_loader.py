@@ -100,7 +100,17 @@ def test_malformed_toml_reports_position() -> None:
     assert isinstance(err, SpecSyntaxError) and "line 1" in str(err) and "bad.toml" in str(err)
 
 
-def test_contradictory_constraints_name_a_minimal_conflict() -> None:
+@pytest.fixture(params=["truth table", "clauses"])
+def sat_regime(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Each semantic check in both regimes of supervisor.validate (limit 0: DPLL)."""
+    if request.param == "clauses":
+        from supervisor import validate
+
+        monkeypatch.setattr(validate, "TRUTH_TABLE_LIMIT", 0)
+    return str(request.param)
+
+
+def test_contradictory_constraints_name_a_minimal_conflict(sat_regime: str) -> None:
     text = GOOD.replace('safety = ["b | c"]', 'safety = ["b | c", "~b", "~c", "a | ~a"]')
     err = _error(text)
     assert isinstance(err, SpecError)
@@ -110,7 +120,7 @@ def test_contradictory_constraints_name_a_minimal_conflict() -> None:
     assert "'a | ~a'" not in msg  # not part of the minimal conflict
 
 
-def test_effect_contradicting_domain_is_bad_input() -> None:
+def test_effect_contradicting_domain_is_bad_input(sat_regime: str) -> None:
     err = _error(GOOD.replace('effect = "a"', 'effect = "a & ~b"'))
     assert "effect" in str(err) and "contradicts the domain" in str(err)
 
