@@ -35,11 +35,14 @@ import itertools
 import math
 import statistics
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from sim.activation import ControlParams  # noqa: E402
+from sim.model import Reach  # noqa: E402
 from supervisor import compile_spec, load_spec  # noqa: E402
 from supervisor.ir import Spec  # noqa: E402
 
@@ -84,6 +87,14 @@ def action_set(spec_path: str, actions: str) -> Spec:
     return dataclasses.replace(spec, actions=kept, name=f"{spec.name}-{actions}")
 
 
+def control_of(env_cfg: Mapping[str, object]) -> ControlParams:
+    """The ControlParams a run's ``env`` config asks for (``placement_reach``: the r_max of
+    the region swings may place a foot in; the body's reach region stays the default)."""
+    r = env_cfg.get("placement_reach")
+    return ControlParams() if r is None else ControlParams(
+        placement_reach=Reach(r_max=float(str(r))))
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from sim import QuadrupedDedsEnv
     from supervisor.gate import Gate
@@ -97,8 +108,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     cfg = LearnConfig(task="walk", steps=args.steps, explore_until=args.explore_until,
                       method=args.method, seed=args.seed, gamma=args.gamma, q0=args.q0,
                       memory=args.memory,
-                      env={"kind": args.backend, "spec": args.spec, "actions": args.actions})
-    env = QuadrupedDedsEnv(spec, task="walk", backend=args.backend)
+                      env={"kind": args.backend, "spec": args.spec, "actions": args.actions,
+                           **({"placement_reach": args.placement_reach}
+                              if args.placement_reach is not None else {})})
+    env = QuadrupedDedsEnv(spec, task="walk", backend=args.backend,
+                           control=control_of(cfg.env))
     try:
         summary = run_trial(args.out, cfg, Gate(sup, len(spec.actions)), env)
     finally:
@@ -126,7 +140,8 @@ def cmd_trap(args: argparse.Namespace) -> int:
     spec = action_set(cfg.env.get("spec", "specs/quadruped.toml"),
                       cfg.env.get("actions", "paper"))
     sup = compile_spec(spec)
-    env = QuadrupedDedsEnv(spec, task="walk", backend=str(cfg.env.get("kind", "pybullet")))
+    env = QuadrupedDedsEnv(spec, task="walk", backend=str(cfg.env.get("kind", "pybullet")),
+                           control=control_of(cfg.env))
     env.reset(seed=cfg.seed)
     for row in rows[:at]:
         if row["reset"]:
@@ -215,7 +230,10 @@ def cmd_cycle(args: argparse.Namespace) -> int:
     from sim.gaits import Gait, run_gait
 
     gait = Gait("cycle", prelude=(), cycle=tuple(n.strip() for n in args.actions.split(",")))
-    env = QuadrupedDedsEnv(load_spec(args.spec), task="walk", backend=args.backend)
+    env = QuadrupedDedsEnv(load_spec(args.spec), task="walk", backend=args.backend,
+                           control=control_of(
+                               {} if args.placement_reach is None
+                               else {"placement_reach": args.placement_reach}))
     rep = run_gait(gait, args.cycles, env=env, seed=args.seed)
     env.close()
     for k, c in enumerate(rep.cycles, start=1):
@@ -246,6 +264,9 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--explore-until", type=int, default=40_000)
     r.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"),
                    help="kinematic: the ideal rigid robot (no physics), ~3x faster")
+    r.add_argument("--placement-reach", type=float, default=None, metavar="M",
+                   help="swings place a foot at most M from its hip (default: the body's "
+                   "reach region, r_max 0.235)")
     t = sub.add_parser("trap", help="where a stalled run is stuck, and what each action does")
     t.add_argument("run")
     t.add_argument("--at", type=int, default=None, help="activation index (default: the "
@@ -261,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--cycles", type=int, default=6)
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"))
+    c.add_argument("--placement-reach", type=float, default=None, metavar="M")
     args = ap.parse_args(argv)
     return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle}[args.cmd](
         args)

@@ -81,6 +81,9 @@ class ControlParams:
     # thresholds (the env passes its Thresholds): the rotation servo protects the margins
     # nearest to them first
     reach: Reach = field(default_factory=Reach)
+    placement_reach: Reach | None = None  # where a swing may put a foot (None: ``reach``);
+    # a smaller region leaves every placed foot room for the body to move before the
+    # foot reaches the edge of ``reach`` (which still bounds the body's motion)
 
 
 class Backend(Protocol):
@@ -456,7 +459,8 @@ def _clamp_foot(
     ref: Reference, leg: int, cp: ControlParams, wx: float, wy: float
 ) -> tuple[float, float]:
     bxy = ref.world_to_body((wx, wy))
-    return ref.body_to_world(cp.reach.project(ref.params, leg, bxy))
+    reach = cp.reach if cp.placement_reach is None else cp.placement_reach
+    return ref.body_to_world(reach.project(ref.params, leg, bxy))
 
 
 def _own_step(

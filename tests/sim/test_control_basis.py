@@ -235,3 +235,24 @@ def test_body_motion_keeps_every_foot_in_its_reach_region() -> None:
     after = [viol(leg) for leg in range(4)]
     assert limited
     assert all(v <= max(b, 0.0) + 1e-9 for v, b in zip(after, before, strict=True)), after
+
+
+def test_a_swing_places_its_foot_inside_the_placement_region() -> None:
+    # Φ1[0|012] after a shift onto 123 wants foot 0 out beyond 0.17 m from its hip (centring
+    # 012 on the COM); with placement_reach r_max 0.17 the swing stops at that edge
+    from sim.model import Reach
+
+    def place(cp: ControlParams) -> float:
+        ref = Reference.neutral(P)
+        run_activation(KinematicBackend(ref), [Controller(CONTACT, (1, 2, 3), Output("xy"))],
+                       ref, cp)
+        res = run_activation(KinematicBackend(ref), [PAPER[0]], ref, cp)
+        assert res.lifted == (0,) and not res.timed_out
+        fb = ref.ground_foot_body(0)
+        hx, hy = P.hip_position(0)
+        return math.hypot(fb[0] - hx, fb[1] - hy)
+
+    free = place(CP)
+    held = place(ControlParams(placement_reach=Reach(r_max=0.17)))
+    assert free > 0.17 + 0.01  # the default region lets it go further
+    assert 0.17 - 0.01 < held <= 0.17 + 1e-9
