@@ -515,8 +515,8 @@ def _moved_body(ref: Reference, d: np.ndarray) -> tuple[float, float, float]:
     if dphi != 0.0:
         # a tick asks for the same move several times (the priority check's trial, then
         # the body update): the result is a function of the pose and the step alone
-        key = (id(ref.params), x, y, phi, ref.z, dphi,
-               *(v for f in ref.feet for v in f))
+        f0, f1, f2, f3 = ref.feet
+        key = (id(ref.params), x, y, phi, ref.z, dphi, *f0, *f1, *f2, *f3)
         hit = _MOVED.get(key)
         if hit is not None:
             return hit[1] + float(d[0]), hit[2] + float(d[1]), hit[3]

@@ -365,7 +365,9 @@ def posture_direction(ref: Reference, ctrl: Controller) -> Direction:
         dpx, dpy = -(c * ex_ + s * ey_), -(-s * ex_ + c * ey_)
         g[PHI_IDX] += bbx * dpx + bby * dpy
         if out.kind == "phi":
-            ap0, ap1, ap2 = (a[k][0] * dpx + a[k][1] * dpy for k in range(3))
+            ap0 = a[0][0] * dpx + a[0][1] * dpy
+            ap1 = a[1][0] * dpx + a[1][1] * dpy
+            ap2 = a[2][0] * dpx + a[2][1] * dpy
             phi_num += w[0] * ap0 * e[0] + w[1] * ap1 * e[1] + w[2] * ap2 * e[2]
             phi_den += w[0] * ap0 * ap0 + w[1] * ap1 * ap1 + w[2] * ap2 * ap2
         elif out.kind == "xy":

@@ -20,6 +20,7 @@ from .robot import (
     IKError,
     RobotParams,
     com_body,
+    com_body_xy,
     leg_fk,
     leg_ik,
 )
@@ -337,7 +338,7 @@ class Reference:
             f = self.feet[leg]
             dx, dy = f[0] - x, f[1] - y
             joints.append(_leg_ik_xyz(p, leg, c * dx + s * dy, -s * dx + c * dy, f[2] - self.z))
-        cx, cy, _ = com_body(p, tuple(joints))
+        cx, cy = com_body_xy(p, tuple(joints))
         return (x + c * cx - s * cy, y + s * cx + c * cy)
 
     def feasible(self) -> bool:

@@ -284,6 +284,40 @@ def com_body(
     return (sx / mt, sy / mt, sz / mt)
 
 
+def com_body_xy(
+    p: RobotParams, joints: tuple[tuple[float, float, float], ...]
+) -> tuple[float, float]:
+    """The x, y of :func:`com_body` (the same sums in the same order; the z sums left out
+    for the COM-fixed body move, which needs only the ground projection)."""
+    m0, m1, m2, m3 = p.coxa_mass, p.femur_mass, p.tibia_mass, p.foot_mass
+    coxa, femur, tibia = p.coxa, p.femur, p.tibia
+    r0 = 0.5 * coxa
+    hf, ht = 0.5 * femur, 0.5 * tibia
+    mounts, hips = p._mounts, p._hips
+    cos, sin = math.cos, math.sin
+    sx = sy = 0.0
+    for leg in range(N_LEGS):
+        q1, q2, q3 = joints[leg]
+        a = mounts[leg] + q1
+        ca, sa = cos(a), sin(a)
+        hx, hy = hips[leg]
+        c2, c23 = cos(q2), cos(q2 + q3)
+        knee_r = coxa + femur * c2
+        r1 = coxa + hf * c2
+        r2 = knee_r + ht * c23
+        r3 = knee_r + tibia * c23
+        sx += m0 * (hx + r0 * ca)
+        sy += m0 * (hy + r0 * sa)
+        sx += m1 * (hx + r1 * ca)
+        sy += m1 * (hy + r1 * sa)
+        sx += m2 * (hx + r2 * ca)
+        sy += m2 * (hy + r2 * sa)
+        sx += m3 * (hx + r3 * ca)
+        sy += m3 * (hy + r3 * sa)
+    mt = p.total_mass
+    return (sx / mt, sy / mt)
+
+
 def com_body_of_links(
     p: RobotParams, joints: tuple[tuple[float, float, float], ...]
 ) -> tuple[float, float, float]:

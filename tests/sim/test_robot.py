@@ -316,3 +316,16 @@ def test_com_at_another_body_pose_is_that_pose_com(dx: float, dy: float, dphi: f
         return
     assert ref.com_xy_at(moved.x, moved.y, moved.phi) == want
     assert ref.com() == before and ref._com is not None  # the reference is untouched
+
+
+@given(
+    st.lists(
+        st.tuples(st.floats(-1.0, 1.0), st.floats(-0.9, 1.5), st.floats(-2.7, -0.15)),
+        min_size=4,
+        max_size=4,
+    )
+)
+def test_com_body_xy_is_com_body_without_z(joints: list) -> None:
+    from sim.robot import com_body_xy
+
+    assert com_body_xy(P, tuple(joints)) == com_body(P, tuple(joints))[:2]
