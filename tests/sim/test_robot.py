@@ -190,15 +190,20 @@ def test_resync_takes_a_displaced_foot_and_a_disturbed_body_as_measured() -> Non
     assert (full.x, full.y) == pytest.approx((far.body[0], far.body[1]))
 
 
-@given(
-    st.lists(
-        st.tuples(
-            st.floats(-1.0, 1.0), st.floats(-0.9, 1.5), st.floats(-2.7, -0.15)
-        ),
-        min_size=4,
-        max_size=4,
-    )
+#: joint angles of all four legs, within (and a little beyond) the joint limits
+_JOINTS4 = st.lists(
+    st.tuples(st.floats(-1.0, 1.0), st.floats(-0.9, 1.5), st.floats(-2.7, -0.15)),
+    min_size=4,
+    max_size=4,
 )
+#: a body pose near the origin and four planar foot positions around it
+_POSE_AND_FEET = (
+    st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-3.2, 3.2),
+    st.lists(st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)), min_size=4, max_size=4),
+)
+
+
+@given(_JOINTS4)
 def test_com_body_is_exactly_the_sum_over_the_link_centres(joints: list) -> None:
     # the written-out sums must keep the link-by-link order: trajectories depend on the bits
     assert com_body(P, tuple(joints)) == com_body_of_links(P, tuple(joints))
@@ -263,8 +268,7 @@ def test_written_out_ik_is_leg_ik_bit_for_bit(leg: int, foot: tuple) -> None:
     assert _leg_ik_xyz(P, leg, *foot) == want
 
 
-@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-3.2, 3.2),
-       st.lists(st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)), min_size=4, max_size=4))
+@given(*_POSE_AND_FEET)
 def test_written_out_reach_violations_are_reach_violations(
     x: float, y: float, phi: float, feet: list
 ) -> None:
@@ -285,8 +289,7 @@ def test_written_out_reach_violations_are_reach_violations(
                                                                   2.0, 1.0, 3.0, 1.0]
 
 
-@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-3.2, 3.2),
-       st.lists(st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)), min_size=4, max_size=4))
+@given(*_POSE_AND_FEET)
 def test_cached_com_is_the_frame_change_of_com_body(
     x: float, y: float, phi: float, feet: list
 ) -> None:
@@ -318,13 +321,7 @@ def test_com_at_another_body_pose_is_that_pose_com(dx: float, dy: float, dphi: f
     assert ref.com() == before and ref._com is not None  # the reference is untouched
 
 
-@given(
-    st.lists(
-        st.tuples(st.floats(-1.0, 1.0), st.floats(-0.9, 1.5), st.floats(-2.7, -0.15)),
-        min_size=4,
-        max_size=4,
-    )
-)
+@given(_JOINTS4)
 def test_com_body_xy_is_com_body_without_z(joints: list) -> None:
     from sim.robot import com_body_xy
 
