@@ -426,7 +426,7 @@ def _prioritise(
     total = steps[0].copy()
     if len(steps) == 1:
         return total, False
-    sub = steps[1]  # the subordinates summed in order (np.sum of a list of rows, without it)
+    sub = steps[1]  # the subordinates summed row by row, as np.sum(axis=0) does, but cheaper
     for extra in steps[2:]:
         sub = sub + extra
     if all(abs(v) < 1e-7 for v in sub.tolist()):
