@@ -91,8 +91,10 @@ def control_of(env_cfg: Mapping[str, object]) -> ControlParams:
     """The ControlParams a run's ``env`` config asks for (``placement_reach``: the r_max of
     the region swings may place a foot in; the body's reach region stays the default)."""
     r = env_cfg.get("placement_reach")
-    return ControlParams() if r is None else ControlParams(
-        placement_reach=Reach(r_max=float(str(r))))
+    v = env_cfg.get("viable_margin")
+    return ControlParams(
+        placement_reach=None if r is None else Reach(r_max=float(str(r))),
+        viable_margin=None if v is None else float(str(v)))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -110,7 +112,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                       memory=args.memory,
                       env={"kind": args.backend, "spec": args.spec, "actions": args.actions,
                            **({"placement_reach": args.placement_reach}
-                              if args.placement_reach is not None else {})})
+                              if args.placement_reach is not None else {}),
+                           **({"viable_margin": args.viable_margin}
+                              if args.viable_margin is not None else {})})
     env = QuadrupedDedsEnv(spec, task="walk", backend=args.backend,
                            control=control_of(cfg.env))
     try:
@@ -267,6 +271,9 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--placement-reach", type=float, default=None, metavar="M",
                    help="swings place a foot at most M from its hip (default: the body's "
                    "reach region, r_max 0.235)")
+    r.add_argument("--viable-margin", type=float, default=None, metavar="M",
+                   help="a swing stops before leaving no triangle the body could be moved "
+                   "into with margin M (sim.activation.viable; default: no such check)")
     t = sub.add_parser("trap", help="where a stalled run is stuck, and what each action does")
     t.add_argument("run")
     t.add_argument("--at", type=int, default=None, help="activation index (default: the "

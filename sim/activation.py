@@ -84,6 +84,9 @@ class ControlParams:
     placement_reach: Reach | None = None  # where a swing may put a foot (None: ``reach``);
     # a smaller region leaves every placed foot room for the body to move before the
     # foot reaches the edge of ``reach`` (which still bounds the body's motion)
+    viable_margin: float | None = None  # m: a swing foot stops before a placement that
+    # would leave no support triangle the body can be moved into (within every foot's
+    # reach) with this margin (None: no such check; see ``viable``)
 
 
 class Backend(Protocol):
@@ -679,6 +682,16 @@ def _apply_legs(
         elif st.phase == TRANSFER:
             a, b = LEG_IDX[leg]
             tx, ty = _clamp_foot(ref, leg, cp, f[0] + total[a], f[1] + total[b])
+            if cp.viable_margin is not None:
+                px, py = f[0], f[1]
+                f[0], f[1] = tx, ty
+                ref.invalidate()
+                if not viable(ref, cp, cp.viable_margin):
+                    f[0], f[1] = px, py
+                    ref.invalidate()
+                    if viable(ref, cp, cp.viable_margin):  # the last viable position:
+                        st.phase = LOWER  # the foot is put down there
+                        continue
             f[0], f[1] = tx, ty
             if converged[k]:
                 st.phase = LOWER
@@ -690,6 +703,38 @@ def _apply_legs(
             f = ref.feet[leg]
             f[0], f[1] = _clamp_foot(ref, leg, cp, f[0], f[1])
     ref.invalidate()
+
+
+_TRIANGLES = ((1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2))
+
+
+def viable(ref: Reference, cp: ControlParams, margin: float) -> bool:
+    """Whether, with every foot on the ground where it is, some support triangle can hold
+    the COM with ``margin``: a body position (same yaw, the COM's offset from the body as
+    now) inside every foot's reach puts the COM there. Sampled at the COM as it is, the
+    triangle's incentre and halfway and a quarter of the way from it to each corner."""
+    cx, cy = ref.com_xy()
+    ox, oy = cx - ref.x, cy - ref.y
+    feet = [(f[0], f[1]) for f in ref.feet]
+    for tri in _TRIANGLES:
+        pts = [feet[i] for i in tri]
+        (ax, ay), (bx, by), (qx, qy) = pts
+        la = math.hypot(bx - qx, by - qy)
+        lb = math.hypot(ax - qx, ay - qy)
+        lc = math.hypot(ax - bx, ay - by)
+        per = la + lb + lc
+        if per <= 0.0:
+            continue
+        ix, iy = (la * ax + lb * bx + lc * qx) / per, (la * ay + lb * by + lc * qy) / per
+        cands = [(cx, cy), (ix, iy)] + [(ix + t * (vx - ix), iy + t * (vy - iy))
+                                        for vx, vy in pts for t in (0.25, 0.5)]
+        for px, py in cands:
+            if stability_margin((px, py), pts) < margin:
+                continue
+            v = _foot_violations(cp.reach, ref.params, ref.feet, px - ox, py - oy, ref.phi)
+            if max(v) <= 1e-9:
+                return True
+    return False
 
 
 def _lowering(height: float, cp: ControlParams) -> float:

@@ -256,3 +256,47 @@ def test_a_swing_places_its_foot_inside_the_placement_region() -> None:
     held = place(ControlParams(placement_reach=Reach(r_max=0.17)))
     assert free > 0.17 + 0.01  # the default region lets it go further
     assert 0.17 - 0.01 < held <= 0.17 + 1e-9
+
+
+def _viable_by_grid(ref: Reference, cp: ControlParams, margin: float) -> bool:
+    """Brute force: some body position on a 5 mm grid (same yaw, the COM's offset as now)
+    keeps every foot in reach and puts the COM ``margin`` inside a support triangle."""
+    from sim.activation import _foot_violations
+    from sim.geometry import stability_margin
+
+    cx, cy = ref.com_xy()
+    ox, oy = cx - ref.x, cy - ref.y
+    feet = [(f[0], f[1]) for f in ref.feet]
+    tris = [[feet[i] for i in t] for t in ((1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2))]
+    for i in range(-40, 41):
+        for j in range(-40, 41):
+            bx, by = ref.x + 0.005 * i, ref.y + 0.005 * j
+            if max(_foot_violations(cp.reach, P, ref.feet, bx, by, ref.phi)) > 1e-9:
+                continue
+            if any(stability_margin((bx + ox, by + oy), t) >= margin for t in tris):
+                return True
+    return False
+
+
+def test_viability_of_a_stance_against_a_grid_search() -> None:
+    from sim.activation import viable
+
+    neutral = Reference.neutral(P)
+    assert viable(neutral, CP, 0.02) and _viable_by_grid(neutral, CP, 0.02)
+    # the absorbing square of docs/results.md ("Session 5"): feet in the body frame (mm)
+    square = Reference.neutral(P)
+    for leg, (x, y) in enumerate([(181.5, 219.1), (188.7, -237.5), (-237.6, -213.9),
+                                  (-229.6, 222.6)]):
+        square.feet[leg][0], square.feet[leg][1] = x / 1000, y / 1000
+    square.invalidate()
+    assert not _viable_by_grid(square, CP, 0.02)
+    assert not viable(square, CP, 0.02)
+    rng = np.random.default_rng(3)
+    for _ in range(30):  # sampled, so it may miss a spot, but what it finds is real
+        ref = Reference.neutral(P)
+        for leg in range(4):
+            ref.feet[leg][0] += float(rng.uniform(-0.06, 0.06))
+            ref.feet[leg][1] += float(rng.uniform(-0.06, 0.06))
+        ref.invalidate()
+        if viable(ref, CP, 0.02):
+            assert _viable_by_grid(ref, CP, 0.02)
