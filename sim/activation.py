@@ -32,6 +32,7 @@ from .control_basis import (
     LEG_IDX,
     N_COORDS,
     PHI_IDX,
+    STANCES,
     Controller,
     direction,
     nullspace_project,
@@ -705,9 +706,6 @@ def _apply_legs(
     ref.invalidate()
 
 
-_TRIANGLES = ((1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2))
-
-
 def viable(ref: Reference, cp: ControlParams, margin: float) -> bool:
     """Whether, with every foot on the ground where it is, some support triangle can hold
     the COM with ``margin``: a body position (same yaw, the COM's offset from the body as
@@ -716,7 +714,9 @@ def viable(ref: Reference, cp: ControlParams, margin: float) -> bool:
     cx, cy = ref.com_xy()
     ox, oy = cx - ref.x, cy - ref.y
     feet = [(f[0], f[1]) for f in ref.feet]
-    for tri in _TRIANGLES:
+    for tri in STANCES:
+        if len(tri) != 3:
+            continue
         pts = [feet[i] for i in tri]
         (ax, ay), (bx, by), (qx, qy) = pts
         la = math.hypot(bx - qx, by - qy)

@@ -57,26 +57,7 @@ def stability_margin(p: Point, support: Sequence[Point]) -> float:
     to the hull). With fewer than three non-collinear points the hull has no interior and
     the margin is minus the distance to the segment or point.
     """
-    if len(support) == 3:  # a support triangle, the common case
-        return _triangle_margin(p, support)
     return _hull_margin(p, convex_hull(support))
-
-
-def _triangle_margin(p: Point, support: Sequence[Point]) -> float:
-    """:func:`stability_margin` of three points, :func:`convex_hull`'s triangle case
-    inlined: the same products in the same order, so the same hull and the same bits (a
-    test compares the two on random and nearly collinear triangles)."""
-    pts = sorted(set(support))
-    if len(pts) < 3:
-        return _hull_margin(p, pts)
-    p0, p1, p2 = pts
-    lower = (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p1[1] - p0[1]) * (p2[0] - p0[0]) > 1e-15
-    upper = (p1[0] - p2[0]) * (p0[1] - p2[1]) - (p1[1] - p2[1]) * (p0[0] - p2[0]) > 1e-15
-    if lower and not upper:
-        return _hull_margin(p, [p0, p1, p2])
-    if upper and not lower:
-        return _hull_margin(p, [p0, p2, p1])
-    return _hull_margin(p, [p0, *([p1] if lower else []), p2, *([p1] if upper else [])])
 
 
 def _hull_margin(p: Point, hull: list[Point]) -> float:

@@ -22,12 +22,7 @@ TRUTH_TABLE_LIMIT = 16
 
 
 def _sat(exprs: Sequence[Boolean]) -> bool:
-    return _clauses_for(exprs).sat(exprs)
-
-
-def _clauses_for(exprs: Sequence[Boolean]) -> Clauses:
-    names = sorted({str(s) for e in exprs for s in e.free_symbols})
-    return Clauses(names)
+    return Clauses(sorted({str(s) for e in exprs for s in e.free_symbols})).sat(exprs)
 
 
 class _Checker:

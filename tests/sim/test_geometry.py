@@ -63,14 +63,3 @@ def _margin_reference(p: tuple, support: list) -> float:
 @given(st.tuples(_coord, _coord), st.lists(st.tuples(_coord, _coord), min_size=3, max_size=6))
 def test_margin_is_its_definition_bit_for_bit(p: tuple, pts: list) -> None:
     assert stability_margin(p, pts) == _margin_reference(p, pts)
-
-
-@given(st.tuples(_coord, _coord), st.lists(st.tuples(_coord, _coord), min_size=3, max_size=3),
-       st.floats(-1e-3, 1e-3))
-def test_triangle_margin_is_the_general_hull_margin(p: tuple, pts: list, bend: float) -> None:
-    from sim.geometry import _hull_margin, _triangle_margin
-
-    near = [pts[0], pts[1], ((pts[0][0] + pts[1][0]) / 2 + bend * 1e-12,
-                             (pts[0][1] + pts[1][1]) / 2)]  # (nearly) collinear, too
-    for ps in (pts, near, [pts[0], pts[0], pts[1]]):
-        assert _triangle_margin(p, ps) == _hull_margin(p, convex_hull(ps))
