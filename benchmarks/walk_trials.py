@@ -73,7 +73,21 @@ def keeps_shift_reset(name: str) -> bool:
     return out == legs or (out == "φ" and legs == "0123")
 
 
-ACTION_SETS = {"restricted": keeps, "shift-reset": keeps_shift_reset}
+def keeps_gait(name: str) -> bool:
+    """The gait set: only the kinds of action ``WALK_GAIT`` uses - a body shift onto a
+    triangle with the rotation subordinate (``Φ2[φ|0123] ◁ Φ1[xy|S]``), a foot placement
+    on a triangle (``Φ1[l|S]``) and a leg's return to its neutral posture (``Φ2[l|l]``)."""
+    base = name.split("@", maxsplit=1)[0].strip()
+    if "◁" in base:
+        sub, dom = (x.strip() for x in base.split("◁"))
+        return sub == ROTATION_SUB and dom.startswith("Φ1[xy|") and len(dom) == 10
+    if base.startswith("Φ1["):
+        return not base.startswith("Φ1[xy|") and len(base) == 9
+    out, legs = base[3:-1].split("|")
+    return base.startswith("Φ2[") and out == legs
+
+
+ACTION_SETS = {"restricted": keeps, "shift-reset": keeps_shift_reset, "gait": keeps_gait}
 
 
 def action_set(spec_path: str, actions: str) -> Spec:
