@@ -18,7 +18,8 @@ Signatures (feet in the body frame, relative to the neutral stance):
 * ``reach``: for each foot, whether it is within ``--band`` of the edge of its reach
   region (16 values);
 * ``x4``: each foot's fore-aft offset in four bands, < −65, −65..−25, −25..+25, > +25 mm
-  (256 values);
+  (256 values); ``x4-stall``: the same and whether the last activation left the body
+  where it was (under 0.5 mm; 512 values);
 * ``grid``: the eight body-frame foot coordinates rounded to ``--band`` (as many values as
   the run visits);
 * ``none``: no signature (with the memory: ``--memory state``).
@@ -52,11 +53,12 @@ from sim.model import Measurement, Reach  # noqa: E402
 from supervisor import compile_spec  # noqa: E402
 from supervisor.gate import Gate  # noqa: E402
 from supervisor.learning import LearnConfig, memory, run_trial, runner  # noqa: E402
+from supervisor.learning.tasks import DEFAULT_WEIGHTS  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from walk_trials import ACTION_SETS, action_set  # noqa: E402
 
-SIGNATURES = ("none", "back", "pair", "reach", "x4", "grid")
+SIGNATURES = ("none", "back", "pair", "reach", "x4", "x4-stall", "grid")
 #: signature values are packed above the previous DEDS state (10 bits: 288 states < 1024)
 SIG_SHIFT = 10
 
@@ -76,6 +78,7 @@ def signature_fn(name: str, env: QuadrupedDedsEnv, band: float) -> Callable[[], 
     neutral = [robot.neutral_foot_body(leg)[:2] for leg in range(4)]
     inner = Reach(r_min=0.05 + band, r_max=0.235 - band, yaw_max=0.85 - 4 * band)
     cells: dict[tuple[int, ...], int] = {}
+    last: list[tuple[float, float] | None] = [None]
 
     def offsets() -> list[float]:
         return [f[0] - n[0] for f, n in zip(body_frame_feet(env.measurement), neutral,
@@ -95,10 +98,15 @@ def signature_fn(name: str, env: QuadrupedDedsEnv, band: float) -> Callable[[], 
             feet = body_frame_feet(env.measurement)
             return sum((0 if inner.contains(robot, leg, feet[leg]) else 1) << leg
                        for leg in range(4))
-        if name == "x4":
+        if name in ("x4", "x4-stall"):
             v = 0
             for ex in offsets():
                 v = 4 * v + (0 if ex < -0.065 else 1 if ex < -0.025 else 2 if ex < 0.025 else 3)
+            if name == "x4-stall":
+                b = env.measurement.body
+                prev, last[0] = last[0], (b[0], b[1])
+                still = prev is not None and math.hypot(b[0] - prev[0], b[1] - prev[1]) < 5e-4
+                v += 256 * still
             return v
         key = tuple(round(c / band) for f in body_frame_feet(env.measurement) for c in f)
         return cells.setdefault(key, len(cells))
@@ -138,9 +146,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--band", type=float, default=0.02, help="m: the reach band or grid cell")
     ap.add_argument("--no-memory", action="store_true", help="no previous DEDS state")
     ap.add_argument("--shaping", type=float, default=0.0, metavar="K")
-    ap.add_argument("--method", default="q", choices=("q", "dyna"))
+    ap.add_argument("--method", default="q", choices=("q", "dyna", "random"))
     ap.add_argument("--gamma", type=float, default=0.9)
     ap.add_argument("--q0", type=float, default=2.0)
+    ap.add_argument("--rotation-weight", type=float, default=None, metavar="W",
+                    help="the walk task's rotation weight (default: TaskWeights().walk_rotation)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--steps", type=int, default=45_000)
     ap.add_argument("--explore-until", type=int, default=40_000)
@@ -174,6 +184,9 @@ def main(argv: list[str] | None = None) -> int:
     cfg = LearnConfig(task="walk", steps=args.steps, explore_until=args.explore_until,
                       method=args.method, seed=args.seed, gamma=args.gamma, q0=args.q0,
                       memory="state",
+                      weights={**DEFAULT_WEIGHTS.to_dict(),
+                               **({"walk_rotation": args.rotation_weight}
+                                  if args.rotation_weight is not None else {})},
                       env={"kind": args.backend, "spec": args.spec, "actions": args.actions,
                            "signature": args.signature, "band": args.band,
                            "no_memory": args.no_memory, "shaping": args.shaping,
