@@ -22,6 +22,7 @@ Signatures (feet in the body frame, relative to the neutral stance):
   where it was (under 0.5 mm; 512 values);
 * ``grid``: the eight body-frame foot coordinates rounded to ``--band`` (as many values as
   the run visits);
+* ``stall``: only whether the last activation left the body where it was (2 values);
 * ``none``: no signature (with the memory: ``--memory state``).
 
 ``--shaping K``: the walk reward's forward progress is that of the point ``(1 − K) body +
@@ -58,7 +59,7 @@ from supervisor.learning.tasks import DEFAULT_WEIGHTS  # noqa: E402
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from walk_trials import ACTION_SETS, action_set  # noqa: E402
 
-SIGNATURES = ("none", "back", "pair", "reach", "x4", "x4-stall", "grid")
+SIGNATURES = ("none", "stall", "back", "pair", "reach", "x4", "x4-stall", "grid")
 #: signature values are packed above the previous DEDS state (10 bits: 288 states < 1024)
 SIG_SHIFT = 10
 
@@ -84,9 +85,16 @@ def signature_fn(name: str, env: QuadrupedDedsEnv, band: float) -> Callable[[], 
         return [f[0] - n[0] for f, n in zip(body_frame_feet(env.measurement), neutral,
                                             strict=True)]
 
+    def still() -> bool:
+        b = env.measurement.body
+        prev, last[0] = last[0], (b[0], b[1])
+        return prev is not None and math.hypot(b[0] - prev[0], b[1] - prev[1]) < 5e-4
+
     def sig() -> int:
         if name == "none":
             return 0
+        if name == "stall":
+            return int(still())
         if name == "back":
             ex = offsets()
             return min(range(4), key=ex.__getitem__)
@@ -103,10 +111,7 @@ def signature_fn(name: str, env: QuadrupedDedsEnv, band: float) -> Callable[[], 
             for ex in offsets():
                 v = 4 * v + (0 if ex < -0.065 else 1 if ex < -0.025 else 2 if ex < 0.025 else 3)
             if name == "x4-stall":
-                b = env.measurement.body
-                prev, last[0] = last[0], (b[0], b[1])
-                still = prev is not None and math.hypot(b[0] - prev[0], b[1] - prev[1]) < 5e-4
-                v += 256 * still
+                v += 256 * still()
             return v
         key = tuple(round(c / band) for f in body_frame_feet(env.measurement) for c in f)
         return cells.setdefault(key, len(cells))

@@ -123,7 +123,7 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"state: median {statistics.median(allowed):g}, {min(allowed)}..{max(allowed)}")
     cfg = LearnConfig(task="walk", steps=args.steps, explore_until=args.explore_until,
                       method=args.method, seed=args.seed, gamma=args.gamma, q0=args.q0,
-                      memory=args.memory,
+                      memory=args.memory, feature=args.feature,
                       env={"kind": args.backend, "spec": args.spec, "actions": args.actions,
                            **({"placement_reach": args.placement_reach}
                               if args.placement_reach is not None else {}),
@@ -278,6 +278,8 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--out", required=True)
     _learner_options(r, actions="restricted", method="dyna")
     r.add_argument("--gamma", type=float, default=0.9)
+    r.add_argument("--feature", default="none", choices=("none", "moved", "feet", "feet+moved"),
+                   help="what else the learner's state holds (LearnConfig.feature)")
     r.add_argument("--steps", type=int, default=45_000)
     r.add_argument("--explore-until", type=int, default=40_000)
     r.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"),

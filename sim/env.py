@@ -6,6 +6,7 @@ predicates (bit i = predicate i). Action: an index into ``spec.actions``.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from collections.abc import Sequence
@@ -27,6 +28,23 @@ from .physics import PhysicsParams, PyBulletWorld, WorldState
 from .predicates import PredicateEvaluator, Thresholds, decode, encode
 from .robot import N_LEGS, RobotParams
 from .safety import SafetyMonitor
+
+#: m: the fore-aft bands of :func:`foot_bands` - a foot's offset from its neutral position
+#: along the body's x axis below −65 mm, −65..−25, −25..+25 or above +25 mm
+FOOT_BANDS: tuple[float, float, float] = (-0.065, -0.025, 0.025)
+
+
+def foot_bands(robot: RobotParams, m: Measurement) -> int:
+    """Where the feet stand relative to the body, which the DEDS state does not say: each
+    foot's fore-aft band (0..3 of ``FOOT_BANDS``) relative to its neutral position in the
+    body frame, leg 0 in the highest two bits (256 values)."""
+    c, s = math.cos(m.yaw), math.sin(m.yaw)
+    bx, by = m.body[0], m.body[1]
+    v = 0
+    for leg, f in enumerate(m.feet):
+        ex = c * (f[0] - bx) + s * (f[1] - by) - robot.neutral_foot_body(leg)[0]
+        v = 4 * v + bisect.bisect_right(FOOT_BANDS, ex)
+    return v
 
 Obs = dict[str, Any]
 
@@ -256,7 +274,8 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         self._steps = 0
         self.falls = 0
         self.last_record = None
-        return self._obs(), {"state": self._state, "predicates": self.true_names(self._state)}
+        return self._obs(), {"state": self._state, "predicates": self.true_names(self._state),
+                             "foot_bands": foot_bands(self.robot, self._meas)}
 
     def step(self, action: int) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
         if self._backend is None or self._meas is None:
@@ -324,6 +343,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             "fall": safety.fall,
             "safety": safety.to_dict(),
             "falls": self.falls,
+            "foot_bands": foot_bands(self.robot, self._meas),
         }
         return self._obs(), self._reward(rot, fwd, lat), terminated, truncated, info
 

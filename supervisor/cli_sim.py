@@ -102,13 +102,17 @@ def cmd_learn(args: argparse.Namespace) -> int:
                 task=args.task, steps=steps, explore_until=explore, method=args.method,
                 supervised=not args.no_supervisor, seed=args.seed, alpha=args.alpha,
                 gamma=args.gamma, sweeps=args.sweeps, tau0=args.tau0, tau_min=args.tau_min,
-                q0=args.q0, memory=args.memory,
+                q0=args.q0, memory=args.memory, feature=args.feature,
                 checkpoint_every=args.checkpoint_every, snapshot_every=args.snapshot_every,
                 env=env_cfg)
             _ = cfg.schedule, cfg.params
-            from .learning.memory import check_memory
+            from .learning.memory import check_feature, check_memory
 
             check_memory(cfg.memory)
+            check_feature(cfg.feature)
+            if cfg.feature in ("feet", "feet+moved") and args.env == "abstract":
+                raise SimCliError(f"--feature {cfg.feature} needs a robot (--env pybullet or "
+                                  "kinematic): the abstract env reports no feet")
         except ValueError as exc:
             raise SimCliError(str(exc)) from None
         resume_cfg = cfg
@@ -247,15 +251,28 @@ def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]
     if rows:
         start = int(rows[-1]["s"])
         if len(rows) > 1 and not rows[-2]["reset"]:
-            start = step_key(cfg.memory, int(rows[-2]["s"]), int(rows[-2]["a"]), start)
+            start = step_key(cfg.memory, int(rows[-2]["s"]), int(rows[-2]["a"]), start,
+                             int(rows[-2].get("f", 0)))
     return cfg, spec, build_fsm(policy, model, start, min_prob), policy
 
 
-def key_label(spec: Any, key: int, memory: str) -> str:
-    """A learner state as text: the DEDS state, and with a memory what came before it."""
-    from .learning.memory import deds_state, remembered
+def key_label(spec: Any, key: int, memory: str, feature: str = "none") -> str:
+    """A learner state as text: the DEDS state, with a memory what came before it, with a
+    feature its value."""
+    from .learning.memory import deds_state, feature_of, remembered
 
     text = str(spec.format_state(deds_state(key)))
+    if feature != "none":
+        f = feature_of(key)
+        parts = []
+        if feature in ("feet", "feet+moved"):
+            bands = f & 0xFF
+            parts.append("feet " + "".join(str(bands >> (2 * (3 - leg)) & 3)
+                                           for leg in range(4)))
+        if feature in ("moved", "feet+moved"):
+            parts.append("moved" if (f >> 8 if feature == "feet+moved" else f) & 1
+                         else "still")
+        text = f"{text} [{', '.join(parts)}]"
     prev = remembered(key)
     if prev < 0 or memory == "none":
         return text
@@ -269,7 +286,7 @@ def gait_report(run: str, min_prob: float = 0.05, limit: int = 10, max_states: i
     from .learning.fsm import cycle_probability, cycle_text, cycles, fsm_dot
 
     cfg, spec, fsm, _ = load_gait(run, min_prob)
-    slabel = {s: key_label(spec, s, cfg.memory) for s in fsm.states}
+    slabel = {s: key_label(spec, s, cfg.memory, cfg.feature) for s in fsm.states}
     alabel = {a: spec.actions[a].name for a in set(fsm.policy.values())}
     cyc = cycles(fsm, limit=limit)
     named = [{"name": f"C{i + 1}", "length": len(c), "probability": cycle_probability(fsm, c),
@@ -319,20 +336,21 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from sim.env import QuadrupedDedsEnv
     from sim.render import render_gif
 
-    from .learning.memory import step_key
+    from .learning.memory import feature_value, learner_key, step_key
 
     cfg, spec, _, policy = load_gait(args.run, 0.0)
     env = QuadrupedDedsEnv(spec=spec)
-    obs, _ = env.reset(seed=cfg.seed)
+    obs, info = env.reset(seed=cfg.seed)
     actions: list[int] = []
-    s = d = int(obs["state"])
+    d = int(obs["state"])
+    s = learner_key(d, -1, cfg.memory, feature_value(cfg.feature, info))
     for _ in range(args.steps):
         a = policy.get(s, -1)
         if a < 0:
             break
         actions.append(a)
-        obs, _, term, _, _ = env.step(a)
-        s = step_key(cfg.memory, d, a, int(obs["state"]))
+        obs, _, term, _, info = env.step(a)
+        s = step_key(cfg.memory, d, a, int(obs["state"]), feature_value(cfg.feature, info))
         d = int(obs["state"])
         if term:
             break
@@ -419,6 +437,11 @@ def add_parsers(sub: Any) -> None:
                         "predicate state twice per cycle with different actions: 'state' "
                         "(the previous DEDS state) or 'action' (the previous action); "
                         "'none' (default, the paper): the DEDS state alone")
+    p.add_argument("--feature", choices=("none", "moved", "feet", "feet+moved"), default="none",
+                   help="what else the learner's state holds, read after each activation: "
+                        "'moved' (whether the body moved), 'feet' (each foot's fore-aft band "
+                        "relative to the body, sim.env.FOOT_BANDS), 'feet+moved'; 'none' "
+                        "(default): nothing")
     p.add_argument("--checkpoint-every", type=int, default=500)
     p.add_argument("--snapshot-every", type=int, default=100)
     p.add_argument("--world-seed", type=int, default=1234, help=argparse.SUPPRESS)

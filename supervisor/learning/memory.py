@@ -17,11 +17,26 @@ gates by the DEDS state: :class:`MemoryGate` answers for a key with the underlyi
 :class:`~supervisor.gate.Gate`'s answer for its DEDS state, and predicts the keys of the
 predicted DEDS successors.
 
-Keys: ``state | (remembered + 1) << KEY_SHIFT``; ``remembered = -1`` after a reset, so right
-after a reset (and without memory) the key *is* the DEDS state.
+A *feature* refines the key further by what the environment reports about the robot's
+configuration after each activation (``FEATURES``), which the DEDS state does not say:
+
+* ``"moved"``: whether the activation translated the body by at least
+  ``MOVED_TRANSLATION`` (from ``info["translation_body"]``, so any env that reports it);
+* ``"feet"``: ``info["foot_bands"]``, the quadruped env's fore-aft band of every foot
+  relative to its neutral position (256 values; :data:`sim.env.FOOT_BANDS`);
+* ``"feet+moved"``: both (512 values);
+* ``"none"``: no feature.
+
+Keys: ``state | (remembered + 1) << KEY_SHIFT | feature << FEATURE_SHIFT``;
+``remembered = -1`` after a reset, so right after a reset (and without memory or feature)
+the key *is* the DEDS state. ``remembered + 1`` has 16 bits, the feature 15.
 """
 
 from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -29,8 +44,15 @@ from ..gate import Gate
 from .model import FALL
 
 KEY_SHIFT = 32
+FEATURE_SHIFT = 48
 _STATE_MASK = (1 << KEY_SHIFT) - 1
+_REMEMBERED_MASK = (1 << (FEATURE_SHIFT - KEY_SHIFT)) - 1
+_FEATURE_LIMIT = 1 << (63 - FEATURE_SHIFT)
 MEMORIES = ("none", "state", "action")
+FEATURES = ("none", "moved", "feet", "feet+moved")
+#: m: an activation that translates the body less than this has not moved it (the
+#: learner's ``"moved"`` feature; the same bound as a stall, ``runner.STILL_TRANSLATION``)
+MOVED_TRANSLATION = 5e-4
 
 
 def check_memory(memory: str) -> str:
@@ -39,14 +61,41 @@ def check_memory(memory: str) -> str:
     return memory
 
 
-def learner_key(state: int, remembered: int, memory: str) -> int:
+def check_feature(feature: str) -> str:
+    if feature not in FEATURES:
+        raise ValueError(f"feature must be one of {', '.join(FEATURES)}, not {feature!r}")
+    return feature
+
+
+def feature_value(feature: str, info: Mapping[str, Any]) -> int:
+    """The feature of the configuration an activation (or a reset) left, from its ``info``
+    (a reset's info has no translation: it has not moved)."""
+    if feature == "none":
+        return 0
+    moved = int(math.hypot(*info.get("translation_body", (0.0, 0.0))) >= MOVED_TRANSLATION)
+    if feature == "moved":
+        return moved
+    if "foot_bands" not in info:
+        raise ValueError(f"feature {feature!r} needs info['foot_bands'] (the quadruped env's "
+                         "foot configuration); this environment does not report it")
+    bands = int(info["foot_bands"])
+    return bands if feature == "feet" else bands | moved << 8
+
+
+def learner_key(state: int, remembered: int, memory: str, feature: int = 0) -> int:
     """The learner's state for DEDS ``state`` with ``remembered`` (the previous DEDS state
-    or action, −1: none)."""
-    if memory == "none" or remembered < 0:
+    or action, −1: none) and ``feature`` (0: none)."""
+    if (memory == "none" or remembered < 0) and feature == 0:
         return state
     if not 0 <= state <= _STATE_MASK:
         raise ValueError(f"DEDS state {state} does not fit in {KEY_SHIFT} bits")
-    return state | ((remembered + 1) << KEY_SHIFT)
+    r = 0 if memory == "none" or remembered < 0 else remembered + 1
+    if r > _REMEMBERED_MASK:
+        raise ValueError(f"remembered value {remembered} does not fit in "
+                         f"{FEATURE_SHIFT - KEY_SHIFT} bits")
+    if not 0 <= feature < _FEATURE_LIMIT:
+        raise ValueError(f"feature {feature} is outside 0..{_FEATURE_LIMIT - 1}")
+    return state | r << KEY_SHIFT | feature << FEATURE_SHIFT
 
 
 def remembered_of(memory: str, state: int, action: int) -> int:
@@ -54,9 +103,9 @@ def remembered_of(memory: str, state: int, action: int) -> int:
     return action if memory == "action" else state if memory == "state" else -1
 
 
-def step_key(memory: str, state: int, action: int, next_state: int) -> int:
+def step_key(memory: str, state: int, action: int, next_state: int, feature: int = 0) -> int:
     """The learner key of ``next_state``, reached from DEDS ``state`` by ``action``."""
-    return learner_key(next_state, remembered_of(memory, state, action), memory)
+    return learner_key(next_state, remembered_of(memory, state, action), memory, feature)
 
 
 def deds_state(key: int) -> int:
@@ -66,15 +115,21 @@ def deds_state(key: int) -> int:
 
 def remembered(key: int) -> int:
     """The remembered previous state or action of a key (−1: none)."""
-    return -1 if key == FALL else (key >> KEY_SHIFT) - 1
+    return -1 if key == FALL else ((key >> KEY_SHIFT) & _REMEMBERED_MASK) - 1
+
+
+def feature_of(key: int) -> int:
+    """The feature of a key (0: none)."""
+    return 0 if key == FALL else key >> FEATURE_SHIFT
 
 
 class MemoryGate:
     """The :class:`~supervisor.gate.Gate` interface over learner keys."""
 
-    def __init__(self, gate: Gate, memory: str) -> None:
+    def __init__(self, gate: Gate, memory: str, feature: str = "none") -> None:
         self.base = gate
         self.memory = check_memory(memory)
+        self.feature = check_feature(feature)
         self.n_actions = gate.n_actions
         self.gated = gate.gated
         self.states = gate.states  # the memory-free keys (start states after a reset)
@@ -94,15 +149,19 @@ class MemoryGate:
     def mask_of(self, key: int) -> np.ndarray:
         return self.base.mask_of(deds_state(key))
 
-    def predicted(self, key: int, action: int) -> frozenset[int] | None:
-        """Keys of the predicted DEDS successors, each with its memory of this step."""
+    def predicted(self, key: int, action: int, feature: int = 0) -> frozenset[int] | None:
+        """Keys of the predicted DEDS successors, each with its memory of this step and
+        ``feature``: the supervisor predicts DEDS states, not features, so an outcome is
+        checked with the feature it was observed with."""
         s = deds_state(key)
         pred = self.base.predicted(s, action)
         if pred is None:
             return None
-        return frozenset(step_key(self.memory, s, action, t) for t in pred)
+        return frozenset(step_key(self.memory, s, action, t, feature) for t in pred)
 
 
-def learner_gate(gate: Gate, memory: str) -> Gate | MemoryGate:
-    """The gate the learner consults: ``gate`` itself without memory."""
-    return gate if check_memory(memory) == "none" else MemoryGate(gate, memory)
+def learner_gate(gate: Gate, memory: str, feature: str = "none") -> Gate | MemoryGate:
+    """The gate the learner consults: ``gate`` itself without memory and feature."""
+    if check_memory(memory) == "none" and check_feature(feature) == "none":
+        return gate
+    return MemoryGate(gate, memory, feature)

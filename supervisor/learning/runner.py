@@ -33,7 +33,16 @@ from ..errors import DedsError
 from ..fileio import atomic_write_bytes, atomic_write_text
 from ..gate import Gate
 from .agent import LearnerParams, QLearner
-from .memory import MemoryGate, deds_state, learner_gate, learner_key, remembered_of, step_key
+from .memory import (
+    MemoryGate,
+    check_feature,
+    deds_state,
+    feature_value,
+    learner_gate,
+    learner_key,
+    remembered_of,
+    step_key,
+)
 from .model import FALL, Violation
 from .schedule import TemperatureSchedule
 from .tasks import DEFAULT_WEIGHTS, TaskWeights, measures, progress_and_error, reward
@@ -69,6 +78,7 @@ class LearnConfig:
     tau_min: float = 0.05
     q0: float = 0.0
     memory: str = "none"  # "state" / "action": a one-step memory in the learner's state (.memory)
+    feature: str = "none"  # "moved" / "feet" / "feet+moved": what the env reports (.memory)
     checkpoint_every: int = 500
     snapshot_every: int = 100
     env: dict[str, Any] = field(default_factory=dict)  # how to rebuild the env (CLI-defined)
@@ -207,26 +217,30 @@ def run_trial(
 ) -> dict[str, Any]:
     """Run (or resume) a trial to ``cfg.steps`` activations; returns the summary.
 
-    ``gate`` gates by DEDS state; with ``cfg.memory`` the learner sees it through a
-    :class:`~supervisor.learning.memory.MemoryGate`. The log records DEDS states."""
+    ``gate`` gates by DEDS state; with ``cfg.memory`` or ``cfg.feature`` the learner sees it
+    through a :class:`~supervisor.learning.memory.MemoryGate`. The log records DEDS states
+    (and, with a feature, each outcome's feature ``f``)."""
     out = Path(run_dir)
     base_gate = gate
-    lgate = learner_gate(gate, cfg.memory)
+    feat = check_feature(cfg.feature)
+    lgate = learner_gate(gate, cfg.memory, feat)
     trial = Trial(cfg, lgate)
     prev = -1  # what the current learner state remembers (-1 after a reset)
+    fv = 0  # the feature of the current configuration
     ckpt = out / "checkpoint.npz"
     log_path = out / "log.jsonl"
     if resume:
         old = read_config(out)
         if {**old.to_dict(), "steps": 0} != {**cfg.to_dict(), "steps": 0}:
             raise RunError(f"{out}: the configuration differs from the run's config.json")
-        obs, _ = env.reset(seed=cfg.seed)
+        obs, info = env.reset(seed=cfg.seed)
         if ckpt.is_file():
             trial.load_checkpoint(ckpt)
         rows = read_log(out, trial.t)
         if len(rows) < trial.t:
             raise RunError(f"{out}: the log has {len(rows)} lines, the checkpoint {trial.t}")
-        obs = _replay(env, rows, obs)
+        obs, info = _replay(env, rows, obs, info)
+        fv = feature_value(feat, info)
         if rows and not rows[-1]["reset"]:
             prev = remembered_of(cfg.memory, int(rows[-1]["s"]), int(rows[-1]["a"]))
         atomic_write_text(log_path, "".join(json.dumps(r) + "\n" for r in rows))
@@ -235,12 +249,13 @@ def run_trial(
         if ckpt.exists() or log_path.exists():
             raise RunError(f"{out} already holds a run (use --resume, or another --out)")
         atomic_write_text(out / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
-        obs, _ = env.reset(seed=cfg.seed)
+        obs, info = env.reset(seed=cfg.seed)
+        fv = feature_value(feat, info)
     atomic_write_text(out / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
 
     sched = cfg.schedule
     mem = cfg.memory
-    s = learner_key(_state_of(obs), prev, mem)
+    s = learner_key(_state_of(obs), prev, mem, fv)
     recent: list[float] = []
     t0 = time.perf_counter()
     t_start = trial.t
@@ -263,16 +278,18 @@ def run_trial(
                                       "tau": round(tau, 6), "fall": False, "pred": True,
                                       "reset": True, "error": _describe(exc)}) + "\n")
                 trial.c.resets += 1
-                obs, _ = env.reset()
-                s = learner_key(_state_of(obs), -1, mem)
+                obs, info = env.reset()
+                s = learner_key(_state_of(obs), -1, mem, feature_value(feat, info))
                 trial.t += 1
                 continue
             s2_deds = _state_of(obs)
-            s2 = step_key(mem, deds_state(s), a, s2_deds)
+            fv = feature_value(feat, info)
+            s2 = step_key(mem, deds_state(s), a, s2_deds, fv)
             m = measures(info)
             r = reward(cfg.task, m, trial.weights)
             outcome = FALL if m.fall else s2
-            pred = lgate.predicted(s, a)
+            pred = (lgate.predicted(s, a, fv) if isinstance(lgate, MemoryGate)
+                    else lgate.predicted(s, a))
             ok = trial.learner.learn(s, a, r, outcome, pred)
             dead = not base_gate.allowed(s2_deds)
             do_reset = bool(m.fall or term or trunc or dead)
@@ -284,11 +301,13 @@ def run_trial(
                    "rot": round(m.rotation, 7), "fwd": round(m.forward, 7),
                    "lat": round(m.lateral, 7), "tau": round(tau, 6), "fall": m.fall,
                    "pred": ok, "reset": do_reset}
+            if feat != "none":
+                row["f"] = fv
             log.write(json.dumps(row) + "\n")
             if do_reset:
                 trial.c.resets += 1
-                obs, _ = env.reset()
-                s = learner_key(_state_of(obs), -1, mem)
+                obs, info = env.reset()
+                s = learner_key(_state_of(obs), -1, mem, feature_value(feat, info))
             else:
                 s = s2
             trial.t += 1
@@ -310,24 +329,26 @@ def run_trial(
     return summary
 
 
-def _replay(env: DedsEnvLike, rows: list[dict[str, Any]], obs: Any) -> Any:
+def _replay(env: DedsEnvLike, rows: list[dict[str, Any]], obs: Any,
+            info: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+    """Replay logged actions; returns the last observation and its info."""
     for row in rows:
         if "error" in row:
             try:
                 env.step(int(row["a"]))
             except Exception:
-                obs, _ = env.reset()
+                obs, info = env.reset()
                 continue
             raise RunError(f"replay diverged at step {row['t']}: the logged simulator "
                            "error did not recur")
-        obs, _, _, _, _ = env.step(int(row["a"]))
+        obs, _, _, _, info = env.step(int(row["a"]))
         if _state_of(obs) != int(row["s2"]):
             raise RunError(
                 f"replay diverged at step {row['t']}: outcome {_state_of(obs)}, "
                 f"logged {row['s2']} (is the environment deterministic?)")
         if row["reset"]:
-            obs, _ = env.reset()
-    return obs
+            obs, info = env.reset()
+    return obs, info
 
 
 def phase_means(task: str, rows: list[dict[str, Any]], lo: int, hi: int) -> dict[str, float]:
@@ -400,6 +421,7 @@ def summarize(out: Path, trial: Trial, wall: float, new_steps: int) -> dict[str,
         "unpredicted_transitions": trial.c.unpredicted,
         "violations": _deds_violations(viol)[:50],
         "memory": cfg.memory,
+        "feature": cfg.feature,
         "learner_states": trial.learner.n_rows,
         "distinct_pairs_tried": trial.learner.model.n_pairs,
         "exploring": phase_means(cfg.task, rows, 0, cfg.explore_until),

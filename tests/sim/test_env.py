@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from gymnasium import spaces
 from gymnasium.utils.env_checker import check_env
 
 from sim.activation import ControlParams
 from sim.control_basis import CONTACT, POSTURE, Controller, Output, default_predicates, make_action
-from sim.env import DisallowedActionError, QuadrupedDedsEnv, SupervisedEnv
+from sim.env import FOOT_BANDS, DisallowedActionError, QuadrupedDedsEnv, SupervisedEnv
 from sim.model import Measurement
+from supervisor import compile_spec
 from supervisor.ir import Action, Predicate, Spec
 
 from .conftest import FakeSupervisor
@@ -271,3 +273,33 @@ def test_a_threshold_crossed_only_in_passing_does_not_latch(
     _, _, _, _, info = env.step(idle)
     assert any(v & p1 for v in info["visited"])  # the transient saw p1
     assert not env.state & p1  # ... the settled outcome, 15 mm < 20 mm, does not
+
+
+def _bands_by_hand(env: QuadrupedDedsEnv) -> int:
+    """foot_bands from the measurement with a rotation matrix (the second implementation)."""
+    m = env.measurement
+    rot = np.array([[np.cos(m.yaw), np.sin(m.yaw)], [-np.sin(m.yaw), np.cos(m.yaw)]])
+    value = 0
+    for leg in range(4):
+        rel = rot @ (np.array(m.feet[leg][:2]) - np.array(m.body[:2]))
+        ex = rel[0] - env.robot.neutral_foot_body(leg)[0]
+        band = int(np.searchsorted(np.array(FOOT_BANDS), ex, side="right"))
+        value = value * 4 + band
+    return value
+
+
+def test_foot_bands_say_where_the_feet_stand_relative_to_the_body() -> None:
+    env = QuadrupedDedsEnv(backend="kinematic")
+    _, info = env.reset(seed=0)
+    # the neutral stance: every foot within 25 mm of its neutral position (band 2)
+    assert info["foot_bands"] == 0b10_10_10_10 == _bands_by_hand(env)
+    rng = np.random.default_rng(3)
+    seen = {info["foot_bands"]}
+    sup = compile_spec(env.spec_)
+    for _ in range(40):
+        allowed = list(sup.allowed(env.state))
+        _, _, _, _, info = env.step(int(rng.choice(allowed)))
+        assert info["foot_bands"] == _bands_by_hand(env)
+        seen.add(info["foot_bands"])
+    assert len(seen) > 3  # the configuration does change
+    env.close()

@@ -60,3 +60,32 @@ def test_audit_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
     capsys.readouterr()
     assert main(["audit", str(SPEC), "--steps", "4", "--stick", "0.5"]) in (0, 1)
     assert "max foot reach" in capsys.readouterr().out
+
+
+def test_a_run_with_a_feature_resumes_exactly_and_draws_its_gait(tmp_path: Path) -> None:
+    from supervisor.learning.memory import feature_of
+
+    def argv(out: Path, steps: int) -> list[str]:
+        return ["learn", "--task", "walk", "--env", "kinematic", "--feature", "feet+moved",
+                "--memory", "state", "--spec", str(SPEC), "--steps", str(steps),
+                "--explore-until", "30", "--method", "dyna", "--checkpoint-every", "10",
+                "--no-progress", "--out", str(out)]
+
+    part, full = tmp_path / "part", tmp_path / "full"
+    assert main(argv(part, 25)) == 0
+    assert main(["learn", "--out", str(part), "--resume", "--steps", "50", "--no-progress"]) == 0
+    assert main(argv(full, 50)) == 0
+    a, b = np.load(part / "checkpoint.npz"), np.load(full / "checkpoint.npz")
+    assert np.array_equal(a["q"], b["q"]) and np.array_equal(a["row_states"], b["row_states"])
+    rows = read_log(full)
+    assert [(r["a"], r["s2"], r["f"]) for r in read_log(part)] == [
+        (r["a"], r["s2"], r["f"]) for r in rows]
+    # the logged feature is the bands the env reported and whether the body moved
+    assert all(0 <= r["f"] < 512 for r in rows)
+    assert all((r["f"] >> 8) == (np.hypot(r["fwd"], r["lat"]) >= 5e-4) for r in rows
+               if abs(np.hypot(r["fwd"], r["lat"]) - 5e-4) > 1e-6)
+    assert len({feature_of(int(k)) for k in b["row_states"]}) > 1
+    summary = json.loads((full / "summary.json").read_text())
+    assert summary["feature"] == "feet+moved" and summary["falls"] == 0
+    assert main(["gait", str(full), "-o", str(tmp_path / "g.dot")]) == 0
+    assert "feet " in (tmp_path / "g.dot").read_text()

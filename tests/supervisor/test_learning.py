@@ -491,3 +491,58 @@ def test_a_stall_is_the_tail_of_activations_that_changed_nothing() -> None:
     assert still_tail(quiet + moving[:1] + quiet) == 2
     assert still_tail(quiet, translation=1e-5) == 0  # the tolerances are the caller's
     assert still_tail(quiet[::-1], translation=1e-5) == 1
+
+
+@pytest.mark.parametrize("memory", ["none", "state", "action"])
+def test_feature_keys_round_trip_and_predictions_keep_the_observed_feature(memory: str) -> None:
+    from supervisor.learning.memory import (
+        MemoryGate,
+        deds_state,
+        feature_of,
+        learner_gate,
+        learner_key,
+        remembered,
+        step_key,
+    )
+
+    for s, prev, f in itertools.product((0, 1, 5, 2**24 - 1), (-1, 0, 7, 481), (0, 1, 255, 511)):
+        k = learner_key(s, prev, memory, f)
+        assert deds_state(k) == s and feature_of(k) == f
+        assert remembered(k) == (-1 if memory == "none" else prev)
+        assert 0 <= k < 2**63  # fits the Q-table's int64 row states
+    keys = {learner_key(s, p, memory, f) for s in range(4) for p in (-1, 2) for f in range(3)}
+    assert len(keys) == 4 * (1 if memory == "none" else 2) * 3  # injective
+    gate = Gate(_HubSupervisor(), 4)
+    mg = learner_gate(gate, memory, "feet+moved")
+    assert isinstance(mg, MemoryGate)
+    for s in (1, 2, 4):
+        k = learner_key(s, 0, memory, 3)
+        for a in gate.allowed(s):
+            pred = mg.predicted(k, a, 9)
+            assert pred == frozenset(step_key(memory, s, a, t, 9)
+                                     for t in gate.predicted(s, a) or ())
+    with pytest.raises(ValueError, match="feature"):
+        learner_gate(gate, memory, "legs")
+    with pytest.raises(ValueError, match="feature 32768"):
+        learner_key(1, 0, memory, 2**15)
+    if memory != "none":
+        with pytest.raises(ValueError, match="remembered value 65535"):
+            learner_key(1, 65535, memory, 1)
+
+
+def test_feature_values_from_the_info() -> None:
+    from supervisor.learning.memory import MOVED_TRANSLATION, feature_value
+
+    eps = 1e-9
+    assert feature_value("none", {}) == 0
+    assert feature_value("moved", {"translation_body": (0.0, 0.0)}) == 0
+    assert feature_value("moved", {}) == 0  # a reset has not moved
+    # the bound is on the planar distance, not on each component
+    d = MOVED_TRANSLATION / 2**0.5
+    assert feature_value("moved", {"translation_body": (d + eps, d + eps)}) == 1
+    assert feature_value("moved", {"translation_body": (MOVED_TRANSLATION - eps, 0.0)}) == 0
+    info = {"translation_body": (0.01, 0.0), "foot_bands": 0b10_01_11_00}
+    assert feature_value("feet", info) == 0b10_01_11_00
+    assert feature_value("feet+moved", info) == 256 + 0b10_01_11_00
+    with pytest.raises(ValueError, match="foot_bands"):
+        feature_value("feet", {"translation_body": (0.0, 0.0)})
