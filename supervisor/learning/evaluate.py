@@ -88,12 +88,13 @@ def run_model(run_dir: str | os.PathLike[str]) -> TransitionModel:
 def learning_speed(run_dirs: list[str], horizon: int = 200,
                    model: TransitionModel | None = None) -> list[SpeedResult]:
     """Score every run's snapshots on one pooled model (``model``, or the pooled counts of
-    the runs). Runs with and without a one-step memory have different learner states, so
+    the runs). Runs with different memories or features have different learner states, so
     they are pooled and scored separately."""
     if model is None:
-        groups: dict[str, list[str]] = {}
+        groups: dict[tuple[str, str], list[str]] = {}
         for d in run_dirs:
-            groups.setdefault(read_config(d).memory, []).append(d)
+            c = read_config(d)
+            groups.setdefault((c.memory, c.feature), []).append(d)
         if len(groups) > 1:
             scored = {r.run: r for g in groups.values() for r in learning_speed(g, horizon)}
             return [scored[str(d)] for d in run_dirs]
