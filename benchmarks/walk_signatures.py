@@ -7,9 +7,11 @@ configuration, read from the simulated robot after every activation, and optiona
 measures forward progress on a point between the body and the feet centroid (reward
 shaping). The supervisor still gates by the DEDS state; the learner's key is
 ``(DEDS state, signature, previous DEDS state)`` (``--no-memory``: without the previous
-state). The refinement is done by replacing the runner's two key functions for this
-process, so the supervisor's predicted successors (which know no signatures) are not
-used: model violations are not counted in these runs.
+state), the signature in the key's feature field. The refinement is done by replacing the
+runner's two key functions for this process, so the supervisor's predicted successors
+(which know no signatures) are not used: model violations are not counted in these runs.
+``x4-stall`` is the library's ``LearnConfig.feature = "feet+moved"``, which counts them
+(``walk_trials.py run --feature feet+moved``).
 
 Signatures (feet in the body frame, relative to the neutral stance):
 
@@ -60,8 +62,6 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from walk_trials import ACTION_SETS, action_set  # noqa: E402
 
 SIGNATURES = ("none", "stall", "back", "pair", "reach", "x4", "x4-stall", "grid")
-#: signature values are packed above the previous DEDS state (10 bits: 288 states < 1024)
-SIG_SHIFT = 10
 
 
 def body_frame_feet(m: Measurement) -> list[tuple[float, float]]:
@@ -165,8 +165,6 @@ def main(argv: list[str] | None = None) -> int:
 
     spec = action_set(args.spec, args.actions)
     sup = compile_spec(spec)
-    if len(sup.states) >= 1 << SIG_SHIFT:
-        raise SystemExit(f"{len(sup.states)} supervised states do not fit in {SIG_SHIFT} bits")
     env = QuadrupedDedsEnv(spec, task="walk", backend=args.backend,
                            control=ControlParams(viable_margin=args.viable_margin))
     body_forward: list[float] = []
@@ -175,16 +173,15 @@ def main(argv: list[str] | None = None) -> int:
     sig = signature_fn(args.signature, env, args.band)
     keep_prev = not args.no_memory
 
-    def learner_key(state: int, remembered: int, mem: str) -> int:
-        return memory.learner_key(state, sig() << SIG_SHIFT, "state")
+    def learner_key(state: int, remembered: int, mem: str, feature: int = 0) -> int:
+        return memory.learner_key(state, -1, "none", sig())
 
-    def step_key(mem: str, state: int, action: int, next_state: int) -> int:
-        return memory.learner_key(next_state, (sig() << SIG_SHIFT) + (state if keep_prev else 0),
-                                  "state")
+    def step_key(mem: str, state: int, action: int, next_state: int, feature: int = 0) -> int:
+        return memory.learner_key(next_state, state if keep_prev else -1, "state", sig())
 
     setattr(runner, "learner_key", learner_key)  # noqa: B010 - this process only
     setattr(runner, "step_key", step_key)  # noqa: B010
-    setattr(memory.MemoryGate, "predicted", lambda self, key, action: None)  # noqa: B010
+    setattr(memory.MemoryGate, "predicted", lambda self, key, action, *_: None)  # noqa: B010
 
     cfg = LearnConfig(task="walk", steps=args.steps, explore_until=args.explore_until,
                       method=args.method, seed=args.seed, gamma=args.gamma, q0=args.q0,

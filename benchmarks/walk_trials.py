@@ -115,6 +115,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from sim import QuadrupedDedsEnv
     from supervisor.gate import Gate
     from supervisor.learning.runner import LearnConfig, run_trial
+    from supervisor.learning.tasks import DEFAULT_WEIGHTS
 
     spec = action_set(args.spec, args.actions)
     sup = compile_spec(spec)
@@ -124,6 +125,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     cfg = LearnConfig(task="walk", steps=args.steps, explore_until=args.explore_until,
                       method=args.method, seed=args.seed, gamma=args.gamma, q0=args.q0,
                       memory=args.memory, feature=args.feature,
+                      weights={**DEFAULT_WEIGHTS.to_dict(),
+                               **({"walk_rotation": args.rotation_weight}
+                                  if args.rotation_weight is not None else {})},
                       env={"kind": args.backend, "spec": args.spec, "actions": args.actions,
                            **({"placement_reach": args.placement_reach}
                               if args.placement_reach is not None else {}),
@@ -280,6 +284,8 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--gamma", type=float, default=0.9)
     r.add_argument("--feature", default="none", choices=("none", "moved", "feet", "feet+moved"),
                    help="what else the learner's state holds (LearnConfig.feature)")
+    r.add_argument("--rotation-weight", type=float, default=None, metavar="W",
+                   help="the walk task's rotation weight (default: TaskWeights().walk_rotation)")
     r.add_argument("--steps", type=int, default=45_000)
     r.add_argument("--explore-until", type=int, default=40_000)
     r.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"),
