@@ -129,6 +129,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                                **({"walk_rotation": args.rotation_weight}
                                   if args.rotation_weight is not None else {})},
                       env={"kind": args.backend, "spec": args.spec, "actions": args.actions,
+                           **({"action_names": [a.name for a in spec.actions]}
+                              if args.actions != "paper" else {}),
                            **({"placement_reach": args.placement_reach}
                               if args.placement_reach is not None else {}),
                            **({"viable_margin": args.viable_margin}

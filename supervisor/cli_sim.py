@@ -49,6 +49,32 @@ def _load(spec_path: str) -> tuple[Any, Any]:
     return spec, compile_spec(spec)
 
 
+def run_spec(env_cfg: dict[str, Any]) -> Any:
+    """The spec a run used: its spec file, restricted to ``env_cfg["action_names"]`` when a
+    run gated a subset of the spec's actions (the order of the spec is kept)."""
+    import dataclasses
+
+    from .loader import load_spec
+
+    spec = load_spec(env_cfg["spec"])
+    names = env_cfg.get("action_names")
+    if names is None:
+        return spec
+    wanted = set(names)
+    missing = sorted(wanted - {a.name for a in spec.actions})
+    if missing:
+        raise SimCliError(f"{env_cfg['spec']}: the run's actions {missing[:3]} are not in "
+                          "the spec (was it changed since the run?)")
+    return dataclasses.replace(spec, actions=tuple(a for a in spec.actions if a.name in wanted))
+
+
+def _load_run(env_cfg: dict[str, Any]) -> tuple[Any, Any]:
+    from . import compile_spec
+
+    spec = run_spec(env_cfg)
+    return spec, compile_spec(spec)
+
+
 def make_env(env_cfg: dict[str, Any], spec: Any, sup: Any, supervised: bool) -> Any:
     """The environment a run's ``config.json`` describes."""
     kind = env_cfg.get("kind", "pybullet")
@@ -122,7 +148,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
             _out(f"run {out} is already complete with this configuration "
                  "(summary.json); nothing to do")
             return EXIT_OK
-    spec, sup = _load(cfg.env["spec"])
+    spec, sup = _load_run(cfg.env)
     gate = Gate(sup, len(spec.actions)) if cfg.supervised else Gate.ungated(len(spec.actions))
     env = make_env(cfg.env, spec, sup, cfg.supervised)
     bar: Any = None
@@ -235,11 +261,10 @@ def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]
     from .learning.memory import step_key
     from .learning.model import TransitionModel
     from .learning.runner import load_checkpoint_arrays, read_log
-    from .loader import load_spec
 
     cfg = read_config(run)
     ck = load_checkpoint_arrays(run)
-    spec = load_spec(cfg.env["spec"])
+    spec = run_spec(cfg.env)
     states = [int(s) for s in ck["row_states"]]
     final = ck["snaps"][-1]
     policy = {s: int(a) for s, a in zip(states, final, strict=False) if a >= 0}

@@ -546,3 +546,21 @@ def test_feature_values_from_the_info() -> None:
     assert feature_value("feet+moved", info) == 256 + 0b10_01_11_00
     with pytest.raises(ValueError, match="foot_bands"):
         feature_value("feet", {"translation_body": (0.0, 0.0)})
+
+
+def test_a_run_on_a_subset_of_the_actions_is_read_back_with_that_subset(tmp_path: Path) -> None:
+    import dataclasses
+
+    from supervisor import compile_spec, load_spec
+    from supervisor.cli_sim import SimCliError, run_spec
+
+    spec_path = str(ROOT / "specs" / "quadruped_small.toml")
+    full = load_spec(spec_path)
+    keep = [a.name for a in full.actions[::2]]
+    sub = run_spec({"spec": spec_path, "action_names": keep})
+    assert [a.name for a in sub.actions] == keep
+    assert sub == dataclasses.replace(full, actions=tuple(full.actions[::2]))
+    compile_spec(sub)
+    assert run_spec({"spec": spec_path}) == full
+    with pytest.raises(SimCliError, match="not in the spec"):
+        run_spec({"spec": spec_path, "action_names": [*keep, "fly"]})
