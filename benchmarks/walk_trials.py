@@ -87,7 +87,23 @@ def keeps_gait(name: str) -> bool:
     return base.startswith("Φ2[") and out == legs
 
 
-ACTION_SETS = {"restricted": keeps, "shift-reset": keeps_shift_reset, "gait": keeps_gait}
+def keeps_walk(name: str) -> bool:
+    """The walk set: the gait set and the plain body shifts onto a triangle (``Φ1[xy|S]``,
+    which do not turn the body), so a learner may walk with or without turning."""
+    base = name.split("@", maxsplit=1)[0].strip()
+    return keeps_gait(name) or (base.startswith("Φ1[xy|") and len(base) == 10)
+
+
+def keeps_straight(name: str) -> bool:
+    """The straight set: the gait set with plain body shifts (``Φ1[xy|S]``) instead of the
+    shifts with the rotation subordinate - nothing in it turns the body on purpose."""
+    base = name.split("@", maxsplit=1)[0].strip()
+    return ((keeps_gait(name) and "◁" not in base)
+            or (base.startswith("Φ1[xy|") and len(base) == 10))
+
+
+ACTION_SETS = {"restricted": keeps, "shift-reset": keeps_shift_reset, "gait": keeps_gait,
+               "walk": keeps_walk, "straight": keeps_straight}
 
 
 def action_set(spec_path: str, actions: str) -> Spec:
