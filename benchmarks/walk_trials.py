@@ -30,7 +30,6 @@ with demonstrated cycles of ``sim.gaits.WALK_GAIT``, then acts greedily (still l
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import itertools
 import math
 import statistics
@@ -41,80 +40,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from sim.action_sets import ACTION_SETS, action_subset  # noqa: E402
 from sim.activation import ControlParams  # noqa: E402
 from sim.model import Reach  # noqa: E402
 from supervisor import compile_spec, load_spec  # noqa: E402
 from supervisor.ir import Spec  # noqa: E402
 
-ROTATION_SUB = "Φ2[φ|0123]"
-
-
-def keeps(name: str) -> bool:
-    """The restricted set: every primitive, and composites with ``Φ2[φ|0123]`` subordinate
-    to a contact (Φ1) controller."""
-    base = name.split("@", maxsplit=1)[0].strip()
-    if "◁" not in base:
-        return True
-    sub, dom = (x.strip() for x in base.split("◁"))
-    return sub == ROTATION_SUB and dom.startswith("Φ1")
-
-
-def keeps_shift_reset(name: str) -> bool:
-    """The shift-reset set: no foot placements by Φ1; the body shifts onto a stance (Φ1 on
-    xy, alone or with ``Φ2[φ|0123]`` subordinate) and a leg returns to its neutral posture
-    (``Φ2[l|l]``), or the body turns to balance all legs (``Φ2[φ|0123]``)."""
-    base = name.split("@", maxsplit=1)[0].strip()
-    if "◁" in base:
-        sub, dom = (x.strip() for x in base.split("◁"))
-        return sub == ROTATION_SUB and dom.startswith("Φ1[xy|")
-    if base.startswith("Φ1["):
-        return base.startswith("Φ1[xy|")
-    out, legs = base[3:-1].split("|")
-    return out == legs or (out == "φ" and legs == "0123")
-
-
-def keeps_gait(name: str) -> bool:
-    """The gait set: only the kinds of action ``WALK_GAIT`` uses - a body shift onto a
-    triangle with the rotation subordinate (``Φ2[φ|0123] ◁ Φ1[xy|S]``), a foot placement
-    on a triangle (``Φ1[l|S]``) and a leg's return to its neutral posture (``Φ2[l|l]``)."""
-    base = name.split("@", maxsplit=1)[0].strip()
-    if "◁" in base:
-        sub, dom = (x.strip() for x in base.split("◁"))
-        return sub == ROTATION_SUB and dom.startswith("Φ1[xy|") and len(dom) == 10
-    if base.startswith("Φ1["):
-        return not base.startswith("Φ1[xy|") and len(base) == 9
-    out, legs = base[3:-1].split("|")
-    return base.startswith("Φ2[") and out == legs
-
-
-def keeps_walk(name: str) -> bool:
-    """The walk set: the gait set and the plain body shifts onto a triangle (``Φ1[xy|S]``,
-    which do not turn the body), so a learner may walk with or without turning."""
-    base = name.split("@", maxsplit=1)[0].strip()
-    return keeps_gait(name) or (base.startswith("Φ1[xy|") and len(base) == 10)
-
-
-def keeps_straight(name: str) -> bool:
-    """The straight set: the gait set with plain body shifts (``Φ1[xy|S]``) instead of the
-    shifts with the rotation subordinate - nothing in it turns the body on purpose."""
-    base = name.split("@", maxsplit=1)[0].strip()
-    return ((keeps_gait(name) and "◁" not in base)
-            or (base.startswith("Φ1[xy|") and len(base) == 10))
-
-
-ACTION_SETS = {"restricted": keeps, "shift-reset": keeps_shift_reset, "gait": keeps_gait,
-               "walk": keeps_walk, "straight": keeps_straight}
-
 
 def action_set(spec_path: str, actions: str) -> Spec:
-    spec = load_spec(spec_path)
-    if actions == "paper":
-        return spec
-    if actions not in ACTION_SETS:
-        raise SystemExit(f"--actions must be one of paper, {', '.join(ACTION_SETS)}, "
-                         f"not {actions!r}")
-    kept = tuple(a for a in spec.actions if ACTION_SETS[actions](a.name))
-    return dataclasses.replace(spec, actions=kept, name=f"{spec.name}-{actions}")
+    """The spec at ``spec_path`` with the action set ``actions`` (sim.action_sets)."""
+    try:
+        return action_subset(load_spec(spec_path), actions)
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
 
 
 def control_of(env_cfg: Mapping[str, object]) -> ControlParams:

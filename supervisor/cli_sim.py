@@ -96,6 +96,30 @@ def make_env(env_cfg: dict[str, Any], spec: Any, sup: Any, supervised: bool) -> 
 
 
 # -- learn ----------------------------------------------------------------------------------
+def _weights(pairs: list[str] | None) -> dict[str, float]:
+    """The task weights with ``--weight NAME=VALUE`` overrides (names of ``TaskWeights``)."""
+    import difflib
+
+    from .learning.tasks import DEFAULT_WEIGHTS
+
+    w = DEFAULT_WEIGHTS.to_dict()
+    for pair in pairs or ():
+        key, sep, value = pair.partition("=")
+        key = key.strip()
+        if not sep:
+            raise SimCliError(f"--weight {pair!r}: expected NAME=VALUE, e.g. walk_rotation=3")
+        if key not in w:
+            close = difflib.get_close_matches(key, list(w), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise SimCliError(f"--weight {pair!r}: unknown weight {key!r}{hint}; the weights "
+                              f"are {', '.join(w)}")
+        try:
+            w[key] = float(value)
+        except ValueError:
+            raise SimCliError(f"--weight {pair!r}: {value!r} is not a number") from None
+    return w
+
+
 def cmd_learn(args: argparse.Namespace) -> int:
     from .gate import Gate
     from .learning import PAPER_EXPLORE_UNTIL, LearnConfig, read_config, run_trial
@@ -123,6 +147,18 @@ def cmd_learn(args: argparse.Namespace) -> int:
             env_cfg["world_seed"] = args.world_seed
             if args.throttle:
                 env_cfg["delay"] = args.throttle
+        if args.actions != "paper":
+            from sim.action_sets import action_subset
+
+            from .loader import load_spec
+
+            try:
+                sub = action_subset(load_spec(env_cfg["spec"]), args.actions)
+            except ValueError as exc:
+                raise SimCliError(str(exc)) from None
+            env_cfg["actions"] = args.actions
+            env_cfg["action_names"] = [a.name for a in sub.actions]
+        weights = _weights(args.weight)
         try:
             cfg = LearnConfig(
                 task=args.task, steps=steps, explore_until=explore, method=args.method,
@@ -130,7 +166,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
                 gamma=args.gamma, sweeps=args.sweeps, tau0=args.tau0, tau_min=args.tau_min,
                 q0=args.q0, memory=args.memory, feature=args.feature,
                 checkpoint_every=args.checkpoint_every, snapshot_every=args.snapshot_every,
-                env=env_cfg)
+                env=env_cfg, weights=weights)
             _ = cfg.schedule, cfg.params
             from .learning.memory import check_feature, check_memory
 
@@ -462,6 +498,14 @@ def add_parsers(sub: Any) -> None:
                         "predicate state twice per cycle with different actions: 'state' "
                         "(the previous DEDS state) or 'action' (the previous action); "
                         "'none' (default, the paper): the DEDS state alone")
+    p.add_argument("--actions", choices=("paper", "gait", "walk", "straight", "restricted",
+                                          "shift-reset"), default="paper",
+                   help="the learner's actions: 'paper' (all the spec's, default) or a subset "
+                        "of the quadruped's (sim.action_sets; the supervisor is compiled for "
+                        "it): 'gait' = the kinds of action the hand walking gait uses")
+    p.add_argument("--weight", action="append", metavar="NAME=VALUE",
+                   help="override a task weight (supervisor.learning.tasks.TaskWeights), "
+                        "e.g. walk_rotation=3; repeatable")
     p.add_argument("--feature", choices=("none", "moved", "feet", "feet+moved"), default="none",
                    help="what else the learner's state holds, read after each activation: "
                         "'moved' (whether the body moved), 'feet' (each foot's fore-aft band "

@@ -89,3 +89,31 @@ def test_a_run_with_a_feature_resumes_exactly_and_draws_its_gait(tmp_path: Path)
     assert summary["feature"] == "feet+moved" and summary["falls"] == 0
     assert main(["gait", str(full), "-o", str(tmp_path / "g.dot")]) == 0
     assert "feet " in (tmp_path / "g.dot").read_text()
+
+
+def test_learn_on_an_action_set_with_a_weight(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    from sim.action_sets import NAMES, action_subset
+    from supervisor.cli import build_parser
+
+    run = tmp_path / "walk"
+    argv = ["learn", "--task", "walk", "--env", "kinematic", "--actions", "gait",
+            "--weight", "walk_rotation=3", "--feature", "feet+moved", "--spec", str(SPEC),
+            "--steps", "15", "--explore-until", "10", "--no-progress", "--out", str(run)]
+    assert main(argv) == 0
+    cfg = json.loads((run / "config.json").read_text())
+    gait = action_subset(load_spec(SPEC), "gait")
+    assert cfg["env"]["action_names"] == [a.name for a in gait.actions]
+    assert cfg["weights"]["walk_rotation"] == 3.0
+    sup = compile_spec(gait)
+    for r in read_log(run):  # indices into the subset, allowed by its supervisor
+        assert r["a"] in sup.allowed(r["s"])
+    assert main(["gait", str(run), "-o", str(tmp_path / "g.dot")]) == 0
+    capsys.readouterr()
+    assert main([*argv[:-1], str(tmp_path / "x"), "--weight", "walk_rotaton=2"]) == 2
+    assert "did you mean 'walk_rotation'" in capsys.readouterr().err
+    assert main([*argv[:-1], str(tmp_path / "y"), "--weight", "walk_rotation"]) == 2
+    # the CLI's choices are the library's sets
+    learn = build_parser()._subparsers._group_actions[0].choices["learn"]  # type: ignore[union-attr]
+    acts = next(a for a in learn._actions if a.dest == "actions")
+    assert tuple(acts.choices) == NAMES
