@@ -52,6 +52,7 @@ sys.path.insert(0, str(ROOT))
 
 from sim import QuadrupedDedsEnv, SupervisedEnv  # noqa: E402
 from sim.activation import ControlParams  # noqa: E402
+from sim.env import foot_bands  # noqa: E402
 from sim.model import Measurement, Reach  # noqa: E402
 from supervisor import compile_spec  # noqa: E402
 from supervisor.gate import Gate  # noqa: E402
@@ -107,9 +108,7 @@ def signature_fn(name: str, env: QuadrupedDedsEnv, band: float) -> Callable[[], 
             return sum((0 if inner.contains(robot, leg, feet[leg]) else 1) << leg
                        for leg in range(4))
         if name in ("x4", "x4-stall"):
-            v = 0
-            for ex in offsets():
-                v = 4 * v + (0 if ex < -0.065 else 1 if ex < -0.025 else 2 if ex < 0.025 else 3)
+            v = foot_bands(robot, env.measurement)
             if name == "x4-stall":
                 v += 256 * still()
             return v

@@ -320,20 +320,11 @@ def load_gait(run: str, min_prob: float) -> tuple[Any, Any, Any, dict[int, int]]
 def key_label(spec: Any, key: int, memory: str, feature: str = "none") -> str:
     """A learner state as text: the DEDS state, with a memory what came before it, with a
     feature its value."""
-    from .learning.memory import deds_state, feature_of, remembered
+    from .learning.memory import deds_state, describe_feature, feature_of, remembered
 
     text = str(spec.format_state(deds_state(key)))
     if feature != "none":
-        f = feature_of(key)
-        parts = []
-        if feature in ("feet", "feet+moved"):
-            bands = f & 0xFF
-            parts.append("feet " + "".join(str(bands >> (2 * (3 - leg)) & 3)
-                                           for leg in range(4)))
-        if feature in ("moved", "feet+moved"):
-            parts.append("moved" if (f >> 8 if feature == "feet+moved" else f) & 1
-                         else "still")
-        text = f"{text} [{', '.join(parts)}]"
+        text = f"{text} [{describe_feature(feature, feature_of(key))}]"
     prev = remembered(key)
     if prev < 0 or memory == "none":
         return text

@@ -82,6 +82,18 @@ def feature_value(feature: str, info: Mapping[str, Any]) -> int:
     return bands if feature == "feet" else bands | moved << 8
 
 
+def describe_feature(feature: str, value: int) -> str:
+    """A feature value as text: ``feet 1221`` (the bands of legs 0-3), ``moved`` / ``still``."""
+    parts = []
+    if feature in ("feet", "feet+moved"):
+        bands = value & 0xFF
+        parts.append("feet " + "".join(str(bands >> (2 * (3 - leg)) & 3) for leg in range(4)))
+    if feature in ("moved", "feet+moved"):
+        parts.append("moved" if (value >> 8 if feature == "feet+moved" else value) & 1
+                     else "still")
+    return ", ".join(parts)
+
+
 def learner_key(state: int, remembered: int, memory: str, feature: int = 0) -> int:
     """The learner's state for DEDS ``state`` with ``remembered`` (the previous DEDS state
     or action, −1: none) and ``feature`` (0: none)."""
