@@ -25,6 +25,13 @@ what each costs in reward.
 
 ``demo``: is the hand gait a stable point of the learner at all? The learner is seeded
 with demonstrated cycles of ``sim.gaits.WALK_GAIT``, then acts greedily (still learning).
+
+``table``: a markdown row per run directory (``deds learn`` or ``run``): greedy progress
+and error per activation (walk: forward, |rotation|; turn: rotation, translation), the
+greedy path (net yaw, net displacement: the library's ``runner.body_path``), falls and
+unpredicted outcomes - docs/results.md's tables.
+
+    python benchmarks/walk_trials.py table out/s7/walk-w60-q8-s*
 """
 
 from __future__ import annotations
@@ -216,8 +223,42 @@ def cmd_cycle(args: argparse.Namespace) -> int:
     env.close()
     for k, c in enumerate(rep.cycles, start=1):
         print(f"cycle {k}: forward {1000 * c.forward:+7.1f} mm, lateral {1000 * c.lateral:+7.1f} "
-              f"mm, rotation {math.degrees(c.rotation):+6.1f} deg")
+              f"mm, rotation {math.degrees(c.rotation):+6.1f} deg, |rotation| per activation "
+              f"{c.abs_rotation / max(1, c.activations):.4f} rad")
     print(f"falls {rep.falls}, actions the paper's safety rule forbids {rep.disallowed}")
+    return 0
+
+
+def cmd_table(args: argparse.Namespace) -> int:
+    """Print a markdown table of walking runs' greedy-phase measures, from their logs."""
+    import json
+
+    from supervisor.learning import read_log
+    from supervisor.learning.runner import phase_means
+
+    print("| run | steps | greedy progress / act. (walk: forward; turn: rotation) | greedy error "
+          "/ act. (walk: \\|rotation\\|; turn: translation) | greedy path: net yaw (rad), net "
+          "displacement (m) | falls | unpredicted |")
+    print("| --- | ---: | ---: | ---: | --- | ---: | ---: |")
+    for run in args.runs:
+        d = Path(run)
+        cfg = json.loads((d / "config.json").read_text())
+        rows = read_log(d)
+        until = int(cfg["explore_until"])
+        lo = until if len(rows) > until else 0
+        g = phase_means(cfg["task"], rows, lo, len(rows))
+        if g["steps"] == 0:
+            print(f"| {d.name} | {len(rows)} | — | — | — | — | — |")
+            continue
+        falls = sum(bool(r["fall"]) for r in rows)
+        unpred = sum(not r["pred"] for r in rows)
+        phase = "" if lo else " (all activations)"
+        if cfg["task"] == "walk":
+            prog, err = f"{1000 * g['progress']:.2f} mm", f"{g['error']:.4f} rad"
+        else:
+            prog, err = f"{g['progress']:.4f} rad", f"{1000 * g['error']:.2f} mm"
+        print(f"| {d.name}{phase} | {len(rows)} | {prog} | {err} "
+              f"| {g['net_rotation']:+.2f}, {g['net_displacement']:.2f} | {falls} | {unpred} |")
     return 0
 
 
@@ -268,9 +309,11 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"))
     c.add_argument("--placement-reach", type=float, default=None, metavar="M")
+    tb = sub.add_parser("table", help="a markdown row of greedy measures per run directory")
+    tb.add_argument("runs", nargs="+")
     args = ap.parse_args(argv)
-    return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle}[args.cmd](
-        args)
+    return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle,
+            "table": cmd_table}[args.cmd](args)
 
 
 if __name__ == "__main__":

@@ -29,10 +29,12 @@ _EXPORTS: dict[str, str] = {
     "run_gait": "sim.gaits",
     "TURN_GAIT": "sim.gaits",
     "WALK_GAIT": "sim.gaits",
+    "STRAIGHT_WALK_GAIT": "sim.gaits",
     "render_gif": "sim.render",
 }
 
 __all__ = [
+    "STRAIGHT_WALK_GAIT",
     "TURN_GAIT",
     "WALK_GAIT",
     "AuditReport",

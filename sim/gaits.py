@@ -67,6 +67,24 @@ WALK_GAIT = Gait(
     doc="creep gait, legs 3-0-3 then 2-1-2; ~7.5 cm forward per cycle, < 1 deg rotation",
 )
 
+#: ``WALK_GAIT`` with plain body shifts (no ``Φ2[φ|0123]`` subordinate): the body does not
+#: turn during the shifts, so on the ideal robot no activation rotates it at all
+STRAIGHT_WALK_GAIT = Gait(
+    "straight-walk",
+    prelude=(),
+    cycle=(
+        "phi1[xy|012]",
+        "phi1[3|123]",
+        "phi2[0|0]",
+        "phi2[3|3]",
+        "phi1[xy|013]",
+        "phi1[2|023]",
+        "phi2[1|1]",
+        "phi2[2|2]",
+    ),
+    doc="WALK_GAIT with plain shifts; ~7 cm forward per cycle, no turning shift",
+)
+
 
 @dataclass(frozen=True)
 class CycleStats:
@@ -75,6 +93,9 @@ class CycleStats:
     forward: float  # m, along the body x axis at the cycle's start
     lateral: float  # m, along the body y axis at the cycle's start
     physics_steps: int
+    abs_rotation: float = 0.0  # rad, sum of |yaw change| of the cycle's activations
+    abs_translation: float = 0.0  # m, sum of the activations' ‖body displacement‖
+    activations: int = 0
 
 
 @dataclass(frozen=True)
@@ -96,6 +117,19 @@ class GaitReport:
     @property
     def mean_rotation(self) -> float:
         return sum(c.rotation for c in self.cycles) / max(1, len(self.cycles))
+
+    @property
+    def abs_rotation_per_activation(self) -> float:
+        """Mean |yaw change| of one activation: what the walk task punishes, and what a gait
+        that turns back and forth shows although its cycles do not turn."""
+        n = sum(c.activations for c in self.cycles)
+        return sum(c.abs_rotation for c in self.cycles) / max(1, n)
+
+    @property
+    def abs_translation_per_activation(self) -> float:
+        """Mean ‖body displacement‖ of one activation (what the turn task punishes)."""
+        n = sum(c.activations for c in self.cycles)
+        return sum(c.abs_translation for c in self.cycles) / max(1, n)
 
     @property
     def mean_translation(self) -> float:
@@ -123,6 +157,8 @@ class GaitReport:
             "mean_translation_m": self.mean_translation,
             "mean_forward_m": self.mean_forward,
             "mean_lateral_m": self.mean_lateral,
+            "abs_rotation_per_activation_deg": math.degrees(self.abs_rotation_per_activation),
+            "abs_translation_per_activation_m": self.abs_translation_per_activation,
             "wall_time": self.wall_time,
             "step_time": self.step_time,
             "step_cpu": self.step_cpu,
@@ -134,6 +170,9 @@ class GaitReport:
                     "forward_m": c.forward,
                     "lateral_m": c.lateral,
                     "physics_steps": c.physics_steps,
+                    "abs_rotation_deg": math.degrees(c.abs_rotation),
+                    "abs_translation_m": c.abs_translation,
+                    "activations": c.activations,
                 }
                 for c in self.cycles
             ],
@@ -167,7 +206,7 @@ def run_gait(
     falls = timeouts = unsafe = disallowed = n = total_steps = unsup = unpred = 0
     step_time = step_cpu = 0.0
 
-    def do(name: str) -> tuple[bool, int]:
+    def do(name: str) -> tuple[bool, int, float, float]:
         nonlocal falls, timeouts, unsafe, disallowed, n, total_steps, unsup, unpred
         nonlocal step_time, step_cpu
         s = env.state
@@ -194,20 +233,24 @@ def run_gait(
         if any(not v & stance_mask for v in info["visited"]):
             unsafe += 1
         total_steps += int(info["physics_steps"])
-        return terminated, int(info["physics_steps"])
+        return (terminated, int(info["physics_steps"]), abs(float(info["rotation"])),
+                math.hypot(*info["translation"]))
 
     stats: list[CycleStats] = []
     stop = False
     for name in gait.prelude:
-        stop, _ = do(name)
+        stop, _, _, _ = do(name)
         if stop:
             break
     for _ in range(cycles if not stop else 0):
         m0 = env.measurement
         steps = 0
+        turned = moved = 0.0
         for name in gait.cycle:
-            stop, k = do(name)
+            stop, k, rot, tr = do(name)
             steps += k
+            turned += rot
+            moved += tr
             if stop:
                 break
         if stop:
@@ -217,7 +260,8 @@ def run_gait(
         c, s = math.cos(m0.yaw), math.sin(m0.yaw)
         stats.append(
             CycleStats(
-                wrap_angle(m1.yaw - m0.yaw), (dx, dy), c * dx + s * dy, -s * dx + c * dy, steps
+                wrap_angle(m1.yaw - m0.yaw), (dx, dy), c * dx + s * dy, -s * dx + c * dy, steps,
+                turned, moved, len(gait.cycle),
             )
         )
     report = GaitReport(
@@ -241,7 +285,7 @@ def run_gait(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sim.gaits``: both gaits under the compiled paper spec, cycles 2..N."""
+    """``python -m sim.gaits``: the gaits under the compiled paper spec, cycles 2..N."""
     import argparse
     import statistics
 
@@ -250,14 +294,23 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=main.__doc__)
     ap.add_argument("--spec", default="specs/quadruped.toml")
     ap.add_argument("--cycles", type=int, default=10)
+    ap.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"),
+                    help="kinematic: the ideal rigid robot")
     args = ap.parse_args(argv)
     spec = load_spec(args.spec)
     sup = compile_spec(spec)
-    for gait in (TURN_GAIT, WALK_GAIT):
-        r = run_gait(gait, args.cycles, env=QuadrupedDedsEnv(spec), supervisor=sup)
+    for gait in (TURN_GAIT, WALK_GAIT, STRAIGHT_WALK_GAIT):
+        env = QuadrupedDedsEnv(spec, backend=args.backend)
+        try:
+            r = run_gait(gait, args.cycles, env=env, supervisor=sup)
+        finally:
+            env.close()
         cyc = r.cycles[1:] or r.cycles  # the first cycle holds the start transient
         rot = [math.degrees(c.rotation) for c in cyc]
         tr = [1000 * math.hypot(*c.translation) for c in cyc]
+        n_act = sum(c.activations for c in cyc)
+        per_act = sum(c.abs_rotation for c in cyc) / n_act
+        per_act_tr = 1000 * sum(c.abs_translation for c in cyc) / n_act
         print(f"{gait.name}: falls {r.falls}, time-outs {r.timeouts}, unsafe ticks "
               f"{r.unsafe_ticks}, disallowed {r.disallowed}, unsupervised {r.unsupervised}, "
               f"unpredicted {r.unpredicted}; per cycle: rotation {statistics.mean(rot):+.1f}° "
@@ -265,7 +318,8 @@ def main(argv: list[str] | None = None) -> int:
               f"({min(tr):.1f}..{max(tr):.1f}), forward "
               f"{1000 * statistics.mean(c.forward for c in cyc):+.1f} mm, lateral "
               f"{1000 * statistics.mean(c.lateral for c in cyc):+.1f} mm, physics steps "
-              f"{statistics.mean(c.physics_steps for c in cyc):.0f}")
+              f"{statistics.mean(c.physics_steps for c in cyc):.0f}; per activation: "
+              f"|rotation| {per_act:.4f} rad, translation {per_act_tr:.1f} mm")
     return 0
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import time
 import traceback
@@ -352,20 +353,40 @@ def _replay(env: DedsEnvLike, rows: list[dict[str, Any]], obs: Any,
 
 
 def phase_means(task: str, rows: list[dict[str, Any]], lo: int, hi: int) -> dict[str, float]:
-    """Mean progress / error / reward per step over log rows with lo <= t < hi."""
+    """Mean progress / error / reward per step over log rows with lo <= t < hi, and the
+    body's path over them (``net_rotation``, ``net_displacement``: see :func:`body_path`)."""
     sel = [r for r in rows if lo <= r["t"] < hi]
     if not sel:
         return {"steps": 0}
     pe = [progress_and_error(task, measures({"rotation": r["rot"],
                                              "translation_body": (r["fwd"], r["lat"])}))
           for r in sel]
+    yaw, dist = body_path(sel)
     return {
         "steps": len(sel),
         "progress": float(np.mean([p for p, _ in pe])),
         "error": float(np.mean([e for _, e in pe])),
         "reward": float(np.mean([r["r"] for r in sel])),
         "falls": int(sum(bool(r["fall"]) for r in sel)),
+        "net_rotation": yaw,
+        "net_displacement": dist,
     }
+
+
+def body_path(rows: list[dict[str, Any]]) -> tuple[float, float]:
+    """The body's net yaw change (rad) and straight-line displacement (m) over consecutive
+    log rows, chaining each activation's displacement in the body frame at its start
+    (``fwd``, ``lat``) and its yaw change (``rot``).
+
+    Per-activation means say how much each step moves and turns; the path says where the
+    robot got: a gait whose steps turn left and right in turn walks a straight line."""
+    x = y = yaw = 0.0
+    for r in rows:
+        c, s = math.cos(yaw), math.sin(yaw)
+        x += c * r["fwd"] - s * r["lat"]
+        y += s * r["fwd"] + c * r["lat"]
+        yaw += r["rot"]
+    return yaw, math.hypot(x, y)
 
 
 #: an activation that left the DEDS state as it was and moved the body less than this

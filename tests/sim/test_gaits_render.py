@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 
 from sim.env import QuadrupedDedsEnv
-from sim.gaits import TURN_GAIT, WALK_GAIT, Gait, GaitReport, run_gait
+from sim.gaits import STRAIGHT_WALK_GAIT, TURN_GAIT, WALK_GAIT, Gait, GaitReport, run_gait
 from sim.render import render_gif
 from supervisor import compile_spec, load_spec
 
@@ -48,6 +48,34 @@ def test_walking_gait() -> None:
         assert abs(math.degrees(c.rotation)) < 2.0
 
 
+def test_per_activation_rotation_adds_up_to_the_cycles() -> None:
+    # the magnitudes of a cycle's per-activation yaw changes (info["rotation"]) sum to at
+    # least the magnitude of the cycle's measured yaw change (the triangle inequality)
+    rep = run_gait(WALK_GAIT, cycles=3)
+    steps: list[float] = []
+    for c in rep.cycles:
+        assert c.activations == len(WALK_GAIT.cycle)
+        assert c.abs_rotation >= abs(c.rotation) - 1e-9
+        steps.append(c.abs_rotation)
+    assert rep.abs_rotation_per_activation == pytest.approx(
+        sum(steps) / (len(steps) * len(WALK_GAIT.cycle)))
+    assert rep.abs_rotation_per_activation > 0.0  # the turning shifts turn the body
+    for c in rep.cycles:
+        assert c.abs_translation >= math.hypot(*c.translation) - 1e-9
+
+
+def test_straight_gait_never_turns_on_the_ideal_robot() -> None:
+    # plain shifts, swings and returns leave the rigid robot's yaw where it was
+    env = QuadrupedDedsEnv(load_spec(SPEC), backend="kinematic")
+    try:
+        rep = run_gait(STRAIGHT_WALK_GAIT, cycles=3, env=env)
+    finally:
+        env.close()
+    assert rep.falls == 0 and len(rep.cycles) == 3
+    assert rep.abs_rotation_per_activation < 1e-9
+    assert all(c.forward > 0.05 for c in rep.cycles[1:])
+
+
 def test_gaits_exist_in_the_compiled_paper_spec() -> None:
     # specs/quadruped.toml's supervisor allows every action of both gaits where they are
     # taken, and predicts every outcome the robot shows (the spec is sound for them)
@@ -80,5 +108,5 @@ def test_gaits_command_reports_both_gaits(capsys: pytest.CaptureFixture[str]) ->
 
     assert main(["--spec", str(SPEC), "--cycles", "2"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert [ln.split(":")[0] for ln in out] == ["turn", "walk"]
+    assert [ln.split(":")[0] for ln in out] == ["turn", "walk", "straight-walk"]
     assert all("falls 0," in ln and "unpredicted 0;" in ln for ln in out)

@@ -117,3 +117,31 @@ def test_learn_on_an_action_set_with_a_weight(tmp_path: Path,
     learn = build_parser()._subparsers._group_actions[0].choices["learn"]  # type: ignore[union-attr]
     acts = next(a for a in learn._actions if a.dest == "actions")
     assert tuple(acts.choices) == NAMES
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "pybullet"])
+def test_the_logged_steps_chain_to_the_robots_path(backend: str) -> None:
+    # body_path chains the per-activation body-frame displacements the log holds; the
+    # robot's own start and end poses (an independent measurement) must agree
+    import math
+
+    from sim import WALK_GAIT, QuadrupedDedsEnv
+    from supervisor.learning.runner import body_path
+
+    env = QuadrupedDedsEnv(load_spec(SPEC), task="walk", backend=backend)
+    try:
+        env.reset(seed=0)
+        m0 = env.measurement
+        rows = []
+        for name in WALK_GAIT.cycle * 2:
+            _, _, _, _, info = env.step(env.spec_.action_variants(name)[0])
+            fwd, lat = info["translation_body"]
+            rows.append({"fwd": fwd, "lat": lat, "rot": info["rotation"]})
+        m1 = env.measurement
+    finally:
+        env.close()
+    yaw, dist = body_path(rows)
+    assert dist > 0.05  # it walked
+    assert dist == pytest.approx(math.hypot(m1.body[0] - m0.body[0], m1.body[1] - m0.body[1]),
+                                 abs=1e-6)
+    assert math.remainder(yaw - (m1.yaw - m0.yaw), 2 * math.pi) == pytest.approx(0.0, abs=1e-6)

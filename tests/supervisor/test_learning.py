@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import os
 import signal
 import subprocess
@@ -491,6 +492,29 @@ def test_a_stall_is_the_tail_of_activations_that_changed_nothing() -> None:
     assert still_tail(quiet + moving[:1] + quiet) == 2
     assert still_tail(quiet, translation=1e-5) == 0  # the tolerances are the caller's
     assert still_tail(quiet[::-1], translation=1e-5) == 1
+
+
+def test_the_body_path_chains_body_frame_steps() -> None:
+    from supervisor.learning.runner import body_path
+
+    def row(fwd: float, lat: float, rot: float) -> dict[str, float]:
+        return {"fwd": fwd, "lat": lat, "rot": rot}
+
+    # four 1 m steps, each followed by a quarter turn: a square, back at the start
+    yaw, dist = body_path([row(1.0, 0.0, math.pi / 2)] * 4)
+    assert yaw == pytest.approx(2 * math.pi) and dist == pytest.approx(0.0, abs=1e-12)
+    # steps that turn left and right in turn walk a straight line
+    yaw, dist = body_path([row(0.01, 0.0, 0.2), row(0.01, 0.0, -0.2)] * 50)
+    assert yaw == pytest.approx(0.0, abs=1e-12) and dist == pytest.approx(1.0, rel=0.03)
+    assert body_path([]) == (0.0, 0.0)
+    # against a second implementation: complex numbers, the heading as a running sum
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        steps = rng.normal(size=(int(rng.integers(1, 60)), 3)) * (0.05, 0.05, 0.5)
+        heading = np.concatenate([[0.0], np.cumsum(steps[:-1, 2])])
+        z = np.sum(np.exp(1j * heading) * (steps[:, 0] + 1j * steps[:, 1]))
+        yaw, dist = body_path([row(*map(float, st)) for st in steps])
+        assert yaw == pytest.approx(steps[:, 2].sum()) and dist == pytest.approx(abs(z))
 
 
 @pytest.mark.parametrize("memory", ["none", "state", "action"])
