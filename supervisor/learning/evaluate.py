@@ -25,32 +25,67 @@ from .model import FALL, TransitionModel
 from .runner import load_checkpoint_arrays, read_config
 
 
+class ModelIndex:
+    """A transition model laid out for scoring many policies: its states numbered, each
+    pair's source state and mean reward, each outcome's pair, target and probability
+    (falls dropped: they end the episode)."""
+
+    def __init__(self, model: TransitionModel) -> None:
+        n_p, n_t = model.n_pairs, model.n_trans
+        pair_s = model.pair_s[:n_p]
+        tr_s2 = model.tr_s2[:n_t]
+        self.states = np.unique(np.concatenate([pair_s, tr_s2[tr_s2 != FALL]]))
+        self.pair_of = {(int(s), int(a)): p
+                        for p, (s, a) in enumerate(zip(pair_s, model.pair_a[:n_p], strict=True))}
+        self.pair_src = np.searchsorted(self.states, pair_s)
+        self.pair_reward = model.pair_r[:n_p] / np.maximum(model.pair_n[:n_p], 1)
+        tr_pair = model.tr_pair[:n_t]
+        keep = tr_s2 != FALL
+        self.tr_pair = tr_pair[keep]
+        self.tr_dst = np.searchsorted(self.states, tr_s2[keep])
+        self.tr_prob = (model.tr_n[:n_t] / model.pair_n[tr_pair])[keep]
+
+    def distribution(self, start: int | dict[int, float]) -> np.ndarray:
+        """``start`` (a state or {state: probability}) as a vector over the model's states;
+        states the model does not know carry no reward, so they are left out."""
+        dist = np.zeros(self.states.size)
+        for s, p in (start.items() if isinstance(start, dict) else [(start, 1.0)]):
+            i = int(np.searchsorted(self.states, s))
+            if i < self.states.size and self.states[i] == s:
+                dist[i] += p
+        return dist
+
+    def score(self, policy: dict[int, int], start: np.ndarray, horizon: int = 200) -> float:
+        """Expected mean reward per step of the deterministic ``policy`` over ``horizon``
+        steps from the state distribution ``start`` (see :func:`policy_score`)."""
+        chosen = np.zeros(self.pair_src.size, dtype=bool)
+        for key in policy.items():
+            p = self.pair_of.get(key)
+            if p is not None:
+                chosen[p] = True
+        reward = np.zeros(self.states.size)
+        reward[self.pair_src[chosen]] = self.pair_reward[chosen]
+        sel = chosen[self.tr_pair]
+        src = self.pair_src[self.tr_pair[sel]]
+        dst, w = self.tr_dst[sel], self.tr_prob[sel]
+        dist: np.ndarray = start.astype(np.float64, copy=True)
+        total = 0.0
+        for _ in range(horizon):
+            total += float(dist @ reward)
+            dist = np.bincount(dst, weights=dist[src] * w, minlength=self.states.size)
+            if not dist.any():
+                break
+        return total / horizon
+
+
 def policy_score(policy: dict[int, int], model: TransitionModel, start: int | dict[int, float],
                  horizon: int = 200) -> float:
     """Expected mean reward per step of a deterministic policy on ``model`` from a start
-    state or a start distribution {state: probability}."""
-    dist: dict[int, float] = dict(start) if isinstance(start, dict) else {start: 1.0}
-    total = 0.0
-    cache: dict[int, tuple[float, dict[int, float]] | None] = {}
-    for _ in range(horizon):
-        nxt: dict[int, float] = {}
-        for s, p in dist.items():
-            if s not in cache:
-                a = policy.get(s, -1)
-                cache[s] = None if a < 0 or model.count(s, a) == 0 else (
-                    model.mean_reward(s, a), model.outcomes(s, a))
-            entry = cache[s]
-            if entry is None:
-                continue
-            r, outs = entry
-            total += p * r
-            for s2, q in outs.items():
-                if s2 != FALL:
-                    nxt[s2] = nxt.get(s2, 0.0) + p * q
-        dist = nxt
-        if not dist:
-            break
-    return total / horizon
+    state or a start distribution {state: probability}: the state distribution is pushed
+    through the policy's estimated transitions; a state whose action the model has never
+    seen (or a fall) ends the walk with reward 0."""
+    index = ModelIndex(model)
+    return index.score(policy, index.distribution(start), horizon)
 
 
 @dataclass(frozen=True)
@@ -99,7 +134,8 @@ def learning_speed(run_dirs: list[str], horizon: int = 200,
             scored = {r.run: r for g in groups.values() for r in learning_speed(g, horizon)}
             return [scored[str(d)] for d in run_dirs]
         model = TransitionModel.merged([run_model(d) for d in run_dirs])
-    start = visit_distribution(model)
+    index = ModelIndex(model)
+    start = index.distribution(visit_distribution(model))
     out: list[SpeedResult] = []
     for d in run_dirs:
         cfg = read_config(d)
@@ -109,7 +145,7 @@ def learning_speed(run_dirs: list[str], horizon: int = 200,
         scores = []
         for snap in ck["snaps"]:
             pol = {s: int(a) for s, a in zip(states, snap, strict=False) if a >= 0}
-            scores.append(policy_score(pol, model, start, horizon))
+            scores.append(index.score(pol, start, horizon))
         final = scores[-1] if scores else 0.0
         t90 = _stays_above(steps, scores, 0.9 * final) if scores and final > 0 else None
         out.append(SpeedResult(str(d), cfg.method, cfg.seed, steps, scores, final, t90))

@@ -494,6 +494,42 @@ def test_a_stall_is_the_tail_of_activations_that_changed_nothing() -> None:
     assert still_tail(quiet[::-1], translation=1e-5) == 1
 
 
+def _reference_score(policy: dict[int, int], model: TransitionModel, start: dict[int, float],
+                     horizon: int) -> float:
+    """policy_score's definition, one state at a time through the model's own queries."""
+    dist, total = dict(start), 0.0
+    for _ in range(horizon):
+        nxt: dict[int, float] = {}
+        for s, p in dist.items():
+            a = policy.get(s, -1)
+            if a < 0 or model.count(s, a) == 0:
+                continue
+            total += p * model.mean_reward(s, a)
+            for s2, q in model.outcomes(s, a).items():
+                if s2 != FALL:
+                    nxt[s2] = nxt.get(s2, 0.0) + p * q
+        dist = nxt
+    return total / horizon
+
+
+def test_policy_scores_match_the_state_by_state_definition() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        model = TransitionModel()
+        n_states, n_actions = int(rng.integers(2, 12)), int(rng.integers(1, 4))
+        for _ in range(int(rng.integers(1, 200))):
+            s, a = int(rng.integers(n_states)), int(rng.integers(n_actions))
+            s2 = FALL if rng.random() < 0.05 else int(rng.integers(n_states + 2))
+            model.observe(s, a, s2, float(rng.normal()))
+        policy = {s: int(rng.integers(-1, n_actions)) for s in range(n_states + 2)
+                  if rng.random() < 0.9}
+        start = {int(s): float(w) for s, w in
+                 zip(rng.choice(n_states + 3, size=3, replace=False), rng.random(3), strict=True)}
+        horizon = int(rng.integers(1, 40))
+        assert policy_score(policy, model, start, horizon) == pytest.approx(
+            _reference_score(policy, model, start, horizon), abs=1e-12)
+
+
 def test_the_body_path_chains_body_frame_steps() -> None:
     from supervisor.learning.runner import body_path
 
