@@ -231,10 +231,8 @@ def cmd_cycle(args: argparse.Namespace) -> int:
 
 def cmd_table(args: argparse.Namespace) -> int:
     """Print a markdown table of walking runs' greedy-phase measures, from their logs."""
-    import json
-
     from supervisor.learning import read_log
-    from supervisor.learning.runner import phase_means
+    from supervisor.learning.runner import phase_means, read_config
 
     print("| run | steps | greedy progress / act. (walk: forward; turn: rotation) | greedy error "
           "/ act. (walk: \\|rotation\\|; turn: translation) | greedy path: net yaw (rad), net "
@@ -242,18 +240,17 @@ def cmd_table(args: argparse.Namespace) -> int:
     print("| --- | ---: | ---: | ---: | --- | ---: | ---: |")
     for run in args.runs:
         d = Path(run)
-        cfg = json.loads((d / "config.json").read_text())
+        cfg = read_config(d)
         rows = read_log(d)
-        until = int(cfg["explore_until"])
-        lo = until if len(rows) > until else 0
-        g = phase_means(cfg["task"], rows, lo, len(rows))
+        lo = cfg.explore_until if len(rows) > cfg.explore_until else 0
+        g = phase_means(cfg.task, rows, lo, len(rows))
         if g["steps"] == 0:
             print(f"| {d.name} | {len(rows)} | — | — | — | — | — |")
             continue
         falls = sum(bool(r["fall"]) for r in rows)
         unpred = sum(not r["pred"] for r in rows)
         phase = "" if lo else " (all activations)"
-        if cfg["task"] == "walk":
+        if cfg.task == "walk":
             prog, err = f"{1000 * g['progress']:.2f} mm", f"{g['error']:.4f} rad"
         else:
             prog, err = f"{g['progress']:.4f} rad", f"{1000 * g['error']:.2f} mm"

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from .audit import HeuristicSupervisor
@@ -308,9 +308,9 @@ def main(argv: list[str] | None = None) -> int:
         cyc = r.cycles[1:] or r.cycles  # the first cycle holds the start transient
         rot = [math.degrees(c.rotation) for c in cyc]
         tr = [1000 * math.hypot(*c.translation) for c in cyc]
-        n_act = sum(c.activations for c in cyc)
-        per_act = sum(c.abs_rotation for c in cyc) / n_act
-        per_act_tr = 1000 * sum(c.abs_translation for c in cyc) / n_act
+        steady = replace(r, cycles=tuple(cyc))
+        per_act = steady.abs_rotation_per_activation
+        per_act_tr = 1000 * steady.abs_translation_per_activation
         print(f"{gait.name}: falls {r.falls}, time-outs {r.timeouts}, unsafe ticks "
               f"{r.unsafe_ticks}, disallowed {r.disallowed}, unsupervised {r.unsupervised}, "
               f"unpredicted {r.unpredicted}; per cycle: rotation {statistics.mean(rot):+.1f}° "
