@@ -49,8 +49,8 @@ sys.path.insert(0, str(ROOT))
 
 from sim.action_sets import ACTION_SETS, action_subset  # noqa: E402
 from sim.activation import ControlParams  # noqa: E402
-from sim.model import Reach  # noqa: E402
 from supervisor import compile_spec, load_spec  # noqa: E402
+from supervisor.cli_sim import control_params  # noqa: E402
 from supervisor.ir import Spec  # noqa: E402
 
 
@@ -63,13 +63,8 @@ def action_set(spec_path: str, actions: str) -> Spec:
 
 
 def control_of(env_cfg: Mapping[str, object]) -> ControlParams:
-    """The ControlParams a run's ``env`` config asks for (``placement_reach``: the r_max of
-    the region swings may place a foot in; the body's reach region stays the default)."""
-    r = env_cfg.get("placement_reach")
-    v = env_cfg.get("viable_margin")
-    return ControlParams(
-        placement_reach=None if r is None else Reach(r_max=float(str(r))),
-        viable_margin=None if v is None else float(str(v)))
+    """The ControlParams a run's ``env`` config asks for (the CLI's reading of it)."""
+    return control_params(env_cfg) or ControlParams()
 
 
 def cmd_run(args: argparse.Namespace) -> int:

@@ -75,6 +75,10 @@ class ControlParams:
     com_servo_gain: float = 0.5  # fraction of the measured COM drift corrected per tick
     com_servo_step: float = 0.001  # m, at most this body correction per tick
     com_servo_range: float = 0.005  # m, at most this correction in one activation
+    yaw_servo_gain: float = 0.0  # fraction of the measured yaw drift corrected per tick, in
+    # activations where no controller turns the body (0: off)
+    yaw_servo_step: float = 0.002  # rad, at most this correction per tick
+    yaw_servo_range: float = 0.05  # rad, at most this correction in one activation
     lift_guard: bool = True  # a foot is not lifted while the COM is closer than
     # support_margin to the edge of the other feet (off only for the ablation)
     resync_tol: float = 0.005  # m: a foot or body this far from its command is re-read
@@ -238,6 +242,11 @@ def run_activation(
     # feet roll a fraction of a mm as the legs re-pose, and the COM is moved with them
     hold = _MarginHold.start(m, cp.critical_margins) if com_hold is not None else None
     servo = [0.0, 0.0]  # body correction applied so far by the COM servo
+    # an activation that does not turn the body holds its *measured* start yaw: the
+    # compliant stance lets it rock as the load moves, and the commanded yaw is servoed
+    # against that
+    yaw_hold = m.yaw if cp.yaw_servo_gain > 0.0 and "phi" not in kinds else None
+    yaw_servo = 0.0
     while True:
         elapsed = backend.time - t0
         if elapsed > cp.max_time:
@@ -316,6 +325,15 @@ def run_activation(
                 if not _apply_body(ref, corr, cp):
                     servo[0] += cx
                     servo[1] += cy
+        if yaw_hold is not None:
+            e = math.atan2(math.sin(yaw_hold - m.yaw), math.cos(yaw_hold - m.yaw))
+            lim = cp.yaw_servo_step
+            cphi = max(-lim, min(lim, cp.yaw_servo_gain * e)) if abs(e) > 1e-9 else 0.0
+            if cphi and abs(yaw_servo + cphi) <= cp.yaw_servo_range:
+                corr = np.zeros(N_COORDS)
+                corr[PHI_IDX] = cphi
+                if not _apply_body(ref, corr, cp):
+                    yaw_servo += cphi
         _touchdown(ref, m, legs, cp, ground, lost)
         if on_tick is not None and on_tick(m):
             fell = True

@@ -34,6 +34,19 @@ from .safety import SafetyMonitor
 FOOT_BANDS: tuple[float, float, float] = (-0.065, -0.025, 0.025)
 
 
+def stance_slip(before: Measurement, after: Measurement, lifted: tuple[int, ...]) -> float:
+    """How far (m) the feet that stayed on the ground moved over an activation: the largest
+    planar displacement of a foot in contact before and after it and not lifted in between.
+    A stance foot does not move on the ideal robot; on PyBullet this is the feet's slip."""
+    out = 0.0
+    for leg in range(len(before.feet)):
+        if leg in lifted or not (before.contacts[leg] and after.contacts[leg]):
+            continue
+        (x0, y0, _), (x1, y1, _) = before.feet[leg], after.feet[leg]
+        out = max(out, math.hypot(x1 - x0, y1 - y0))
+    return out
+
+
 def foot_bands(robot: RobotParams, m: Measurement) -> int:
     """Where the feet stand relative to the body, which the DEDS state does not say: each
     foot's fore-aft band (0..3 of ``FOOT_BANDS``) relative to its neutral position in the
@@ -317,6 +330,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         c, s = math.cos(before.yaw), math.sin(before.yaw)
         fwd, lat = c * dx + s * dy, -s * dx + c * dy
         seen = tuple(sorted(visited))
+        slip = stance_slip(before, self._meas, result.lifted)
         self.last_record = StepRecord(
             s0, a, self._state, acc["and"], acc["or"], seen, result, rot, (dx, dy)
         )
@@ -337,6 +351,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             "timed_out": result.timed_out,
             "at_limit": result.at_limit,
             "lifted": result.lifted,
+            "stance_slip": slip,
             "held_throughout": acc["and"],
             "held_sometime": acc["or"],
             "visited": seen,

@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, replace
 from typing import Any
 
+from .activation import ControlParams
 from .audit import HeuristicSupervisor
 from .control_basis import CONTACT
 from .env import QuadrupedDedsEnv, SupervisorLike
@@ -96,6 +97,8 @@ class CycleStats:
     abs_rotation: float = 0.0  # rad, sum of |yaw change| of the cycle's activations
     abs_translation: float = 0.0  # m, sum of the activations' ‖body displacement‖
     activations: int = 0
+    slip: float = 0.0  # m, sum of the activations' stance slip (info["stance_slip"])
+    max_slip: float = 0.0  # m, the largest stance slip of an activation of the cycle
 
 
 @dataclass(frozen=True)
@@ -124,6 +127,15 @@ class GaitReport:
         that turns back and forth shows although its cycles do not turn."""
         n = sum(c.activations for c in self.cycles)
         return sum(c.abs_rotation for c in self.cycles) / max(1, n)
+
+    @property
+    def stance_slip_per_activation(self) -> float:
+        """Mean of the activations' stance slip (m): 0 on the ideal robot."""
+        return sum(c.slip for c in self.cycles) / max(1, sum(c.activations for c in self.cycles))
+
+    @property
+    def max_stance_slip(self) -> float:
+        return max((c.max_slip for c in self.cycles), default=0.0)
 
     @property
     def abs_translation_per_activation(self) -> float:
@@ -159,6 +171,8 @@ class GaitReport:
             "mean_lateral_m": self.mean_lateral,
             "abs_rotation_per_activation_deg": math.degrees(self.abs_rotation_per_activation),
             "abs_translation_per_activation_m": self.abs_translation_per_activation,
+            "stance_slip_per_activation_m": self.stance_slip_per_activation,
+            "max_stance_slip_m": self.max_stance_slip,
             "wall_time": self.wall_time,
             "step_time": self.step_time,
             "step_cpu": self.step_cpu,
@@ -173,6 +187,8 @@ class GaitReport:
                     "abs_rotation_deg": math.degrees(c.abs_rotation),
                     "abs_translation_m": c.abs_translation,
                     "activations": c.activations,
+                    "slip_m": c.slip,
+                    "max_slip_m": c.max_slip,
                 }
                 for c in self.cycles
             ],
@@ -206,17 +222,19 @@ def run_gait(
     falls = timeouts = unsafe = disallowed = n = total_steps = unsup = unpred = 0
     step_time = step_cpu = 0.0
 
-    def do(name: str) -> tuple[bool, int, float, float]:
+    def do(name: str) -> tuple[bool, int, float, float, float]:
         nonlocal falls, timeouts, unsafe, disallowed, n, total_steps, unsup, unpred
         nonlocal step_time, step_cpu
         s = env.state
         variants = spec.action_variants(name)
         a = variants[0]
+        supervised = False
         if supervisor is not None:
             ok = [v for v in variants
                   if supervisor.is_supervised(s) and v in tuple(supervisor.allowed(s))]
             if ok:
                 a = ok[0]
+                supervised = True
             else:
                 unsup += 1
         if a not in heuristic.allowed(s):
@@ -225,7 +243,9 @@ def run_gait(
         _, _, terminated, _, info = env.step(a)
         step_time += time.perf_counter() - w0
         step_cpu += time.process_time() - c0
-        if supervisor is not None and env.state not in tuple(supervisor.successors(s, a)):
+        # (an action the supervisor did not allow has no predicted successors to check)
+        if supervised and supervisor is not None and env.state not in tuple(
+                supervisor.successors(s, a)):
             unpred += 1
         n += 1
         falls += bool(info["fall"])
@@ -234,23 +254,25 @@ def run_gait(
             unsafe += 1
         total_steps += int(info["physics_steps"])
         return (terminated, int(info["physics_steps"]), abs(float(info["rotation"])),
-                math.hypot(*info["translation"]))
+                math.hypot(*info["translation"]), float(info["stance_slip"]))
 
     stats: list[CycleStats] = []
     stop = False
     for name in gait.prelude:
-        stop, _, _, _ = do(name)
+        stop = do(name)[0]
         if stop:
             break
     for _ in range(cycles if not stop else 0):
         m0 = env.measurement
         steps = 0
-        turned = moved = 0.0
+        turned = moved = slipped = max_slip = 0.0
         for name in gait.cycle:
-            stop, k, rot, tr = do(name)
+            stop, k, rot, tr, sl = do(name)
             steps += k
             turned += rot
             moved += tr
+            slipped += sl
+            max_slip = max(max_slip, sl)
             if stop:
                 break
         if stop:
@@ -261,7 +283,7 @@ def run_gait(
         stats.append(
             CycleStats(
                 wrap_angle(m1.yaw - m0.yaw), (dx, dy), c * dx + s * dy, -s * dx + c * dy, steps,
-                turned, moved, len(gait.cycle),
+                turned, moved, len(gait.cycle), slipped, max_slip,
             )
         )
     report = GaitReport(
@@ -296,11 +318,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cycles", type=int, default=10)
     ap.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"),
                     help="kinematic: the ideal rigid robot")
+    ap.add_argument("--swing-speed", type=float, metavar="M/S",
+                    help="planar speed of a swinging foot (ControlParams.foot_speed, "
+                         "default 0.9)")
+    ap.add_argument("--hold-yaw", action="store_true",
+                    help="servo the measured body yaw in activations that do not turn it "
+                         "(ControlParams.yaw_servo_gain = 0.5)")
     args = ap.parse_args(argv)
+    if args.swing_speed is not None and not (math.isfinite(args.swing_speed)
+                                             and args.swing_speed > 0.0):
+        ap.error(f"--swing-speed {args.swing_speed!r}: must be a speed > 0 (m/s)")
+    control = ControlParams(
+        foot_speed=ControlParams.foot_speed if args.swing_speed is None else args.swing_speed,
+        yaw_servo_gain=0.5 if args.hold_yaw else 0.0)
     spec = load_spec(args.spec)
     sup = compile_spec(spec)
     for gait in (TURN_GAIT, WALK_GAIT, STRAIGHT_WALK_GAIT):
-        env = QuadrupedDedsEnv(spec, backend=args.backend)
+        env = QuadrupedDedsEnv(spec, backend=args.backend, control=control)
         try:
             r = run_gait(gait, args.cycles, env=env, supervisor=sup)
         finally:
@@ -319,7 +353,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{1000 * statistics.mean(c.forward for c in cyc):+.1f} mm, lateral "
               f"{1000 * statistics.mean(c.lateral for c in cyc):+.1f} mm, physics steps "
               f"{statistics.mean(c.physics_steps for c in cyc):.0f}; per activation: "
-              f"|rotation| {per_act:.4f} rad, translation {per_act_tr:.1f} mm")
+              f"|rotation| {per_act:.4f} rad, translation {per_act_tr:.1f} mm, stance slip "
+              f"{1000 * steady.stance_slip_per_activation:.1f} mm (max "
+              f"{1000 * steady.max_stance_slip:.1f})")
     return 0
 
 

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +77,35 @@ def _load_run(env_cfg: dict[str, Any]) -> tuple[Any, Any]:
     return spec, compile_spec(spec)
 
 
+#: ``--hold-yaw``'s yaw-servo gain (fraction of the measured yaw drift corrected per tick)
+HOLD_YAW_GAIN = 0.5
+
+
+def control_params(env_cfg: Mapping[str, Any]) -> Any:
+    """The ``sim.activation.ControlParams`` a run's ``env`` config asks for, or None for the
+    defaults: ``lift_guard`` (false: the ablation), ``swing_speed`` (m/s, ``foot_speed``),
+    ``placement_reach`` (the r_max of the region a swing may place a foot in; the body's
+    reach region stays the default) and ``viable_margin``."""
+    keys = ("lift_guard", "swing_speed", "yaw_servo_gain", "placement_reach", "viable_margin")
+    if not any(env_cfg.get(k) is not None for k in keys):
+        return None
+    from sim.activation import ControlParams
+    from sim.model import Reach
+
+    kw: dict[str, Any] = {}
+    if env_cfg.get("lift_guard") is not None:
+        kw["lift_guard"] = bool(env_cfg["lift_guard"])
+    if env_cfg.get("swing_speed") is not None:
+        kw["foot_speed"] = float(env_cfg["swing_speed"])
+    if env_cfg.get("yaw_servo_gain") is not None:
+        kw["yaw_servo_gain"] = float(env_cfg["yaw_servo_gain"])
+    if env_cfg.get("placement_reach") is not None:
+        kw["placement_reach"] = Reach(r_max=float(env_cfg["placement_reach"]))
+    if env_cfg.get("viable_margin") is not None:
+        kw["viable_margin"] = float(env_cfg["viable_margin"])
+    return ControlParams(**kw)
+
+
 def make_env(env_cfg: dict[str, Any], spec: Any, sup: Any, supervised: bool) -> Any:
     """The environment a run's ``config.json`` describes."""
     kind = env_cfg.get("kind", "pybullet")
@@ -86,11 +117,8 @@ def make_env(env_cfg: dict[str, Any], spec: Any, sup: Any, supervised: bool) -> 
                                delay=float(env_cfg.get("delay", 0.0)))
     from sim.env import QuadrupedDedsEnv, SupervisedEnv
 
-    kwargs: dict[str, Any] = {}
-    if not env_cfg.get("lift_guard", True):
-        from sim.activation import ControlParams
-
-        kwargs["control"] = ControlParams(lift_guard=False)
+    control = control_params(env_cfg)
+    kwargs: dict[str, Any] = {} if control is None else {"control": control}
     env = QuadrupedDedsEnv(spec=spec, backend=kind, **kwargs)
     return SupervisedEnv(env, sup) if supervised else env
 
@@ -143,6 +171,17 @@ def cmd_learn(args: argparse.Namespace) -> int:
             if args.env == "abstract":
                 raise SimCliError("--no-lift-guard needs a robot (--env pybullet or kinematic)")
             env_cfg["lift_guard"] = False
+        if args.swing_speed is not None:
+            if args.env == "abstract":
+                raise SimCliError("--swing-speed needs a robot (--env pybullet or kinematic)")
+            if not (math.isfinite(args.swing_speed) and args.swing_speed > 0.0):
+                raise SimCliError(f"--swing-speed {args.swing_speed!r}: must be a speed > 0 "
+                                  "(m/s)")
+            env_cfg["swing_speed"] = args.swing_speed
+        if args.hold_yaw:
+            if args.env == "abstract":
+                raise SimCliError("--hold-yaw needs a robot (--env pybullet or kinematic)")
+            env_cfg["yaw_servo_gain"] = HOLD_YAW_GAIN
         if args.env == "abstract":
             env_cfg["world_seed"] = args.world_seed
             if args.throttle:
@@ -391,7 +430,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from .learning.memory import feature_value, learner_key, step_key
 
     cfg, spec, _, policy = load_gait(args.run, 0.0)
-    env = QuadrupedDedsEnv(spec=spec)
+    control = control_params(cfg.env)  # the run's motion (swing speed, yaw servo)
+    env = QuadrupedDedsEnv(spec=spec, control=control)
     obs, info = env.reset(seed=cfg.seed)
     actions: list[int] = []
     d = int(obs["state"])
@@ -407,7 +447,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         if term:
             break
     env.close()
-    renv = QuadrupedDedsEnv(spec=spec)
+    renv = QuadrupedDedsEnv(spec=spec, control=control)
     res = render_gif(actions, args.gif, env=renv, seed=cfg.seed, every=args.every)
     renv.close()
     _out(f"{args.gif}: {res.frames} frames of {len(actions)} greedy activations")
@@ -470,6 +510,14 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--no-lift-guard", action="store_true",
                    help="ablation: the swing controllers lift a foot even when the other "
                         "feet cannot carry the robot (sim.activation.ControlParams)")
+    p.add_argument("--swing-speed", type=float, metavar="M/S",
+                   help="planar speed of a swinging foot (sim.activation.ControlParams."
+                        "foot_speed, default 0.9); 0.3: quasi-static swings, under which "
+                        "PyBullet's stance feet do not slip")
+    p.add_argument("--hold-yaw", action="store_true",
+                   help="servo the body's measured yaw in activations that do not turn it "
+                        f"(ControlParams.yaw_servo_gain = {HOLD_YAW_GAIN}), so it does not "
+                        "rock on PyBullet's compliant stance")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="run directory (runs/NAME)")
     p.add_argument("--resume", action="store_true", help="continue a killed run in --out")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from pathlib import Path
@@ -9,6 +10,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
+from sim.activation import ControlParams
 from sim.env import QuadrupedDedsEnv
 from sim.gaits import STRAIGHT_WALK_GAIT, TURN_GAIT, WALK_GAIT, Gait, GaitReport, run_gait
 from sim.render import render_gif
@@ -110,3 +112,43 @@ def test_gaits_command_reports_both_gaits(capsys: pytest.CaptureFixture[str]) ->
     out = capsys.readouterr().out.splitlines()
     assert [ln.split(":")[0] for ln in out] == ["turn", "walk", "straight-walk"]
     assert all("falls 0," in ln and "unpredicted 0;" in ln for ln in out)
+
+
+def _gait_per_activation(gait: Gait, backend: str, **control: float) -> GaitReport:
+    env = QuadrupedDedsEnv(backend=backend, control=ControlParams(**control))  # type: ignore[arg-type]
+    try:
+        rep = run_gait(gait, 3, env=env)
+    finally:
+        env.close()
+    assert rep.falls == 0 and rep.timeouts == 0 and rep.unsafe_ticks == 0
+    return dataclasses.replace(rep, cycles=rep.cycles[1:])
+
+
+def test_slow_swings_and_the_yaw_servo_bring_the_physics_closer_to_the_ideal_robot() -> None:
+    # PyBullet's stance feet slip while a fast swing turns the body (the ideal robot's feet
+    # cannot), and its compliant stance rocks the body's yaw as the load moves; quasi-static
+    # swings (--swing-speed 0.3) keep the feet anchored, so the turning gait's translation
+    # per activation comes closer to the ideal robot's, and the yaw servo (--hold-yaw) keeps
+    # the straight gait's rotation per activation near the ideal robot's 0
+    ideal = _gait_per_activation(TURN_GAIT, "kinematic", foot_speed=0.3)
+    fast = _gait_per_activation(TURN_GAIT, "pybullet", foot_speed=0.9)
+    slow = _gait_per_activation(TURN_GAIT, "pybullet", foot_speed=0.3)
+    ideal_tr = ideal.abs_translation_per_activation
+    assert abs(slow.abs_translation_per_activation - ideal_tr) < 0.5 * abs(
+        fast.abs_translation_per_activation - ideal_tr)
+    assert ideal.max_stance_slip < 1e-12  # the ideal robot's stance feet never move
+    assert slow.max_stance_slip < 0.5 * fast.max_stance_slip
+    straight = _gait_per_activation(STRAIGHT_WALK_GAIT, "kinematic", foot_speed=0.3)
+    assert straight.abs_rotation_per_activation < 1e-12 and straight.max_stance_slip < 1e-12
+    rocking = _gait_per_activation(STRAIGHT_WALK_GAIT, "pybullet", foot_speed=0.3)
+    held = _gait_per_activation(STRAIGHT_WALK_GAIT, "pybullet", foot_speed=0.3,
+                                yaw_servo_gain=0.5)
+    assert held.abs_rotation_per_activation < 0.25 * rocking.abs_rotation_per_activation
+    assert held.mean_forward > 0.05  # and it still walks
+
+
+def test_the_yaw_servo_does_nothing_on_the_ideal_robot() -> None:
+    # the ideal robot's measured yaw is its command: there is no drift to correct
+    plain = _gait_per_activation(WALK_GAIT, "kinematic")
+    held = _gait_per_activation(WALK_GAIT, "kinematic", yaw_servo_gain=0.5)
+    assert held.cycles == plain.cycles

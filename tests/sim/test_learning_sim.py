@@ -145,3 +145,60 @@ def test_the_logged_steps_chain_to_the_robots_path(backend: str) -> None:
     assert dist == pytest.approx(math.hypot(m1.body[0] - m0.body[0], m1.body[1] - m0.body[1]),
                                  abs=1e-6)
     assert math.remainder(yaw - (m1.yaw - m0.yaw), 2 * math.pi) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_swing_speed_is_recorded_and_rebuilt(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    from sim.activation import ControlParams
+    from sim.model import Reach
+    from supervisor.cli_sim import control_params, make_env
+    from supervisor.learning import read_config
+
+    run = tmp_path / "slow"
+    assert main(_argv(run, 4, "--swing-speed", "0.3", "--env", "kinematic")) == 0
+    cfg = read_config(run)
+    assert cfg.env["swing_speed"] == 0.3
+    spec = load_spec(SPEC)
+    env = make_env(cfg.env, spec, compile_spec(spec), supervised=False)
+    try:  # the env a resumed run, a replay or a gait reading of the run is built with
+        assert env.control.foot_speed == 0.3
+        assert env.control.lift_guard and env.control.placement_reach is None
+    finally:
+        env.close()
+    # the run config's keys, each mapped onto its ControlParams field; none: the defaults
+    assert control_params({"kind": "pybullet"}) is None
+    assert control_params({"lift_guard": False, "swing_speed": 0.5, "placement_reach": 0.2,
+                           "viable_margin": 0.01}) == ControlParams(
+        lift_guard=False, foot_speed=0.5, placement_reach=Reach(r_max=0.2), viable_margin=0.01)
+    capsys.readouterr()
+    for bad in ("0", "-1", "nan"):
+        assert main(_argv(tmp_path / f"bad{bad}", 4, "--swing-speed", bad)) == 2
+        assert "--swing-speed" in capsys.readouterr().err
+    assert main(_argv(tmp_path / "abs", 4, "--swing-speed", "0.3", "--env", "abstract")) == 2
+    assert "needs a robot" in capsys.readouterr().err
+
+
+def test_replay_renders_the_greedy_gait_with_the_runs_motion(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from PIL import Image
+
+    import sim.env
+
+    run = tmp_path / "slow"
+    assert main(_argv(run, 12, "--swing-speed", "0.4", "--hold-yaw")) == 0
+    built: list[float] = []
+    real = sim.env.QuadrupedDedsEnv
+
+    class Recording(real):  # type: ignore[misc, valid-type]
+        def __init__(self, *a: object, **kw: object) -> None:
+            super().__init__(*a, **kw)  # type: ignore[arg-type]
+            built.append(self.control.foot_speed)
+            built.append(self.control.yaw_servo_gain)
+
+    monkeypatch.setattr(sim.env, "QuadrupedDedsEnv", Recording)
+    gif = tmp_path / "gait.gif"
+    assert main(["replay", str(run), "--gif", str(gif), "--steps", "3", "--every", "4"]) == 0
+    with Image.open(gif) as im:
+        assert getattr(im, "n_frames", 1) >= 2
+    # both the policy's env and the rendering env are the run's robot
+    assert built == [0.4, 0.5, 0.4, 0.5]
