@@ -38,7 +38,7 @@ from .control_basis import (
     nullspace_project,
     objective,
 )
-from .geometry import stability_margin
+from .geometry import stability_margin, wrap_angle
 from .model import Measurement, Reach, Reference
 from .robot import N_LEGS, IKError, RobotParams
 
@@ -92,6 +92,16 @@ class ControlParams:
     viable_margin: float | None = None  # m: a swing foot stops before a placement that
     # would leave no support triangle the body can be moved into (within every foot's
     # reach) with this margin (None: no such check; see ``viable``)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.foot_speed) and self.foot_speed > 0.0):
+            raise ValueError(f"foot_speed must be a speed > 0 (m/s), not {self.foot_speed!r}")
+        if not 0.0 <= self.yaw_servo_gain <= 1.0:
+            raise ValueError("yaw_servo_gain must be in [0, 1] (the fraction of the measured "
+                             f"yaw drift corrected per tick), not {self.yaw_servo_gain!r}")
+        if not (self.yaw_servo_step >= 0.0 and self.yaw_servo_range >= 0.0):
+            raise ValueError("yaw_servo_step and yaw_servo_range must be >= 0 (rad), not "
+                             f"{self.yaw_servo_step!r} and {self.yaw_servo_range!r}")
 
 
 class Backend(Protocol):
@@ -326,7 +336,7 @@ def run_activation(
                     servo[0] += cx
                     servo[1] += cy
         if yaw_hold is not None:
-            e = math.atan2(math.sin(yaw_hold - m.yaw), math.cos(yaw_hold - m.yaw))
+            e = wrap_angle(yaw_hold - m.yaw)
             lim = cp.yaw_servo_step
             cphi = max(-lim, min(lim, cp.yaw_servo_gain * e)) if abs(e) > 1e-9 else 0.0
             if cphi and abs(yaw_servo + cphi) <= cp.yaw_servo_range:

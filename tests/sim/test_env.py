@@ -303,3 +303,30 @@ def test_foot_bands_say_where_the_feet_stand_relative_to_the_body() -> None:
         seen.add(info["foot_bands"])
     assert len(seen) > 3  # the configuration does change
     env.close()
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("foot_speed", 0.0), ("foot_speed", float("nan")), ("yaw_servo_gain", 1.5),
+    ("yaw_servo_gain", -0.1), ("yaw_servo_step", -0.001), ("yaw_servo_range", -1.0)])
+def test_control_params_refuse_bad_motion_settings(field: str, value: float) -> None:
+    with pytest.raises(ValueError, match=field):
+        ControlParams(**{field: value})  # type: ignore[arg-type]
+
+
+def test_stance_slip_is_the_largest_move_of_a_foot_that_stayed_down() -> None:
+    import dataclasses
+
+    from sim.env import stance_slip
+
+    env = QuadrupedDedsEnv(backend="kinematic")
+    env.reset(seed=0)
+    m0 = env.measurement
+    moved = [(0.003, 0.004), (0.0, 0.01), (0.05, 0.0), (0.0, 0.0)]  # 5 mm, 10 mm, 50 mm, 0
+    feet = tuple((f[0] + d[0], f[1] + d[1], f[2]) for f, d in zip(m0.feet, moved, strict=True))
+    m1 = dataclasses.replace(m0, feet=feet)
+    assert stance_slip(m0, m1, ()) == pytest.approx(0.05)
+    assert stance_slip(m0, m1, (2,)) == pytest.approx(0.01)  # leg 2 was lifted: its move is a step
+    up = dataclasses.replace(m1, contacts=(True, False, False, True))
+    assert stance_slip(m0, up, ()) == pytest.approx(0.005)  # legs 1, 2 are not down at the end
+    assert stance_slip(m0, m0, ()) == 0.0
+    env.close()
