@@ -42,6 +42,10 @@ from .geometry import stability_margin, wrap_angle
 from .model import Measurement, Reach, Reference
 from .robot import N_LEGS, IKError, RobotParams
 
+#: ``--hold-yaw``'s yaw-servo gain (``ControlParams.yaw_servo_gain``): the fraction of the
+#: measured yaw drift corrected per tick
+HOLD_YAW_GAIN = 0.5
+
 
 @dataclass(frozen=True)
 class ControlParams:

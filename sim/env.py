@@ -37,7 +37,8 @@ FOOT_BANDS: tuple[float, float, float] = (-0.065, -0.025, 0.025)
 def stance_slip(before: Measurement, after: Measurement, lifted: tuple[int, ...]) -> float:
     """How far (m) the feet that stayed on the ground moved over an activation: the largest
     planar displacement of a foot in contact before and after it and not lifted in between.
-    A stance foot does not move on the ideal robot; on PyBullet this is the feet's slip."""
+    A stance foot does not move on the ideal robot; on PyBullet this is the feet's slip (and
+    the rolling of their spheres, whose centres are measured)."""
     out = 0.0
     for leg in range(len(before.feet)):
         if leg in lifted or not (before.contacts[leg] and after.contacts[leg]):

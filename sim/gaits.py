@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass, replace
 from typing import Any
 
-from .activation import ControlParams
+from .activation import HOLD_YAW_GAIN, ControlParams
 from .audit import HeuristicSupervisor
 from .control_basis import CONTACT
 from .env import QuadrupedDedsEnv, SupervisorLike
@@ -323,14 +323,14 @@ def main(argv: list[str] | None = None) -> int:
                          "default 0.9)")
     ap.add_argument("--hold-yaw", action="store_true",
                     help="servo the measured body yaw in activations that do not turn it "
-                         "(ControlParams.yaw_servo_gain = 0.5)")
+                         f"(ControlParams.yaw_servo_gain = {HOLD_YAW_GAIN})")
     args = ap.parse_args(argv)
     if args.swing_speed is not None and not (math.isfinite(args.swing_speed)
                                              and args.swing_speed > 0.0):
         ap.error(f"--swing-speed {args.swing_speed!r}: must be a speed > 0 (m/s)")
     control = ControlParams(
         foot_speed=ControlParams.foot_speed if args.swing_speed is None else args.swing_speed,
-        yaw_servo_gain=0.5 if args.hold_yaw else 0.0)
+        yaw_servo_gain=HOLD_YAW_GAIN if args.hold_yaw else 0.0)
     spec = load_spec(args.spec)
     sup = compile_spec(spec)
     for gait in (TURN_GAIT, WALK_GAIT, STRAIGHT_WALK_GAIT):

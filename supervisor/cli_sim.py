@@ -13,10 +13,13 @@ import math
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .errors import DedsError
 from .fileio import atomic_write_text
+
+if TYPE_CHECKING:
+    from sim.activation import ControlParams
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
 ENV_KINDS = ("pybullet", "kinematic", "abstract")
@@ -77,11 +80,7 @@ def _load_run(env_cfg: dict[str, Any]) -> tuple[Any, Any]:
     return spec, compile_spec(spec)
 
 
-#: ``--hold-yaw``'s yaw-servo gain (fraction of the measured yaw drift corrected per tick)
-HOLD_YAW_GAIN = 0.5
-
-
-def control_params(env_cfg: Mapping[str, Any]) -> Any:
+def control_params(env_cfg: Mapping[str, Any]) -> ControlParams | None:
     """The ``sim.activation.ControlParams`` a run's ``env`` config asks for, or None for the
     defaults: ``lift_guard`` (false: the ablation), ``swing_speed`` (m/s, ``foot_speed``),
     ``placement_reach`` (the r_max of the region a swing may place a foot in; the body's
@@ -181,6 +180,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
         if args.hold_yaw:
             if args.env == "abstract":
                 raise SimCliError("--hold-yaw needs a robot (--env pybullet or kinematic)")
+            from sim.activation import HOLD_YAW_GAIN
+
             env_cfg["yaw_servo_gain"] = HOLD_YAW_GAIN
         if args.env == "abstract":
             env_cfg["world_seed"] = args.world_seed
@@ -516,8 +517,8 @@ def add_parsers(sub: Any) -> None:
                         "PyBullet's stance feet do not slip")
     p.add_argument("--hold-yaw", action="store_true",
                    help="servo the body's measured yaw in activations that do not turn it "
-                        f"(ControlParams.yaw_servo_gain = {HOLD_YAW_GAIN}), so it does not "
-                        "rock on PyBullet's compliant stance")
+                        "(ControlParams.yaw_servo_gain = sim.activation.HOLD_YAW_GAIN), "
+                        "so it does not rock on PyBullet's compliant stance")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="run directory (runs/NAME)")
     p.add_argument("--resume", action="store_true", help="continue a killed run in --out")
