@@ -325,12 +325,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="servo the measured body yaw in activations that do not turn it "
                          f"(ControlParams.yaw_servo_gain = {HOLD_YAW_GAIN})")
     args = ap.parse_args(argv)
-    if args.swing_speed is not None and not (math.isfinite(args.swing_speed)
-                                             and args.swing_speed > 0.0):
-        ap.error(f"--swing-speed {args.swing_speed!r}: must be a speed > 0 (m/s)")
-    control = ControlParams(
-        foot_speed=ControlParams.foot_speed if args.swing_speed is None else args.swing_speed,
-        yaw_servo_gain=HOLD_YAW_GAIN if args.hold_yaw else 0.0)
+    try:
+        control = ControlParams(
+            foot_speed=ControlParams.foot_speed if args.swing_speed is None else args.swing_speed,
+            yaw_servo_gain=HOLD_YAW_GAIN if args.hold_yaw else 0.0)
+    except ValueError as exc:
+        ap.error(f"--swing-speed {args.swing_speed!r}: {exc}")
     spec = load_spec(args.spec)
     sup = compile_spec(spec)
     for gait in (TURN_GAIT, WALK_GAIT, STRAIGHT_WALK_GAIT):

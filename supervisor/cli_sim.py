@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -173,10 +172,11 @@ def cmd_learn(args: argparse.Namespace) -> int:
         if args.swing_speed is not None:
             if args.env == "abstract":
                 raise SimCliError("--swing-speed needs a robot (--env pybullet or kinematic)")
-            if not (math.isfinite(args.swing_speed) and args.swing_speed > 0.0):
-                raise SimCliError(f"--swing-speed {args.swing_speed!r}: must be a speed > 0 "
-                                  "(m/s)")
             env_cfg["swing_speed"] = args.swing_speed
+            try:  # ControlParams holds the rule for a valid speed
+                control_params(env_cfg)
+            except ValueError as exc:
+                raise SimCliError(f"--swing-speed {args.swing_speed!r}: {exc}") from None
         if args.hold_yaw:
             if args.env == "abstract":
                 raise SimCliError("--hold-yaw needs a robot (--env pybullet or kinematic)")
