@@ -18,7 +18,7 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import table_main  # noqa: E402
 from supervisor import compile_spec, load_spec  # noqa: E402
-from supervisor.verify import verify  # noqa: E402
+from supervisor.analysis.verify import verify  # noqa: E402
 
 
 @dataclass(frozen=True)

@@ -22,8 +22,8 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import table_main  # noqa: E402
 from supervisor import compile_spec, load_spec  # noqa: E402
-from supervisor.gate import Gate  # noqa: E402
 from supervisor.learning.agent import LearnerParams, QLearner  # noqa: E402
+from supervisor.learning.gate import Gate  # noqa: E402
 
 
 @dataclass(frozen=True)

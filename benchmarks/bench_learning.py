@@ -4,7 +4,7 @@ return, plain Q-learning vs the model-based method (Dyna), turn and walk, severa
 Each trial runs the real learner (``supervisor.learning.run_trial``) with the supervisor of
 ``specs/quadruped.toml`` as the gate. Its greedy-policy snapshots (every
 ``--snapshot-every`` activations) are scored on the pooled transition model of all trials
-of the same task (``supervisor.learning.evaluate.learning_speed``, the same scoring as
+of the same task (``supervisor.learning.model_score.learning_speed``, the same scoring as
 ``deds learn-speed``); "to 90 %" is the first snapshot after which the score stays at or
 above 90 % of the trial's final score. A trial whose final score is not positive learned
 nothing and has no such number.
@@ -31,11 +31,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from sim.cli import make_env  # noqa: E402
 from supervisor import compile_spec, load_spec  # noqa: E402
-from supervisor.cli_sim import make_env  # noqa: E402
-from supervisor.gate import Gate  # noqa: E402
 from supervisor.learning import LearnConfig, read_config, run_trial  # noqa: E402
-from supervisor.learning.evaluate import SpeedResult, learning_speed  # noqa: E402
+from supervisor.learning.gate import Gate  # noqa: E402
+from supervisor.learning.model_score import SpeedResult, learning_speed  # noqa: E402
 
 SPEC = str(ROOT / "specs" / "quadruped.toml")
 SEEDS = (0, 1, 2)

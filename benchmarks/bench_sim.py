@@ -33,9 +33,9 @@ from dataclasses import dataclass
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from sim.audit import explore
-from sim.control_basis import default_spec
+from sim.controllers import default_spec
 from sim.gaits import TURN_GAIT, WALK_GAIT, run_gait
-from sim.model import Reference
+from sim.kinematics import Reference
 from sim.physics import PhysicsParams, PyBulletWorld
 from sim.robot import RobotParams
 

@@ -23,15 +23,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from supervisor.learning.evaluate import (  # noqa: E402
+from supervisor.learning.memory import step_key  # noqa: E402
+from supervisor.learning.model_score import (  # noqa: E402
     model_optimal_policy,
     policy_score,
     run_model,
     visit_distribution,
 )
-from supervisor.learning.memory import step_key  # noqa: E402
-from supervisor.learning.model import TransitionModel  # noqa: E402
 from supervisor.learning.runner import read_config  # noqa: E402
+from supervisor.learning.transitions import TransitionModel  # noqa: E402
 
 
 def execute(policy: dict[int, int], spec_path: str, memory: str, task: str,

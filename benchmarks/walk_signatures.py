@@ -53,11 +53,11 @@ sys.path.insert(0, str(ROOT))
 from sim import QuadrupedDedsEnv, SupervisedEnv  # noqa: E402
 from sim.activation import ControlParams  # noqa: E402
 from sim.env import foot_bands  # noqa: E402
-from sim.model import Measurement, Reach  # noqa: E402
+from sim.kinematics import Measurement, Reach  # noqa: E402
+from sim.tasks import DEFAULT_WEIGHTS  # noqa: E402
 from supervisor import compile_spec  # noqa: E402
-from supervisor.gate import Gate  # noqa: E402
 from supervisor.learning import LearnConfig, memory, run_trial, runner  # noqa: E402
-from supervisor.learning.tasks import DEFAULT_WEIGHTS  # noqa: E402
+from supervisor.learning.gate import Gate  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from walk_trials import ACTION_SETS, action_set  # noqa: E402

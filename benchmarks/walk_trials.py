@@ -49,8 +49,8 @@ sys.path.insert(0, str(ROOT))
 
 from sim.action_sets import ACTION_SETS, action_subset  # noqa: E402
 from sim.activation import ControlParams  # noqa: E402
+from sim.cli import control_params  # noqa: E402
 from supervisor import compile_spec, load_spec  # noqa: E402
-from supervisor.cli_sim import control_params  # noqa: E402
 from supervisor.ir import Spec  # noqa: E402
 
 
@@ -69,9 +69,9 @@ def control_of(env_cfg: Mapping[str, object]) -> ControlParams:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from sim import QuadrupedDedsEnv
-    from supervisor.gate import Gate
+    from sim.tasks import DEFAULT_WEIGHTS
+    from supervisor.learning.gate import Gate
     from supervisor.learning.runner import LearnConfig, run_trial
-    from supervisor.learning.tasks import DEFAULT_WEIGHTS
 
     spec = action_set(args.spec, args.actions)
     sup = compile_spec(spec)
@@ -108,8 +108,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_trap(args: argparse.Namespace) -> int:
     from sim import QuadrupedDedsEnv
     from sim.geometry import stability_margin
+    from sim.tasks import measures, reward
     from supervisor.learning.runner import read_config, read_log, still_tail
-    from supervisor.learning.tasks import measures, reward
 
     cfg = read_config(args.run)
     rows = read_log(args.run)
@@ -164,10 +164,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     from sim import QuadrupedDedsEnv
     from sim.gaits import WALK_GAIT
-    from supervisor.gate import Gate
+    from sim.tasks import measures, reward
     from supervisor.learning.agent import LearnerParams, QLearner
+    from supervisor.learning.gate import Gate
     from supervisor.learning.memory import deds_state, learner_gate, learner_key, step_key
-    from supervisor.learning.tasks import measures, reward
 
     spec = action_set(args.spec, args.actions)
     sup = compile_spec(spec)

@@ -1,6 +1,6 @@
 """Physics side of deds-supervisor: a PyBullet quadruped driven by the control basis.
 
-Public API (imported lazily, so ``sim.control_basis`` works without loading PyBullet)::
+Public API (imported lazily, so ``sim.controllers`` works without loading PyBullet)::
 
     from sim import QuadrupedDedsEnv, SupervisedEnv, run_audit, default_actions
 """
@@ -19,9 +19,9 @@ _EXPORTS: dict[str, str] = {
     "explore": "sim.audit",
     "AuditReport": "sim.audit",
     "HeuristicSupervisor": "sim.audit",
-    "default_actions": "sim.control_basis",
-    "default_predicates": "sim.control_basis",
-    "default_spec": "sim.control_basis",
+    "default_actions": "sim.controllers",
+    "default_predicates": "sim.controllers",
+    "default_spec": "sim.controllers",
     "RobotParams": "sim.robot",
     "PhysicsParams": "sim.physics",
     "ControlParams": "sim.activation",
@@ -30,7 +30,7 @@ _EXPORTS: dict[str, str] = {
     "TURN_GAIT": "sim.gaits",
     "WALK_GAIT": "sim.gaits",
     "STRAIGHT_WALK_GAIT": "sim.gaits",
-    "render_gif": "sim.render",
+    "render_gif": "sim.gif",
 }
 
 __all__ = [

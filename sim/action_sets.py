@@ -22,9 +22,8 @@ import dataclasses
 import difflib
 from collections.abc import Callable
 
+from sim.controllers import BODY_PHI, BODY_XY, CONTACT, LEGS, POSTURE
 from supervisor.ir import Action, Binding, Spec
-
-from .control_basis import BODY_PHI, BODY_XY, CONTACT, LEGS, POSTURE
 
 ALL_LEGS = tuple(LEGS)
 

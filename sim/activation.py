@@ -28,7 +28,7 @@ from typing import ClassVar, Protocol
 
 import numpy as np
 
-from .control_basis import (
+from sim.controllers import (
     LEG_IDX,
     N_COORDS,
     PHI_IDX,
@@ -38,9 +38,9 @@ from .control_basis import (
     nullspace_project,
     objective,
 )
-from .geometry import stability_margin, wrap_angle
-from .model import Measurement, Reach, Reference
-from .robot import N_LEGS, IKError, RobotParams
+from sim.geometry import stability_margin, wrap_angle
+from sim.kinematics import Measurement, Reach, Reference
+from sim.robot import N_LEGS, IKError, RobotParams
 
 #: ``--hold-yaw``'s yaw-servo gain (``ControlParams.yaw_servo_gain``): the fraction of the
 #: measured yaw drift corrected per tick
@@ -637,7 +637,7 @@ def _foot_violations(
     phi: float,
 ) -> list[float]:
     """``reach.violations`` (radial, angular) of every foot for a body at (x, y, phi), in
-    leg order: the frame change and :class:`~sim.model.Reach`'s polar form written out (the
+    leg order: the frame change and :class:`~sim.kinematics.Reach`'s polar form written out (the
     body update tries every step with it; a test compares the two)."""
     c, s = math.cos(phi), math.sin(phi)
     out: list[float] = []

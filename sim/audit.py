@@ -23,13 +23,12 @@ from typing import Any
 import numpy as np
 import sympy
 
+from sim.controllers import CONTACT, POSTURE, Controller, controllers_of
+from sim.env import QuadrupedDedsEnv, StepRecord, SupervisorLike
+from sim.kinematics import Measurement
+from sim.predicates import PredicateRule
+from sim.robot import RobotParams
 from supervisor.ir import Spec
-
-from .control_basis import CONTACT, POSTURE, Controller, controllers_of
-from .env import QuadrupedDedsEnv, StepRecord, SupervisorLike
-from .model import Measurement
-from .predicates import PredicateRule
-from .robot import RobotParams
 
 ALL_LEGS = (0, 1, 2, 3)
 

@@ -17,17 +17,22 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sim.activation import (
+    ActivationResult,
+    Backend,
+    ControlParams,
+    KinematicBackend,
+    run_activation,
+)
+from sim.controllers import Controller, controllers_of, default_spec
+from sim.geometry import wrap_angle
+from sim.kinematics import Measurement, Reference
+from sim.physics import PhysicsParams, PyBulletWorld, WorldState
+from sim.predicates import PredicateEvaluator, Thresholds, decode, encode
+from sim.robot import N_LEGS, RobotParams
+from sim.safety import SafetyMonitor
 from supervisor.errors import DedsError
 from supervisor.ir import Spec
-
-from .activation import ActivationResult, Backend, ControlParams, KinematicBackend, run_activation
-from .control_basis import Controller, controllers_of, default_spec
-from .geometry import wrap_angle
-from .model import Measurement, Reference
-from .physics import PhysicsParams, PyBulletWorld, WorldState
-from .predicates import PredicateEvaluator, Thresholds, decode, encode
-from .robot import N_LEGS, RobotParams
-from .safety import SafetyMonitor
 
 #: m: the fore-aft bands of :func:`foot_bands` - a foot's offset from its neutral position
 #: along the body's x axis below −65 mm, −65..−25, −25..+25 or above +25 mm
@@ -118,7 +123,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
     """Gymnasium environment of the quadruped's DEDS.
 
     Parameters are grouped in frozen dataclasses (robot geometry, physics, control,
-    thresholds). ``spec`` defaults to :func:`sim.control_basis.default_spec`; any spec whose
+    thresholds). ``spec`` defaults to :func:`sim.controllers.default_spec`; any spec whose
     predicates and actions follow the control-basis conventions is accepted.
     ``backend="kinematic"`` swaps PyBullet for the ideal rigid robot (fast, for planning).
     ``task`` selects the reward: ``"none"`` (0), ``"turn"`` (rotation minus translation) or

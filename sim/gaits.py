@@ -14,11 +14,11 @@ import time
 from dataclasses import dataclass, replace
 from typing import Any
 
-from .activation import HOLD_YAW_GAIN, ControlParams
-from .audit import HeuristicSupervisor
-from .control_basis import CONTACT
-from .env import QuadrupedDedsEnv, SupervisorLike
-from .geometry import wrap_angle
+from sim.activation import HOLD_YAW_GAIN, ControlParams
+from sim.audit import HeuristicSupervisor
+from sim.controllers import CONTACT
+from sim.env import QuadrupedDedsEnv, SupervisorLike
+from sim.geometry import wrap_angle
 
 
 @dataclass(frozen=True)

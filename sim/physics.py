@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
-from .geometry import tilt_from_quaternion, yaw_from_quaternion
-from .model import Measurement, Reference
-from .robot import ACTUATED_JOINTS, FOOT_LINKS, N_LEGS, RobotParams, clip_joints, urdf
+from sim.geometry import tilt_from_quaternion, yaw_from_quaternion
+from sim.kinematics import Measurement, Reference
+from sim.robot import ACTUATED_JOINTS, FOOT_LINKS, N_LEGS, RobotParams, clip_joints, urdf
 
 
 @dataclass(frozen=True)

@@ -16,12 +16,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from sim.controllers import CONTACT, POSTURE, _parse_legs, posture_cost
+from sim.geometry import stability_margin
+from sim.kinematics import Measurement
+from sim.robot import RobotParams
 from supervisor.ir import Predicate
-
-from .control_basis import CONTACT, POSTURE, _parse_legs, posture_cost
-from .geometry import stability_margin
-from .model import Measurement
-from .robot import RobotParams
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .geometry import stability_margin
-from .model import Measurement
-from .predicates import Thresholds
+from sim.geometry import stability_margin
+from sim.kinematics import Measurement
+from sim.predicates import Thresholds
 
 
 @dataclass(frozen=True)

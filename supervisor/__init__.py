@@ -9,9 +9,9 @@ Three lines::
 
 from __future__ import annotations
 
-from .automaton import Removal, Supervisor
-from .engine import Engine, get_engine
-from .errors import (
+from supervisor.automaton import Removal, Supervisor
+from supervisor.engine import Engine, get_engine
+from supervisor.errors import (
     DedsError,
     EngineLimitError,
     OutputError,
@@ -19,9 +19,9 @@ from .errors import (
     SpecFileError,
     SpecSyntaxError,
 )
-from .ir import Action, Binding, Constraint, Predicate, Spec
-from .loader import dump_spec, load_spec, loads_spec
-from .syntax import parse_expr, to_text
+from supervisor.ir import Action, Binding, Constraint, Predicate, Spec
+from supervisor.spec.loader import dump_spec, load_spec, loads_spec
+from supervisor.spec.syntax import parse_expr, to_text
 
 __version__ = "0.1.0"
 

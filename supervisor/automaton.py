@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from typing import TYPE_CHECKING, Literal
 
-from .errors import UnknownStateError
-from .ir import Spec
-from .semantics import members as _bits
+from supervisor.analysis.semantics import members as _bits
+from supervisor.errors import UnknownStateError
+from supervisor.ir import Spec
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -193,7 +193,7 @@ class Outcomes:
 
     def _compute(self, base: int, action: int, mask: int) -> tuple[int, ...]:
 
-        from .evaluate import evaluate
+        from supervisor.logic.valuations import evaluate
 
         if self.spec.n > self.TABLE_LIMIT:
             a = self.spec.actions[action]
@@ -209,7 +209,7 @@ class Outcomes:
 
     def _table(self, action: int) -> object:
         """domain ∧ effect of ``action`` as a boolean truth table over all valuations."""
-        from .evaluate import Valuations
+        from supervisor.logic.valuations import Valuations
 
         table = self._tables.get(action)
         if table is None:

@@ -6,7 +6,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from .errors import OutputError
+from supervisor.errors import OutputError
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:

@@ -17,10 +17,10 @@ from typing import TYPE_CHECKING
 import sympy
 from sympy.logic.boolalg import Boolean
 
-from .errors import SpecError, UnknownStateError, did_you_mean
+from supervisor.errors import SpecError, UnknownStateError, did_you_mean
 
 if TYPE_CHECKING:
-    from .errors import Location
+    from supervisor.errors import Location
 
 #: the operators of the CTL language (``deds check``): a predicate named so could not be
 #: named in a formula

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-from ..automaton import Supervisor
-from ..errors import SpecError, did_you_mean
-from ..ir import Spec
+from supervisor.automaton import Supervisor
+from supervisor.errors import SpecError, did_you_mean
+from supervisor.ir import Spec
 
 
 @runtime_checkable
@@ -28,7 +28,7 @@ class Engine(Protocol):
 
 def get_engine(name: str = "explicit") -> Engine:
     """The engine registered under ``name``."""
-    from .explicit import ExplicitEngine
+    from supervisor.engine.explicit import ExplicitEngine
 
     engines: dict[str, type[Engine]] = {"explicit": ExplicitEngine}
     if name not in engines:

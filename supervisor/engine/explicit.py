@@ -16,10 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from ..automaton import Removal, RemovalKind, Supervisor
-from ..errors import EngineLimitError
-from ..evaluate import BoolArray, Valuations
-from ..ir import TRUE, Spec
+from supervisor.automaton import Removal, RemovalKind, Supervisor
+from supervisor.errors import EngineLimitError
+from supervisor.ir import TRUE, Spec
+from supervisor.logic.valuations import BoolArray, Valuations
 
 MAX_PREDICATES = 24
 SMALL = 14  # up to 2**14 valuations, spread frame classes by gather

@@ -16,11 +16,11 @@ Library code, independent of the physics: any environment with ``reset(seed=)`` 
 
 from __future__ import annotations
 
-from .agent import METHODS, LearnerParams, QLearner
-from .model import FALL, TransitionModel, Violation
-from .runner import LearnConfig, RunError, read_config, read_log, run_trial
-from .schedule import TemperatureSchedule, boltzmann_choice
-from .tasks import DEFAULT_WEIGHTS, PAPER_EXPLORE_UNTIL, TASKS, TaskWeights, reward
+from sim.tasks import DEFAULT_WEIGHTS, PAPER_EXPLORE_UNTIL, TASKS, TaskWeights, reward
+from supervisor.learning.agent import METHODS, LearnerParams, QLearner
+from supervisor.learning.runner import LearnConfig, RunError, read_config, read_log, run_trial
+from supervisor.learning.schedule import TemperatureSchedule, boltzmann_choice
+from supervisor.learning.transitions import FALL, TransitionModel, Violation
 
 __all__ = [
     "DEFAULT_WEIGHTS",

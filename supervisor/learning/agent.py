@@ -11,7 +11,7 @@
   a few numpy operations over the tried pairs).
 
 Untried allowed actions keep Q = ``q0``. ``A(s)`` comes from the
-:class:`~supervisor.gate.Gate` (the supervisor), or is every action in the ablation. The
+:class:`~supervisor.learning.gate.Gate` (the supervisor), or is every action in the ablation. The
 learner's states are DEDS states, or with a one-step memory (:mod:`.memory`) integer keys
 of (DEDS state, previous action) - the table does not care which.
 """
@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from ..gate import Gate
-from .memory import MemoryGate
-from .model import FALL, TransitionModel, _grow
-from .schedule import boltzmann_choice
+from supervisor.learning.gate import Gate
+from supervisor.learning.memory import MemoryGate
+from supervisor.learning.schedule import boltzmann_choice
+from supervisor.learning.transitions import FALL, TransitionModel, _grow
 
 METHODS = ("q", "dyna", "random")
 

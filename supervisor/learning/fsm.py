@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import networkx as nx
 
-from .model import FALL, TransitionModel
+from supervisor.learning.transitions import FALL, TransitionModel
 
 
 @dataclass(frozen=True)

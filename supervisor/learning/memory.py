@@ -14,7 +14,7 @@ memoryless policy can follow it. A memory makes the learner's state a pair:
 The pair is packed into one integer *key* so that the Q-table, the transition model, the
 learning-speed evaluation and the gait FSM work on keys unchanged. The supervisor still
 gates by the DEDS state: :class:`MemoryGate` answers for a key with the underlying
-:class:`~supervisor.gate.Gate`'s answer for its DEDS state, and predicts the keys of the
+:class:`~supervisor.learning.gate.Gate`'s answer for its DEDS state, and predicts the keys of the
 predicted DEDS successors.
 
 A *feature* refines the key further by what the environment reports about the robot's
@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from ..gate import Gate
-from .model import FALL
+from supervisor.learning.gate import Gate
+from supervisor.learning.transitions import FALL
 
 KEY_SHIFT = 32
 FEATURE_SHIFT = 48
@@ -136,7 +136,7 @@ def feature_of(key: int) -> int:
 
 
 class MemoryGate:
-    """The :class:`~supervisor.gate.Gate` interface over learner keys."""
+    """The :class:`~supervisor.learning.gate.Gate` interface over learner keys."""
 
     def __init__(self, gate: Gate, memory: str, feature: str = "none") -> None:
         self.base = gate

@@ -30,11 +30,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ..errors import DedsError
-from ..fileio import atomic_write_bytes, atomic_write_text
-from ..gate import Gate
-from .agent import LearnerParams, QLearner
-from .memory import (
+from sim.tasks import DEFAULT_WEIGHTS, TaskWeights, measures, progress_and_error, reward
+from supervisor.errors import DedsError
+from supervisor.fileio import atomic_write_bytes, atomic_write_text
+from supervisor.learning.agent import LearnerParams, QLearner
+from supervisor.learning.gate import Gate
+from supervisor.learning.memory import (
     MemoryGate,
     check_feature,
     deds_state,
@@ -44,9 +45,8 @@ from .memory import (
     remembered_of,
     step_key,
 )
-from .model import FALL, Violation
-from .schedule import TemperatureSchedule
-from .tasks import DEFAULT_WEIGHTS, TaskWeights, measures, progress_and_error, reward
+from supervisor.learning.schedule import TemperatureSchedule
+from supervisor.learning.transitions import FALL, Violation
 
 LOG_FIELDS = ("t", "s", "a", "s2", "r", "rot", "fwd", "lat", "tau", "fall", "pred", "reset")
 

@@ -8,7 +8,7 @@ within ``--time-limit`` seconds. Inputs are, by weight:
 * ``text``    — random text built from TOML/expression tokens and arbitrary characters,
   fed to ``loads_spec``;
 * ``mutated`` — grammar-aware: a valid spec (the shipped example or one drawn by
-  :func:`supervisor.strategies.specs`) with 1–8 mutations from
+  :func:`supervisor.testing.strategies.specs`) with 1–8 mutations from
   ``tests/fuzz/mutators.py`` (expressions replaced by malformed, huge or deeply nested
   ones, values of the wrong type, unknown/duplicate keys, spliced or truncated text);
 * ``cli``     — a mutated spec run through ``deds check`` in-process (exit 0 or 2).
@@ -38,9 +38,8 @@ from pathlib import Path
 from typing import Any
 
 from supervisor.errors import DedsError
-from supervisor.loader import dump_spec, load_spec, loads_spec
-
-from .mutators import TOKENS, mutate
+from supervisor.spec.loader import dump_spec, load_spec, loads_spec
+from tests.fuzz.mutators import TOKENS, mutate
 
 ROOT = Path(__file__).resolve().parents[2]
 KINDS = (("bytes", 15), ("text", 20), ("mutated", 63), ("cli", 2))
@@ -60,7 +59,7 @@ def build_corpus(n: int, seed: int) -> list[str]:
     from hypothesis import HealthCheck, Phase, given, settings
     from hypothesis import seed as hypothesis_seed
 
-    from supervisor.strategies import specs
+    from supervisor.testing.strategies import specs
 
     out = [p.read_text(encoding="utf-8") for p in sorted((ROOT / "specs").rglob("*.toml"))]
 

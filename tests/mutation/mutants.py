@@ -142,7 +142,7 @@ def _wrong_succ() -> None:
 def _xor_or() -> None:
     from sympy.logic.boolalg import Xor
 
-    from supervisor.evaluate import Valuations
+    from supervisor.logic.valuations import Valuations
 
     def make(orig: Any) -> Any:
         def _eval(self: Any, expr: Any) -> Any:
@@ -156,7 +156,7 @@ def _xor_or() -> None:
 # -- syntax ---------------------------------------------------------------------------------
 @mutant("printer-drops-parens", "to_text never writes parentheses")
 def _no_parens() -> None:
-    from supervisor import syntax
+    from supervisor.spec import syntax
 
     _wrap(syntax, "_wrap", lambda orig: lambda part, minimum: part[0])
 
@@ -165,7 +165,7 @@ def _no_parens() -> None:
 def _implies_left() -> None:
     from sympy.logic.boolalg import Implies
 
-    from supervisor.syntax import _Parser
+    from supervisor.spec.syntax import _Parser
 
     def implies(self: Any) -> Any:
         left = self.or_()
@@ -180,7 +180,7 @@ def _implies_left() -> None:
 @mutant("dump-drops-modifies", "dump_spec forgets the modifies lists")
 def _dump_modifies() -> None:
     import supervisor
-    from supervisor import loader
+    from supervisor.spec import loader
 
     def make(orig: Any) -> Any:
         def dump_spec(spec: Any) -> str:
@@ -193,7 +193,7 @@ def _dump_modifies() -> None:
 
 @mutant("json-drops-removed", "supervisor JSON omits the last removed state")
 def _json_removed() -> None:
-    from supervisor import serialize
+    from supervisor.export import serialize
 
     def make(orig: Any) -> Any:
         def to_dict(sup: Any) -> Any:
@@ -206,7 +206,7 @@ def _json_removed() -> None:
 
 @mutant("dot-nondeterministic", "DOT edge lines come out in random order")
 def _dot_shuffle() -> None:
-    from supervisor import dot
+    from supervisor.export import dot
 
     def make(orig: Any) -> Any:
         def supervisor_dot(sup: Any, **kw: Any) -> str:
@@ -224,7 +224,7 @@ def _dot_shuffle() -> None:
 
 @mutant("dot-drops-action", "a merged DOT edge label loses its last action")
 def _dot_drop() -> None:
-    from supervisor import dot
+    from supervisor.export import dot
 
     _wrap(dot, "edge_label", lambda orig: lambda names, max_listed: orig(
         names[:-1] if len(names) > 1 else names, max_listed))
@@ -233,7 +233,7 @@ def _dot_drop() -> None:
 # -- CTL ------------------------------------------------------------------------------------
 @mutant("ctl-au-no-eg", "A[f U g] forgets the paths on which g never holds")
 def _ctl_au() -> None:
-    from supervisor.ctl import ModelChecker
+    from supervisor.analysis.ctl import ModelChecker
 
     def make(orig: Any) -> Any:
         def _sat(self: Any, f: Any) -> Any:
@@ -250,7 +250,7 @@ def _ctl_au() -> None:
 def _ctl_eg() -> None:
     import networkx as nx
 
-    from supervisor.ctl import ModelChecker
+    from supervisor.analysis.ctl import ModelChecker
 
     def _eg(self: Any, x: Any) -> set[int]:
         g = nx.DiGraph()
@@ -267,7 +267,7 @@ def _ctl_eg() -> None:
 # -- loader ---------------------------------------------------------------------------------
 @mutant("loader-leaks-typeerror", "a wrong value type escapes as TypeError, not SpecError")
 def _loader_type() -> None:
-    from supervisor import loader
+    from supervisor.spec import loader
 
     def make(orig: Any) -> Any:
         def _string(ctx: Any, key: str, value: object) -> str:
@@ -280,7 +280,7 @@ def _loader_type() -> None:
 
 @mutant("parser-hangs", "the tokenizer loops forever on '=>' instead of rejecting it")
 def _parser_hang() -> None:
-    from supervisor import syntax
+    from supervisor.spec import syntax
 
     def make(orig: Any) -> Any:
         def tokenize(text: str) -> Any:

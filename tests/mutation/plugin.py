@@ -14,7 +14,7 @@ def pytest_configure(config: pytest.Config) -> None:
         return
     from hypothesis import HealthCheck, Phase, settings
 
-    from .mutants import apply
+    from tests.mutation.mutants import apply
 
     apply(name)
     # the ci profile without shrinking: a mutant only has to be caught, not minimised

@@ -15,7 +15,7 @@ from sim.audit import (
     predicate_role,
     run_audit,
 )
-from sim.control_basis import controllers_of, default_spec
+from sim.controllers import controllers_of, default_spec
 from sim.predicates import PredicateRule
 
 SPEC = default_spec()

@@ -10,13 +10,12 @@ from gymnasium import spaces
 from gymnasium.utils.env_checker import check_env
 
 from sim.activation import ControlParams
-from sim.control_basis import CONTACT, POSTURE, Controller, Output, default_predicates, make_action
+from sim.controllers import CONTACT, POSTURE, Controller, Output, default_predicates, make_action
 from sim.env import FOOT_BANDS, DisallowedActionError, QuadrupedDedsEnv, SupervisedEnv
-from sim.model import Measurement
+from sim.kinematics import Measurement
 from supervisor import compile_spec
 from supervisor.ir import Action, Predicate, Spec
-
-from .conftest import FakeSupervisor
+from tests.sim.conftest import FakeSupervisor
 
 TURN = ["phi1[xy|123]", "phi2[phi|0123]<phi1[0|012]", "phi2[phi|0123]<phi1[3|013]"]
 

@@ -150,8 +150,8 @@ def test_the_logged_steps_chain_to_the_robots_path(backend: str) -> None:
 def test_swing_speed_is_recorded_and_rebuilt(tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
     from sim.activation import ControlParams
-    from sim.model import Reach
-    from supervisor.cli_sim import control_params, make_env
+    from sim.cli import control_params, make_env
+    from sim.kinematics import Reach
     from supervisor.learning import read_config
 
     run = tmp_path / "slow"

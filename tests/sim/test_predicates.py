@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim.control_basis import STANCES, default_predicates
+from sim.controllers import STANCES, default_predicates
 from sim.geometry import stability_margin
-from sim.model import Measurement, Reference
+from sim.kinematics import Measurement, Reference
 from sim.predicates import PredicateEvaluator, Thresholds, decode, encode, holds
 from sim.robot import RobotParams
 

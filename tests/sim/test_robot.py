@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim.model import Measurement, Reach, Reference
+from sim.kinematics import Measurement, Reach, Reference
 from sim.robot import (
     IKError,
     RobotParams,
@@ -257,7 +257,7 @@ _foot = st.tuples(st.floats(-0.35, 0.35), st.floats(-0.35, 0.35), st.floats(-0.2
 
 @given(st.integers(0, 3), _foot)
 def test_written_out_ik_is_leg_ik_bit_for_bit(leg: int, foot: tuple) -> None:
-    from sim.model import _leg_ik_xyz
+    from sim.kinematics import _leg_ik_xyz
 
     try:
         want = leg_ik(P, leg, foot)

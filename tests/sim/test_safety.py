@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from sim.model import Reference
+from sim.kinematics import Reference
 from sim.predicates import Thresholds
 from sim.robot import RobotParams
 from sim.safety import SafetyMonitor

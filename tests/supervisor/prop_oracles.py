@@ -1,7 +1,7 @@
 """Independent oracles for the property tests: the model's definitions, applied literally.
 
-Nothing here calls the engine, :mod:`supervisor.semantics`, :mod:`supervisor.evaluate`
-or :mod:`supervisor.verify`. Formulas are evaluated by sympy substitution (through
+Nothing here calls the engine, :mod:`supervisor.analysis.semantics`,
+:mod:`supervisor.logic.valuations` or :mod:`supervisor.analysis.verify`. Formulas are evaluated by sympy substitution (through
 ``tests.supervisor.reference.truth``); frames are computed by comparing predicate
 values by name; sets are Python sets (or, for the exhaustive search over subsets of
 legal states, numpy arrays indexed by subset bitmask).
@@ -17,12 +17,11 @@ import sympy
 
 from supervisor.automaton import Supervisor
 from supervisor.ir import Spec
-
-from .reference import truth
+from tests.supervisor.reference import truth
 
 
 def tree_eval(tree: tuple, valuation: dict[str, bool]) -> bool:
-    """Plain Python evaluation of a :data:`supervisor.strategies.ExprTree`."""
+    """Plain Python evaluation of a :data:`supervisor.testing.strategies.ExprTree`."""
     op = tree[0]
     if op == "var":
         return valuation[tree[1]]

@@ -1,6 +1,6 @@
 """A tiny literal reference implementation of the synthesis, for tests only.
 
-It shares no code with the engine or with :mod:`supervisor.semantics`: formulas are
+It shares no code with the engine or with :mod:`supervisor.analysis.semantics`: formulas are
 evaluated by sympy substitution, sets are Python sets, and every definition of the
 model is applied exactly as written (no frame tricks, no vectorisation).
 """

@@ -48,14 +48,14 @@ from supervisor import (
     parse_expr,
     to_text,
 )
+from supervisor.analysis.ctl import Formula, ModelChecker, parse_ctl
 from supervisor.automaton import Supervisor
-from supervisor.ctl import Formula, ModelChecker, parse_ctl
-from supervisor.dot import supervisor_dot, visible_text
 from supervisor.errors import SpecError
-from supervisor.evaluate import Valuations, evaluate
+from supervisor.export.dot import supervisor_dot, visible_text
+from supervisor.export.serialize import dumps, supervisor_from_dict, supervisor_to_dict
 from supervisor.ir import Action, Constraint, Predicate
-from supervisor.serialize import dumps, supervisor_from_dict, supervisor_to_dict
-from supervisor.strategies import (
+from supervisor.logic.valuations import Valuations, evaluate
+from supervisor.testing.strategies import (
     STYLES,
     control_basis_specs,
     expression_trees,
@@ -65,11 +65,10 @@ from supervisor.strategies import (
     specs,
     tree_to_sympy,
 )
-
-from ..conftest import requires_dot
-from ..fuzz.mutators import mutate
-from .prop_oracles import Brute, safe_set_of, sympy_value, tree_eval
-from .reference import reference
+from tests.conftest import requires_dot
+from tests.fuzz.mutators import mutate
+from tests.supervisor.prop_oracles import Brute, safe_set_of, sympy_value, tree_eval
+from tests.supervisor.reference import reference
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "specs" / "quadruped_small.toml"
@@ -366,8 +365,8 @@ if os.environ.get("DEDS_MUTANT"):  # the mutation check: break this process the 
     from tests.mutation.mutants import apply
     apply(os.environ["DEDS_MUTANT"])
 from supervisor import compile_spec, load_spec
-from supervisor.dot import supervisor_dot
-from supervisor.serialize import dumps, supervisor_to_dict
+from supervisor.export.dot import supervisor_dot
+from supervisor.export.serialize import dumps, supervisor_to_dict
 out = []
 for path in sys.argv[1:]:
     sup = compile_spec(load_spec(path))
@@ -412,7 +411,7 @@ def test_p6_deterministic_across_processes(drawn: list[Spec]) -> None:
 
 # == 7. DOT parsed back =====================================================================
 def dot_unquote(text: str) -> str:
-    """The string value of a DOT ID as :func:`supervisor.dot.quote` wrote it."""
+    """The string value of a DOT ID as :func:`supervisor.export.dot.quote` wrote it."""
     if not (len(text) >= 2 and text[0] == text[-1] == '"'):
         return text
     body, out, i = text[1:-1], [], 0

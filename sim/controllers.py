@@ -1,0 +1,414 @@
+"""The control basis: Φ1 (contact) and Φ2 (posture), their bindings, objectives and steps.
+
+Resources (shared convention with the spec layer): legs ``"0" "1" "2" "3"``, body
+translation ``"x" "y"`` and body rotation ``"phi"``. A binding's outputs are ``("i",)`` for
+a leg, ``("x", "y")`` for the body translation, ``("phi",)`` for the body rotation.
+
+Controller coordinates. All steps and gradients live in one 11-vector::
+
+    u = (b_x, b_y, φ, f0_x, f0_y, f1_x, f1_y, f2_x, f2_y, f3_x, f3_y)
+
+(body position, body yaw, planar foot positions, world frame). A body rotation by δφ
+turns the body about the vertical axis through the centre of mass, feet fixed.
+
+Objectives (see docs/sim.md for the derivations):
+
+* Φ1 on stance S (n = |S| feet): ``J1 = ½ |c − g_S|²``, c the COM ground projection,
+  g_S = (1/n) Σ_{i∈S} f_i the centroid of S's feet.
+* Φ2 on legs L: ``J2 = Σ_{l∈L} ½ (q_l − q*)ᵀ W (q_l − q*)``, q_l the joint angles of leg l
+  with its foot on the ground where it is (a lifted foot is projected down), q* the neutral
+  posture.
+
+Each controller descends its objective along a Gauss–Newton direction restricted to its
+output coordinates; a subordinate's step is projected into the nullspace of the dominant's
+gradient (restricted to the coordinates that can currently move).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import sympy
+
+from sim.kinematics import Reference
+from sim.robot import N_LEGS, RobotParams, leg_ik_gradient
+from supervisor.ir import Action, Binding, Predicate, Spec
+
+CONTACT = "contact"
+POSTURE = "posture"
+SYMBOL: dict[str, str] = {CONTACT: "Φ1", POSTURE: "Φ2"}
+ASCII_SYMBOL: dict[str, str] = {"Φ1": "phi1", "Φ2": "phi2"}
+LEGS: tuple[str, ...] = ("0", "1", "2", "3")
+BODY_XY: tuple[str, str] = ("x", "y")
+BODY_PHI: tuple[str] = ("phi",)
+
+#: The paper's stances in predicate order p1..p5.
+STANCES: tuple[tuple[int, ...], ...] = ((1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2), (0, 1, 2, 3))
+N_COORDS = 3 + 2 * N_LEGS
+XY_IDX: tuple[int, int] = (0, 1)
+PHI_IDX = 2
+
+
+def leg_idx(leg: int) -> tuple[int, int]:
+    """Coordinate indices of a foot's planar position."""
+    return (3 + 2 * leg, 4 + 2 * leg)
+
+
+#: ``leg_idx`` of every leg, for the control loop
+LEG_IDX: tuple[tuple[int, int], ...] = tuple(leg_idx(leg) for leg in range(4))
+
+
+# ---- bindings ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Output:
+    """What a controller moves: a leg (``leg`` set), the body translation or the body yaw."""
+
+    kind: str  # "leg" | "xy" | "phi"
+    leg: int = -1
+
+    @classmethod
+    def parse(cls, outputs: Sequence[str]) -> Output:
+        outs = tuple(outputs)
+        if outs == BODY_XY:
+            return cls("xy")
+        if outs == BODY_PHI:
+            return cls("phi")
+        if len(outs) == 1 and outs[0] in LEGS:
+            return cls("leg", int(outs[0]))
+        raise ValueError(
+            f"unsupported output resources {outs!r}: expected one leg ('0'..'3'), "
+            "('x', 'y') or ('phi',)"
+        )
+
+    @property
+    def coords(self) -> tuple[int, ...]:
+        if self.kind == "xy":
+            return XY_IDX
+        if self.kind == "phi":
+            return (PHI_IDX,)
+        return leg_idx(self.leg)
+
+    @property
+    def resources(self) -> tuple[str, ...]:
+        if self.kind == "xy":
+            return BODY_XY
+        if self.kind == "phi":
+            return BODY_PHI
+        return (str(self.leg),)
+
+    @property
+    def label(self) -> str:
+        return {"xy": "xy", "phi": "φ"}.get(self.kind, str(self.leg))
+
+    @property
+    def ascii_label(self) -> str:
+        return {"xy": "xy", "phi": "phi"}.get(self.kind, str(self.leg))
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A bound controller: ``controller`` ∈ {contact, posture} on input legs, one output."""
+
+    controller: str
+    legs: tuple[int, ...]
+    output: Output
+
+    @classmethod
+    def from_binding(cls, b: Binding) -> Controller:
+        if b.controller not in SYMBOL:
+            raise ValueError(
+                f"unknown controller {b.controller!r} (expected 'contact' or 'posture')"
+            )
+        if b.symbol != SYMBOL[b.controller]:
+            raise ValueError(
+                f"controller {b.controller!r} must have symbol {SYMBOL[b.controller]!r}"
+            )
+        legs = _parse_legs(b.inputs)
+        if b.controller == CONTACT and len(legs) < 3:
+            raise ValueError(f"a contact stance needs 3 or 4 legs, got {b.inputs!r}")
+        return cls(b.controller, legs, Output.parse(b.outputs))
+
+    def binding(self) -> Binding:
+        return Binding(
+            self.controller,
+            SYMBOL[self.controller],
+            tuple(str(i) for i in self.legs),
+            self.output.resources,
+        )
+
+    @property
+    def symbol(self) -> str:
+        return SYMBOL[self.controller]
+
+    @property
+    def name(self) -> str:
+        return f"{self.symbol}[{self.output.label}|{''.join(map(str, self.legs))}]"
+
+    @property
+    def ascii_name(self) -> str:
+        return (
+            f"{ASCII_SYMBOL[self.symbol]}[{self.output.ascii_label}|{''.join(map(str, self.legs))}]"
+        )
+
+
+def _parse_legs(inputs: Iterable[str]) -> tuple[int, ...]:
+    legs: list[int] = []
+    for r in inputs:
+        if r not in LEGS:
+            raise ValueError(f"input resource {r!r} is not a leg ('0'..'3')")
+        legs.append(int(r))
+    if len(set(legs)) != len(legs) or not legs:
+        raise ValueError(f"input legs {tuple(inputs)!r} must be distinct and non-empty")
+    return tuple(sorted(legs))
+
+
+def composite_name(ctrls: Sequence[Controller], ascii: bool = False) -> str:
+    """``sub ◁ dom`` (dominant last), e.g. ``Φ2[φ|0123] ◁ Φ1[0|012]``."""
+    names = [c.ascii_name if ascii else c.name for c in reversed(ctrls)]
+    return ("<" if ascii else " ◁ ").join(names)
+
+
+def controllers_of(action: Action) -> tuple[Controller, ...]:
+    """The action's controllers, dominant first; raises ValueError when it has none."""
+    if not action.bindings:
+        raise ValueError(f"action {action.name!r} has no controller bindings")
+    ctrls = tuple(Controller.from_binding(b) for b in action.bindings)
+    seen: set[int] = set()
+    for c in ctrls:
+        if seen & set(c.output.coords):
+            raise ValueError(f"action {action.name!r}: controllers share an output resource")
+        seen |= set(c.output.coords)
+    return ctrls
+
+
+# ---- the default (paper) quadruped catalogue -------------------------------------------
+def default_predicates() -> tuple[Predicate, ...]:
+    """p1..p5 contact on {1,2,3} {0,2,3} {0,1,3} {0,1,2} {0,1,2,3}; p6..p9 posture of leg
+    0..3; p10 posture of all legs."""
+    preds = [
+        Predicate(
+            f"p{k + 1}",
+            f"stable stance on legs {{{','.join(map(str, s))}}}",
+            controller=CONTACT,
+            inputs=tuple(str(i) for i in s),
+        )
+        for k, s in enumerate(STANCES)
+    ]
+    preds += [
+        Predicate(
+            f"p{6 + leg}", f"leg {leg} in a good posture", controller=POSTURE, inputs=(str(leg),)
+        )
+        for leg in range(N_LEGS)
+    ]
+    preds.append(Predicate("p10", "all legs in a good posture", controller=POSTURE, inputs=LEGS))
+    return tuple(preds)
+
+
+def primitive_controllers() -> tuple[Controller, ...]:
+    """Φ1 on the 5 stances x {each stance leg, xy}; Φ2 on each leg x {leg, φ}, all legs x {φ}."""
+    out: list[Controller] = []
+    for s in STANCES:
+        out += [Controller(CONTACT, s, Output("leg", i)) for i in s]
+        out.append(Controller(CONTACT, s, Output("xy")))
+    for leg in range(N_LEGS):
+        out.append(Controller(POSTURE, (leg,), Output("leg", leg)))
+        out.append(Controller(POSTURE, (leg,), Output("phi")))
+    out.append(Controller(POSTURE, (0, 1, 2, 3), Output("phi")))
+    return tuple(out)
+
+
+def make_action(ctrls: Sequence[Controller], doc: str = "") -> Action:
+    """An action (pre/during/effect = true) for controllers given dominant first."""
+    return Action(
+        name=composite_name(ctrls),
+        alias=composite_name(ctrls, ascii=True),
+        doc=doc,
+        pre=sympy.true,
+        during=sympy.true,
+        effect=sympy.true,
+        bindings=tuple(c.binding() for c in ctrls),
+    )
+
+
+def default_actions(composites: str = "mixed") -> tuple[Action, ...]:
+    """The quadruped action set: every primitive, then composites ``sub ◁ dom`` of two
+    controllers with disjoint outputs. ``composites``: ``"mixed"`` (sub and dom are different
+    controllers, the paper's Φ2 ◁ Φ1 and Φ1 ◁ Φ2), ``"all"`` (also Φ1 ◁ Φ1, Φ2 ◁ Φ2) or
+    ``"none"``."""
+    if composites not in ("mixed", "all", "none"):
+        raise ValueError(f"composites must be 'mixed', 'all' or 'none', not {composites!r}")
+    prims = primitive_controllers()
+    acts = [make_action([c]) for c in prims]
+    if composites != "none":
+        for dom in prims:
+            for sub in prims:
+                if dom is sub or set(dom.output.coords) & set(sub.output.coords):
+                    continue
+                if composites == "mixed" and dom.controller == sub.controller:
+                    continue
+                acts.append(make_action([dom, sub]))
+    return tuple(acts)
+
+
+def default_spec(composites: str = "mixed") -> Spec:
+    """A constraint-free spec over the default predicates and actions (for the sim alone)."""
+    return Spec(
+        name="quadruped-default",
+        predicates=default_predicates(),
+        actions=default_actions(composites),
+        doc="control-basis catalogue generated by sim.controllers",
+    )
+
+
+# ---- objectives ----------------------------------------------------------------------
+POSTURE_WEIGHTS: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+
+def posture_cost(params: RobotParams, q: Sequence[float]) -> float:
+    """½ (q − q*)ᵀ W (q − q*) for one leg."""
+    qn = params.neutral_joints()
+    w = POSTURE_WEIGHTS
+    if len(q) != 3:
+        raise ValueError(f"a leg has 3 joints, not {len(q)}")
+    # the sum written out (same terms, same order): the innermost loop of the predicates
+    return 0.5 * (w[0] * (q[0] - qn[0]) ** 2 + w[1] * (q[1] - qn[1]) ** 2
+                  + w[2] * (q[2] - qn[2]) ** 2)
+
+
+def contact_objective_xy(
+    com_xy: tuple[float, float], feet_xy: Sequence[tuple[float, float]]
+) -> float:
+    n = len(feet_xy)
+    gx = sum(f[0] for f in feet_xy) / n
+    gy = sum(f[1] for f in feet_xy) / n
+    return 0.5 * ((com_xy[0] - gx) ** 2 + (com_xy[1] - gy) ** 2)
+
+
+def objective(ref: Reference, ctrl: Controller) -> float:
+    """The controller's objective evaluated on the model (reference) configuration."""
+    if ctrl.controller == CONTACT:
+        return contact_objective_xy(
+            ref.com_xy(), [(ref.feet[i][0], ref.feet[i][1]) for i in ctrl.legs]
+        )
+    return sum(posture_cost(ref.params, ref.ground_joints(leg)) for leg in ctrl.legs)
+
+
+@dataclass(frozen=True)
+class Direction:
+    """A controller's gradient over all coordinates and its Gauss–Newton step on its outputs."""
+
+    gradient: np.ndarray
+    step: np.ndarray  # zero outside the controller's output coordinates
+
+
+def _rot(phi: float) -> tuple[float, float, float, float]:
+    c, s = math.cos(phi), math.sin(phi)
+    return c, s, -s, c  # row-major 2x2 [[c, -s], [s, c]]
+
+
+def contact_direction(ref: Reference, ctrl: Controller) -> Direction:
+    """∇J1 under the rigid-COM model (COM moves with the body, not with single feet) and the
+    Gauss–Newton step: xy → g − c, leg i → n (c − g), φ → 0 (rotation is about the COM)."""
+    cx, cy = ref.com_xy()
+    n = len(ctrl.legs)
+    gx = sum(ref.feet[i][0] for i in ctrl.legs) / n
+    gy = sum(ref.feet[i][1] for i in ctrl.legs) / n
+    ex, ey = cx - gx, cy - gy
+    g = np.zeros(N_COORDS)
+    g[0], g[1] = ex, ey
+    for i in ctrl.legs:
+        a, b = LEG_IDX[i]
+        g[a], g[b] = -ex / n, -ey / n
+    step = np.zeros(N_COORDS)
+    out = ctrl.output
+    if out.kind == "xy":
+        step[0], step[1] = -ex, -ey
+    elif out.kind == "leg" and out.leg in ctrl.legs:
+        a, b = LEG_IDX[out.leg]
+        step[a], step[b] = n * ex, n * ey
+    return Direction(g, step)
+
+
+def posture_direction(ref: Reference, ctrl: Controller) -> Direction:
+    """∇J2 through the leg Jacobians (feet at their ground projections) and the
+    Gauss–Newton step on the output: leg l → planar foot step, φ → scalar step, xy → 2-step."""
+    p = ref.params
+    qn = p.neutral_joints()
+    w = POSTURE_WEIGHTS
+    c, s = math.cos(ref.phi), math.sin(ref.phi)
+    px, py = ref.com_xy()
+    g = np.zeros(N_COORDS)
+    out = ctrl.output
+    phi_num = phi_den = 0.0
+    hxx = hxy = hyy = bx_acc = by_acc = 0.0
+    step = np.zeros(N_COORDS)
+    for leg in ctrl.legs:
+        q = ref.ground_joints(leg)
+        e = (q[0] - qn[0], q[1] - qn[1], q[2] - qn[2])
+        a = leg_ik_gradient(p, leg, q)  # rows: dq_k / d(foot_body_x, foot_body_y)
+        # dJ/d(foot_body_xy) = Aᵀ W e
+        bbx = w[0] * a[0][0] * e[0] + w[1] * a[1][0] * e[1] + w[2] * a[2][0] * e[2]
+        bby = w[0] * a[0][1] * e[0] + w[1] * a[1][1] * e[1] + w[2] * a[2][1] * e[2]
+        gwx, gwy = c * bbx - s * bby, s * bbx + c * bby  # to the world frame
+        ia, ib = LEG_IDX[leg]
+        g[ia] += gwx
+        g[ib] += gwy
+        g[0] -= gwx
+        g[1] -= gwy
+        # rotation about the COM by δ: d(foot_body)/dδ = -R(-φ) Ez (f - pivot)
+        vx, vy = ref.feet[leg][0] - px, ref.feet[leg][1] - py
+        ex_, ey_ = -vy, vx
+        dpx, dpy = -(c * ex_ + s * ey_), -(-s * ex_ + c * ey_)
+        g[PHI_IDX] += bbx * dpx + bby * dpy
+        if out.kind == "phi":
+            ap0 = a[0][0] * dpx + a[0][1] * dpy
+            ap1 = a[1][0] * dpx + a[1][1] * dpy
+            ap2 = a[2][0] * dpx + a[2][1] * dpy
+            phi_num += w[0] * ap0 * e[0] + w[1] * ap1 * e[1] + w[2] * ap2 * e[2]
+            phi_den += w[0] * ap0 * ap0 + w[1] * ap1 * ap1 + w[2] * ap2 * ap2
+        elif out.kind == "xy":
+            # d(foot_body)/d(body_xy) = -R(-φ): columns (-c, s), (-s, -c)
+            bm = [(-(a[k][0] * c + a[k][1] * -s), -(a[k][0] * s + a[k][1] * c)) for k in range(3)]
+            hxx += sum(w[k] * bm[k][0] * bm[k][0] for k in range(3))
+            hxy += sum(w[k] * bm[k][0] * bm[k][1] for k in range(3))
+            hyy += sum(w[k] * bm[k][1] * bm[k][1] for k in range(3))
+            bx_acc += sum(w[k] * bm[k][0] * e[k] for k in range(3))
+            by_acc += sum(w[k] * bm[k][1] * e[k] for k in range(3))
+        elif out.kind == "leg" and out.leg == leg:
+            h11 = sum(w[k] * a[k][0] * a[k][0] for k in range(3))
+            h12 = sum(w[k] * a[k][0] * a[k][1] for k in range(3))
+            h22 = sum(w[k] * a[k][1] * a[k][1] for k in range(3))
+            det = h11 * h22 - h12 * h12
+            if det > 1e-18:
+                dbx = -(h22 * bbx - h12 * bby) / det
+                dby = -(-h12 * bbx + h11 * bby) / det
+                step[ia], step[ib] = c * dbx - s * dby, s * dbx + c * dby
+    if out.kind == "phi" and phi_den > 1e-12:
+        step[PHI_IDX] = -phi_num / phi_den
+    elif out.kind == "xy":
+        det = hxx * hyy - hxy * hxy
+        if det > 1e-18:
+            step[0] = -(hyy * bx_acc - hxy * by_acc) / det
+            step[1] = -(-hxy * bx_acc + hxx * by_acc) / det
+    return Direction(g, step)
+
+
+def direction(ref: Reference, ctrl: Controller) -> Direction:
+    if ctrl.controller == CONTACT:
+        return contact_direction(ref, ctrl)
+    return posture_direction(ref, ctrl)
+
+
+def nullspace_project(step: np.ndarray, gradient: np.ndarray, movable: np.ndarray) -> np.ndarray:
+    """Project ``step`` onto the nullspace of ``gradient`` within the movable coordinates:
+    ``(I − ĝ ĝᵀ) step`` with ĝ the normalised gradient restricted to ``movable``."""
+    gm: np.ndarray = gradient * movable
+    sm: np.ndarray = step * movable
+    nn = float(gm @ gm)
+    if nn < 1e-18:
+        return sm
+    out: np.ndarray = sm - gm * (float(gm @ sm) / nn)
+    return out

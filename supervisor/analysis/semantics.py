@@ -1,0 +1,212 @@
+"""The DEDS definitions, literally, over sets of valuations (pure Python, no numpy).
+
+This is the second implementation of the semantics: the explicit engine works on numpy
+arrays, explanations and the independent verifier use these functions. Sets of valuations
+are Python integers used as bitsets, so a truth table is built once per formula and
+T(s, a), S(s, a) are a few integer operations each.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from functools import lru_cache
+
+import sympy
+from sympy.logic.boolalg import (
+    ITE,
+    And,
+    Boolean,
+    BooleanFalse,
+    BooleanTrue,
+    Equivalent,
+    Implies,
+    Not,
+    Or,
+    Xor,
+)
+
+from supervisor.ir import Action, Constraint, Spec
+
+
+class Semantics:
+    """Literal evaluation of a spec's definitions, with sets of valuations as bitsets.
+
+    A set of valuations is a Python ``int`` whose bit ``v`` says whether valuation ``v``
+    belongs to it; a formula's truth table is built once by recursion over its syntax tree
+    (no numpy, no engine code). The frame class of ``s`` under a modified-predicate mask
+    ``m`` is ``P_m << (s & ~m)`` with ``P_m`` the bitset of the subsets of ``m``, so T(s, a)
+    and S(s, a) are one shift and two ands each.
+    """
+
+    def __init__(self, spec: Spec) -> None:
+        self.spec = spec
+        self.size = 1 << spec.n
+        self.full = (1 << self.size) - 1
+        self._tables: dict[Boolean, int] = {}
+        self._atoms = {p.name: _atom_bits(i, spec.n) for i, p in enumerate(spec.predicates)}
+        self._masks = [spec.modifies_mask(a) for a in spec.actions]
+        self._subsets: dict[int, int] = {}
+        self.domain_bits = self._all(spec.domain)
+        self.safe_bits = self._all(spec.safety)
+        self.legal_bits = self.domain_bits & self.safe_bits
+        self._outs: dict[tuple[int, int], tuple[int, ...]] = {}
+
+    # -- truth tables ----------------------------------------------------------------------
+    def table(self, expr: Boolean) -> int:
+        """The set of valuations satisfying ``expr``."""
+        hit = self._tables.get(expr)
+        if hit is None:
+            hit = self._tables[expr] = self._build(expr)
+        return hit
+
+    def _build(self, expr: Boolean) -> int:
+        if isinstance(expr, BooleanTrue):
+            return self.full
+        if isinstance(expr, BooleanFalse):
+            return 0
+        if isinstance(expr, sympy.Symbol):
+            return self._atoms[expr.name]
+        parts = [self.table(a) for a in expr.args]
+        if isinstance(expr, Not):
+            return self.full ^ parts[0]
+        if isinstance(expr, And):
+            out = self.full
+            for x in parts:
+                out &= x
+            return out
+        if isinstance(expr, Or):
+            out = 0
+            for x in parts:
+                out |= x
+            return out
+        if isinstance(expr, Xor):
+            out = 0
+            for x in parts:
+                out ^= x
+            return out
+        if isinstance(expr, Implies):
+            return (self.full ^ parts[0]) | parts[1]
+        if isinstance(expr, Equivalent):
+            every, none = self.full, self.full
+            for x in parts:
+                every &= x
+                none &= self.full ^ x
+            return every | none
+        if isinstance(expr, ITE):
+            c, a, b = parts
+            return (c & a) | ((self.full ^ c) & b)
+        raise TypeError(f"not a boolean expression: {expr!r}")
+
+    def _all(self, constraints: tuple[Constraint, ...]) -> int:
+        out = self.full
+        for c in constraints:
+            out &= self.table(c.expr)
+        return out
+
+    def holds(self, expr: Boolean, state: int) -> bool:
+        return bool(self.table(expr) >> state & 1)
+
+    # -- states ----------------------------------------------------------------------------
+    def violated(self, constraints: tuple[Constraint, ...], state: int) -> tuple[Constraint, ...]:
+        return tuple(c for c in constraints if not self.holds(c.expr, state))
+
+    def in_domain(self, state: int) -> bool:
+        return bool(self.domain_bits >> state & 1)
+
+    def is_safe(self, state: int) -> bool:
+        return bool(self.safe_bits >> state & 1)
+
+    def is_legal(self, state: int) -> bool:
+        return bool(self.legal_bits >> state & 1)
+
+    def is_initial(self, state: int) -> bool:
+        """In the initial set: domain ∧ initial (default: every legal state)."""
+        if self.spec.initial is None:
+            return self.is_legal(state)
+        return self.in_domain(state) and self.holds(self.spec.initial, state)
+
+    # -- actions ---------------------------------------------------------------------------
+    def mask_of(self, action: int) -> int:
+        """The bitmask of the predicates ``action`` may modify (its frame)."""
+        return self._masks[action]
+
+    def classes(self, action: int) -> Iterator[int]:
+        """The frame classes of ``action``: one base valuation (zero on the frame) each."""
+        rest = (self.size - 1) & ~self._masks[action]
+        sub = rest
+        while True:
+            yield sub
+            if sub == 0:
+                return
+            sub = (sub - 1) & rest
+
+    def frame_bits(self, state: int, action: int) -> int:
+        """Valuations that agree with ``state`` outside the action's modified predicates."""
+        mask = self._masks[action]
+        pattern = self._subsets.get(mask)
+        if pattern is None:
+            pattern = 1
+            for b in range(self.spec.n):
+                if mask >> b & 1:
+                    pattern |= pattern << (1 << b)
+            self._subsets[mask] = pattern
+        return pattern << (state & ~mask)
+
+    def frame(self, state: int, action: int) -> Iterator[int]:
+        return iter(members(self.frame_bits(state, action)))
+
+    def transient_bits(self, state: int, action: int) -> int:
+        """T(s, a) as a bitset: domain ∧ during, agreeing with ``state`` outside the frame."""
+        a = self.spec.actions[action]
+        return self.frame_bits(state, action) & self.domain_bits & self.table(a.during)
+
+    def transients(self, state: int, action: int) -> tuple[int, ...]:
+        return members(self.transient_bits(state, action))
+
+    def transients_safe(self, state: int, action: int) -> bool:
+        """Whether every transient of ``action`` from ``state`` satisfies safety."""
+        return not self.transient_bits(state, action) & (self.full ^ self.safe_bits)
+
+    def outcome_bits(self, state: int, action: int) -> int:
+        """S(s, a) as a bitset: domain ∧ effect, agreeing with ``state`` outside the frame."""
+        a = self.spec.actions[action]
+        return self.frame_bits(state, action) & self.domain_bits & self.table(a.effect)
+
+    def outcomes(self, state: int, action: int) -> tuple[int, ...]:
+        """S(s, a), sorted (memoised per frame class)."""
+        key = (state & ~self._masks[action], action)
+        hit = self._outs.get(key)
+        if hit is None:
+            hit = self._outs[key] = members(self.outcome_bits(state, action))
+        return hit
+
+    def action(self, index: int) -> Action:
+        return self.spec.actions[index]
+
+
+def _atom_bits(i: int, n: int) -> int:
+    """The valuations (of ``n`` predicates) in which predicate ``i`` is true."""
+    half = 1 << i
+    block = ((1 << half) - 1) << half  # 2**i zeros, then 2**i ones
+    period = half << 1
+    repeat = ((1 << (1 << n)) - 1) // ((1 << period) - 1)  # 1 every ``period`` bits
+    return block * repeat
+
+
+_BYTE_MEMBERS = tuple(tuple(i for i in range(8) if b >> i & 1) for b in range(256))
+
+
+def members(bits: int) -> tuple[int, ...]:
+    """The elements of a bitset, ascending."""
+    out: list[int] = []
+    for k, byte in enumerate(bits.to_bytes((bits.bit_length() + 7) // 8, "little")):
+        if byte:
+            base = k << 3
+            out.extend(base + i for i in _BYTE_MEMBERS[byte])
+    return tuple(out)
+
+
+@lru_cache(maxsize=8)
+def semantics_of(spec: Spec) -> Semantics:
+    """A shared memoised :class:`Semantics` for ``spec``."""
+    return Semantics(spec)

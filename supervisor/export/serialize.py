@@ -1,0 +1,199 @@
+"""JSON forms of the IR and of compiled supervisors (schema in docs/json-schema.md).
+
+Expressions are stored as text in the spec language and parsed back with the
+spec parser, so a supervisor file can be loaded and verified without recompiling.
+Output is deterministic: the same supervisor always gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from supervisor.automaton import Removal, Supervisor
+from supervisor.errors import DedsError, SpecError, SpecFileError, SpecSyntaxError
+from supervisor.ir import Action, Binding, Constraint, Predicate, Spec
+from supervisor.spec.syntax import ExprError, parse_expr, to_text
+
+IR_FORMAT = "deds-ir"
+SUPERVISOR_FORMAT = "deds-supervisor"
+VERSION = 1
+
+
+def spec_to_dict(spec: Spec) -> dict[str, Any]:
+    """The core IR as plain JSON data."""
+    def cons(cs: tuple[Constraint, ...]) -> list[dict[str, str]]:
+        return [{"expr": to_text(c.expr), "name": c.label, "doc": c.doc} for c in cs]
+
+    return {
+        "format": IR_FORMAT,
+        "version": VERSION,
+        "name": spec.name,
+        "doc": spec.doc,
+        "predicates": [{"name": p.name, "doc": p.doc, "controller": p.controller,
+                        "inputs": list(p.inputs)} for p in spec.predicates],
+        "domain": cons(spec.domain),
+        "safety": cons(spec.safety),
+        "initial": None if spec.initial is None else to_text(spec.initial),
+        "marked": None if spec.marked is None else to_text(spec.marked),
+        "actions": [{
+            "name": a.name, "alias": a.alias, "doc": a.doc,
+            "pre": to_text(a.pre), "during": to_text(a.during), "effect": to_text(a.effect),
+            "modifies": sorted(a.modifies, key=spec.predicate_names.index),
+            "bindings": [{"controller": b.controller, "symbol": b.symbol,
+                          "inputs": list(b.inputs), "outputs": list(b.outputs)}
+                         for b in a.bindings],
+        } for a in spec.actions],
+    }
+
+
+def _need(data: Any, key: str, kind: type, where: str) -> Any:
+    if not isinstance(data, dict) or key not in data:
+        raise SpecError(f"{where}: missing key {key!r}")
+    value = data[key]
+    if not isinstance(value, kind):
+        raise SpecError(f"{where}.{key}: expected {kind.__name__}, got {type(value).__name__}")
+    return value
+
+
+def spec_from_dict(data: Any, where: str = "ir") -> Spec:
+    """Rebuild a Spec from :func:`spec_to_dict` output (validated like a spec file)."""
+    if not isinstance(data, dict) or data.get("format") != IR_FORMAT:
+        raise SpecError(f"{where}: not a {IR_FORMAT} document (missing \"format\": "
+                        f"\"{IR_FORMAT}\")")
+    if data.get("version") != VERSION:
+        raise SpecError(f"{where}: unsupported IR version {data.get('version')!r}; "
+                        f"this build reads version {VERSION}")
+    preds = [Predicate(_need(p, "name", str, f"{where}.predicates[{i}]"), p.get("doc", ""),
+                       p.get("controller"), tuple(p.get("inputs", ())))
+             for i, p in enumerate(_need(data, "predicates", list, where))]
+    names = tuple(p.name for p in preds)
+
+    def expr(text: Any, key: str) -> Any:
+        if not isinstance(text, str):
+            raise SpecError(f"{key}: expected an expression string")
+        try:
+            return parse_expr(text, names)
+        except ExprError as exc:
+            raise SpecSyntaxError(f"{key}: {exc.message}") from None
+
+    def cons(key: str) -> tuple[Constraint, ...]:
+        return tuple(Constraint(expr(c.get("expr"), f"{where}.{key}[{i}]"),
+                                c.get("name", c.get("expr")), c.get("doc", ""))
+                     for i, c in enumerate(_need(data, key, list, where)))
+
+    actions = []
+    for i, a in enumerate(_need(data, "actions", list, where)):
+        k = f"{where}.actions[{i}]"
+        actions.append(Action(
+            name=_need(a, "name", str, k), alias=a.get("alias"), doc=a.get("doc", ""),
+            pre=expr(a.get("pre", "true"), f"{k}.pre"),
+            during=expr(a.get("during", "true"), f"{k}.during"),
+            effect=expr(a.get("effect", "true"), f"{k}.effect"),
+            modifies=frozenset(a.get("modifies", ())),
+            bindings=tuple(Binding(b["controller"], b["symbol"], tuple(b["inputs"]),
+                                   tuple(b["outputs"])) for b in a.get("bindings", ()))))
+    return Spec(
+        name=_need(data, "name", str, where), doc=data.get("doc", ""),
+        predicates=tuple(preds), actions=tuple(actions),
+        domain=cons("domain"), safety=cons("safety"),
+        initial=None if data.get("initial") is None else expr(data["initial"], "initial"),
+        marked=None if data.get("marked") is None else expr(data["marked"], "marked"))
+
+
+def supervisor_to_dict(sup: Supervisor, successors: bool = False) -> dict[str, Any]:
+    """The compiled automaton with its IR, as plain JSON data.
+
+    The successor sets S(s, a) follow from the IR (every reader recomputes them), and
+    for a spec like the quadruped's they are millions of numbers, so they are written
+    only with ``successors=True`` (``deds compile --successors``).
+    """
+    spec = sup.spec
+    init = set(sup.initial)
+
+    def entry(a: int, ts: tuple[int, ...]) -> dict[str, Any]:
+        e: dict[str, Any] = {"action": spec.actions[a].name, "index": a}
+        if successors:
+            e["successors"] = list(ts)
+        return e
+
+    edges = (sup.edges if successors
+             else tuple(tuple((a, ()) for a in sup.allowed(s)) for s in sup.states))
+    return {
+        "format": SUPERVISOR_FORMAT,
+        "version": VERSION,
+        "ir": spec_to_dict(spec),
+        "summary": sup.summary(),
+        "predicates": list(spec.predicate_names),
+        "states": [{
+            "state": s, "true": list(spec.true_in(s)), "initial": s in init,
+            "allowed": [entry(a, ts) for a, ts in e],
+        } for s, e in zip(sup.states, edges, strict=True)],
+        "removed": [{"state": r.state, "true": list(spec.true_in(r.state)), "rank": r.rank,
+                     "kind": r.kind} for r in sup.removed],
+        "unrealizable": [{"state": s, "true": list(spec.true_in(s))} for s in sup.unrealizable],
+        "counts": {"legal": sup.legal_count, "safe": sup.safe_count},
+    }
+
+
+def supervisor_from_dict(data: Any, where: str = "supervisor") -> Supervisor:
+    """Rebuild a Supervisor from :func:`supervisor_to_dict` output, without recompiling.
+
+    The listed successors are informative: S(s, a) is fixed by the IR and recomputed.
+    """
+    if not isinstance(data, dict) or data.get("format") != SUPERVISOR_FORMAT:
+        raise SpecError(f"{where}: not a {SUPERVISOR_FORMAT} document")
+    if data.get("version") != VERSION:
+        raise SpecError(f"{where}: unsupported version {data.get('version')!r}")
+    spec = spec_from_dict(data.get("ir"), f"{where}.ir")
+    try:
+        states = tuple(int(s["state"]) for s in data["states"])
+        masks = []
+        for s in data["states"]:
+            m = 0
+            for a in s["allowed"]:
+                index = int(a["index"])
+                if not 0 <= index < len(spec.actions):
+                    raise SpecError(f"{where}: action index {index} out of range")
+                m |= 1 << index
+            masks.append(m)
+        initial = tuple(int(s["state"]) for s in data["states"] if s["initial"])
+        removed = tuple(Removal(int(r["state"]), int(r["rank"]), r["kind"])
+                        for r in data["removed"])
+        unreal = tuple(int(u["state"]) for u in data["unrealizable"])
+        counts = data["counts"]
+        return Supervisor(spec, states, initial, tuple(masks), removed, unreal,
+                          int(counts["legal"]), int(counts["safe"]),
+                          engine=str(data.get("summary", {}).get("engine", "explicit")))
+    except (KeyError, TypeError, ValueError) as exc:
+        if isinstance(exc, DedsError):
+            raise
+        raise SpecError(f"{where}: malformed supervisor document ({exc!r})") from None
+
+
+def dumps(data: dict[str, Any], compact: bool = False) -> str:
+    """JSON text: indented for reading, or ``compact`` (no whitespace) for bulk data."""
+    if compact:
+        return json.dumps(data, ensure_ascii=False, separators=(",", ":")) + "\n"
+    return json.dumps(data, ensure_ascii=False, indent=1) + "\n"
+
+
+def load_json(path: str | os.PathLike[str]) -> Any:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SpecFileError(f"file not found: {p}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecFileError(f"cannot read {p}: {exc}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise SpecSyntaxError(f"{p}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
+
+
+def load_supervisor(path: str | os.PathLike[str]) -> Supervisor:
+    """Load a compiled supervisor written by ``deds compile -o``."""
+    return supervisor_from_dict(load_json(path), str(path))

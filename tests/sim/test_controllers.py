@@ -1,0 +1,302 @@
+"""Control basis: naming conventions, the default catalogue, descent and nullspace properties."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from sim.activation import ControlParams, KinematicBackend, apply_step, run_activation
+from sim.controllers import (
+    CONTACT,
+    N_COORDS,
+    POSTURE,
+    Controller,
+    Output,
+    composite_name,
+    controllers_of,
+    default_actions,
+    default_predicates,
+    default_spec,
+    direction,
+    nullspace_project,
+    objective,
+    primitive_controllers,
+)
+from sim.kinematics import Reference
+from sim.robot import RobotParams
+from supervisor.ir import Action, Binding, Spec
+
+P = RobotParams()
+CP = ControlParams()
+PAPER = [
+    Controller(CONTACT, (0, 1, 2), Output("leg", 0)),
+    Controller(POSTURE, (0, 1, 2, 3), Output("phi")),
+]
+
+
+def test_names_follow_the_convention() -> None:
+    assert composite_name(PAPER) == "Φ2[φ|0123] ◁ Φ1[0|012]"
+    assert composite_name(PAPER, ascii=True) == "phi2[phi|0123]<phi1[0|012]"
+    assert Controller(CONTACT, (1, 2, 3), Output("xy")).name == "Φ1[xy|123]"
+
+
+def test_default_catalogue() -> None:
+    acts = default_actions()
+    assert len(acts) == 30 + 2 * (21 * 9 - 16)
+    assert len(default_actions("none")) == 30
+    spec = default_spec()
+    assert isinstance(spec, Spec) and spec.n == 10
+    a = acts[spec.action_index("Φ2[φ|0123] ◁ Φ1[0|012]")]
+    assert a.alias == "phi2[phi|0123]<phi1[0|012]"
+    assert a.bindings == (
+        Binding("contact", "Φ1", ("0", "1", "2"), ("0",)),
+        Binding("posture", "Φ2", ("0", "1", "2", "3"), ("phi",)),
+    )
+    xy = acts[spec.action_index("phi1[xy|123]")]
+    assert xy.bindings[0].outputs == ("x", "y")
+    for act in acts:
+        ctrls = controllers_of(act)
+        outs = [set(c.output.coords) for c in ctrls]
+        assert len(ctrls) <= 2 and (len(outs) == 1 or not outs[0] & outs[1])
+    preds = default_predicates()
+    assert [p.name for p in preds] == [f"p{i}" for i in range(1, 11)]
+    assert preds[0].inputs == ("1", "2", "3") and preds[0].controller == "contact"
+    assert preds[9].inputs == ("0", "1", "2", "3") and preds[9].controller == "posture"
+
+
+def test_bad_bindings_are_rejected() -> None:
+    with pytest.raises(ValueError):
+        Controller.from_binding(Binding("contact", "Φ2", ("0", "1", "2"), ("0",)))
+    with pytest.raises(ValueError):
+        Controller.from_binding(Binding("contact", "Φ1", ("0", "1"), ("0",)))
+    with pytest.raises(ValueError):
+        Controller.from_binding(Binding("posture", "Φ2", ("0",), ("z",)))
+    with pytest.raises(ValueError):
+        controllers_of(Action("plain"))
+
+
+def _start_poses() -> list[Reference]:
+    """Stable, non-trivial stances: body shifted/turned relative to perturbed feet."""
+    rng = np.random.default_rng(7)
+    out = []
+    for _ in range(4):
+        ref = Reference.neutral(P)
+        for leg in range(4):
+            ref.feet[leg][0] += float(rng.uniform(-0.02, 0.02))
+            ref.feet[leg][1] += float(rng.uniform(-0.02, 0.02))
+        ref.x, ref.y = (float(v) for v in rng.uniform(-0.03, 0.03, 2))
+        ref.phi = float(rng.uniform(-0.15, 0.15))
+        ref.invalidate()
+        out.append(ref)
+    return out
+
+
+@pytest.mark.parametrize("ctrl", primitive_controllers(), ids=lambda c: c.ascii_name)
+def test_each_controller_decreases_its_objective(ctrl: Controller) -> None:
+    for ref in _start_poses():
+        if ctrl.output.kind == "leg":  # first make it safe to lift that leg (COM over the others)
+            others = tuple(i for i in range(4) if i != ctrl.output.leg)
+            run_activation(
+                KinematicBackend(ref), [Controller(CONTACT, others, Output("xy"))], ref, CP
+            )
+        j0 = objective(ref, ctrl)
+        backend = KinematicBackend(ref)
+        res = run_activation(backend, [ctrl], ref, CP)
+        assert not res.timed_out
+        j1 = objective(ref, ctrl)
+        assert j1 <= j0 + 1e-6, (ctrl.name, j0, j1)
+        if res.at_limit:
+            continue
+        if ctrl.output.kind == "phi":  # one DOF: converges to the minimum over φ, not to 0
+            assert abs(direction(ref, ctrl).step[2]) < 2 * CP.tol_phi
+        elif j0 > 1e-3:
+            assert j1 < 0.5 * j0
+
+
+@pytest.mark.parametrize(
+    "ctrl",
+    [
+        Controller(CONTACT, (1, 2, 3), Output("xy")),
+        Controller(POSTURE, (0, 1, 2, 3), Output("phi")),
+    ],
+    ids=lambda c: c.ascii_name,
+)
+def test_body_controllers_descend_monotonically(ctrl: Controller) -> None:
+    ref = _start_poses()[1]
+    values: list[float] = []
+
+    def tick(_m: object) -> bool:
+        values.append(objective(ref, ctrl))
+        return False
+
+    run_activation(KinematicBackend(ref), [ctrl], ref, CP, tick)
+    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(values))
+
+
+def test_projection_is_orthogonal_to_the_gradient() -> None:
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        g, s = rng.normal(size=N_COORDS), rng.normal(size=N_COORDS)
+        mov = (rng.uniform(size=N_COORDS) > 0.3).astype(float)
+        ps = nullspace_project(s, g, mov)
+        assert abs(float(ps @ (g * mov))) < 1e-10
+        assert np.all(ps[mov == 0] == 0)
+
+
+COMPOSITES = [
+    (
+        Controller(CONTACT, (1, 2, 3), Output("xy")),
+        Controller(POSTURE, (0, 1, 2, 3), Output("phi")),
+    ),
+    (
+        Controller(POSTURE, (0, 1, 2, 3), Output("phi")),
+        Controller(CONTACT, (1, 2, 3), Output("xy")),
+    ),
+    (Controller(CONTACT, (0, 1, 2, 3), Output("xy")), Controller(POSTURE, (2,), Output("leg", 2))),
+    (Controller(POSTURE, (1,), Output("phi")), Controller(CONTACT, (0, 1, 2, 3), Output("leg", 1))),
+    (
+        Controller(CONTACT, (0, 1, 2), Output("leg", 0)),
+        Controller(POSTURE, (0, 1, 2, 3), Output("phi")),
+    ),
+]
+
+
+@pytest.mark.parametrize("pair", COMPOSITES, ids=lambda p: composite_name(p, ascii=True))
+def test_nullspace_step_does_not_increase_the_dominant(pair: tuple[Controller, Controller]) -> None:
+    dom, sub = pair
+    mov = np.zeros(N_COORDS)
+    for c in pair:
+        mov[list(c.output.coords)] = 1.0
+    for ref in _start_poses():
+        gd = direction(ref, dom).gradient
+        s = direction(ref, sub).step
+        ps = nullspace_project(s, gd, mov)
+        for eps in (1e-3, 1e-2):
+            a = ref.copy()
+            apply_step(a, eps * ps)
+            dj = objective(a, dom) - objective(ref, dom)
+            # first order zero: the change is quadratic in eps (model COM moves slightly with legs)
+            assert dj <= 5.0 * eps**2 * max(1.0, float(ps @ ps)) + 1e-9
+        # and the whole composite activation still makes the dominant converge
+        r = ref.copy()
+        j0 = objective(r, dom)
+        res = run_activation(KinematicBackend(r), [dom, sub], r, CP)
+        # (a subordinate moving one of the dominant's own input legs may time out: reported)
+        assert not res.timed_out or sub.output.leg in dom.legs
+        assert objective(r, dom) <= j0 + 1e-6
+
+
+def test_unprojected_subordinate_would_disturb() -> None:
+    """Sanity check of the test above: without projection the first-order change is visible."""
+    dom, sub = COMPOSITES[1]
+    ref = _start_poses()[0]
+    gd = direction(ref, dom).gradient
+    s = direction(ref, sub).step
+    assert abs(float(gd @ s)) > 1e-6
+    assert math.isfinite(objective(ref, dom))
+
+
+def test_control_basis_does_not_load_pybullet() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, sim, sim.controllers, sim.predicates, sim.activation; "
+        "sim.controllers.default_actions(); assert 'pybullet' not in sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_body_motion_keeps_every_foot_in_its_reach_region() -> None:
+    # foot 0 starts 3 cm outside its region (a measured pose). A body step towards foot 0
+    # reduces its violation but drives foot 2 (diagonally opposite) out of its region: the
+    # step must be scaled back so that no foot leaves its region or goes further out.
+    from sim.activation import _apply_body
+
+    cp = ControlParams()
+    ref = Reference.neutral(P)
+    hx, hy = P.hip_position(0)
+    a = P.mount_angle(0)
+    r_out = cp.reach.r_max + 0.03
+    ref.feet[0][0], ref.feet[0][1] = hx + r_out * math.cos(a), hy + r_out * math.sin(a)
+    ref.invalidate()
+
+    def viol(leg: int) -> float:
+        fb = ref.foot_body(leg)
+        return cp.reach.violation(P, leg, (fb[0], fb[1]))
+
+    before = [viol(leg) for leg in range(4)]
+    step = np.zeros(11)
+    step[0], step[1] = 0.2 * math.cos(a), 0.2 * math.sin(a)  # 20 cm towards foot 0
+    limited = _apply_body(ref, step, cp)
+    after = [viol(leg) for leg in range(4)]
+    assert limited
+    assert all(v <= max(b, 0.0) + 1e-9 for v, b in zip(after, before, strict=True)), after
+
+
+def test_a_swing_places_its_foot_inside_the_placement_region() -> None:
+    # Φ1[0|012] after a shift onto 123 wants foot 0 out beyond 0.17 m from its hip (centring
+    # 012 on the COM); with placement_reach r_max 0.17 the swing stops at that edge
+    from sim.kinematics import Reach
+
+    def place(cp: ControlParams) -> float:
+        ref = Reference.neutral(P)
+        run_activation(KinematicBackend(ref), [Controller(CONTACT, (1, 2, 3), Output("xy"))],
+                       ref, cp)
+        res = run_activation(KinematicBackend(ref), [PAPER[0]], ref, cp)
+        assert res.lifted == (0,) and not res.timed_out
+        fb = ref.ground_foot_body(0)
+        hx, hy = P.hip_position(0)
+        return math.hypot(fb[0] - hx, fb[1] - hy)
+
+    free = place(CP)
+    held = place(ControlParams(placement_reach=Reach(r_max=0.17)))
+    assert free > 0.17 + 0.01  # the default region lets it go further
+    assert 0.17 - 0.01 < held <= 0.17 + 1e-9
+
+
+def _viable_by_grid(ref: Reference, cp: ControlParams, margin: float) -> bool:
+    """Brute force: some body position on a 5 mm grid (same yaw, the COM's offset as now)
+    keeps every foot in reach and puts the COM ``margin`` inside a support triangle."""
+    from sim.activation import _foot_violations
+    from sim.geometry import stability_margin
+
+    cx, cy = ref.com_xy()
+    ox, oy = cx - ref.x, cy - ref.y
+    feet = [(f[0], f[1]) for f in ref.feet]
+    tris = [[feet[i] for i in t] for t in ((1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2))]
+    for i in range(-40, 41):
+        for j in range(-40, 41):
+            bx, by = ref.x + 0.005 * i, ref.y + 0.005 * j
+            if max(_foot_violations(cp.reach, P, ref.feet, bx, by, ref.phi)) > 1e-9:
+                continue
+            if any(stability_margin((bx + ox, by + oy), t) >= margin for t in tris):
+                return True
+    return False
+
+
+def test_viability_of_a_stance_against_a_grid_search() -> None:
+    from sim.activation import viable
+
+    neutral = Reference.neutral(P)
+    assert viable(neutral, CP, 0.02) and _viable_by_grid(neutral, CP, 0.02)
+    # the absorbing square of docs/results.md ("Session 5"): feet in the body frame (mm)
+    square = Reference.neutral(P)
+    for leg, (x, y) in enumerate([(181.5, 219.1), (188.7, -237.5), (-237.6, -213.9),
+                                  (-229.6, 222.6)]):
+        square.feet[leg][0], square.feet[leg][1] = x / 1000, y / 1000
+    square.invalidate()
+    assert not _viable_by_grid(square, CP, 0.02)
+    assert not viable(square, CP, 0.02)
+    rng = np.random.default_rng(3)
+    for _ in range(30):  # sampled, so it may miss a spot, but what it finds is real
+        ref = Reference.neutral(P)
+        for leg in range(4):
+            ref.feet[leg][0] += float(rng.uniform(-0.06, 0.06))
+            ref.feet[leg][1] += float(rng.uniform(-0.06, 0.06))
+        ref.invalidate()
+        if viable(ref, CP, 0.02):
+            assert _viable_by_grid(ref, CP, 0.02)

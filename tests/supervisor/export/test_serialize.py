@@ -1,0 +1,58 @@
+"""JSON of the IR and of supervisors: round trips, determinism, malformed documents."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from supervisor import compile_spec, load_spec
+from supervisor.analysis.verify import verify
+from supervisor.errors import DedsError
+from supervisor.export.serialize import (
+    dumps,
+    load_supervisor,
+    spec_from_dict,
+    spec_to_dict,
+    supervisor_from_dict,
+    supervisor_to_dict,
+)
+from tests.paths import SPECS
+
+SPEC = SPECS / "quadruped_small.toml"
+
+
+def test_ir_round_trip() -> None:
+    spec = load_spec(SPEC)
+    assert spec_from_dict(json.loads(dumps(spec_to_dict(spec)))) == spec
+
+
+def test_supervisor_round_trip_and_verify_from_file(tmp_path: Path) -> None:
+    sup = compile_spec(load_spec(SPEC))
+    path = tmp_path / "sup.json"
+    path.write_text(dumps(supervisor_to_dict(sup)), encoding="utf-8")
+    back = load_supervisor(path)
+    assert back == sup
+    assert verify(back).ok
+
+
+def test_json_is_deterministic() -> None:
+    a = dumps(supervisor_to_dict(compile_spec(load_spec(SPEC))))
+    b = dumps(supervisor_to_dict(compile_spec(load_spec(SPEC))))
+    assert a == b
+
+
+@pytest.mark.parametrize("mutate", [
+    lambda d: d.pop("ir"),
+    lambda d: d.__setitem__("format", "other"),
+    lambda d: d.__setitem__("version", 99),
+    lambda d: d["states"][0].pop("allowed"),
+    lambda d: d["states"][0]["allowed"][0].__setitem__("index", 999),
+    lambda d: d["ir"]["actions"][0].__setitem__("pre", "p1 &"),
+])
+def test_malformed_documents_raise_deds_errors(mutate: object) -> None:
+    data = supervisor_to_dict(compile_spec(load_spec(SPEC)))
+    mutate(data)  # type: ignore[operator]
+    with pytest.raises(DedsError):
+        supervisor_from_dict(data)
