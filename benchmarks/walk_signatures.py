@@ -51,7 +51,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from sim import QuadrupedDedsEnv, SupervisedEnv  # noqa: E402
-from sim.activation import ControlParams  # noqa: E402
+from sim.activation import ControlParams, MotionOptions  # noqa: E402
 from sim.env import foot_bands  # noqa: E402
 from sim.kinematics import Measurement, Reach  # noqa: E402
 from sim.tasks import DEFAULT_WEIGHTS  # noqa: E402
@@ -165,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     spec = action_set(args.spec, args.actions)
     sup = compile_spec(spec)
     env = QuadrupedDedsEnv(spec, task="walk", backend=args.backend,
-                           control=ControlParams(viable_margin=args.viable_margin))
+                           control=ControlParams(options=MotionOptions(viable_margin=args.viable_margin)))
     body_forward: list[float] = []
     if args.shaping:
         shaped(env, args.shaping, body_forward)

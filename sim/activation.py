@@ -41,10 +41,44 @@ from sim.controllers import (
 from sim.geometry import stability_margin, wrap_angle
 from sim.kinematics import Measurement, Reach, Reference
 from sim.robot import N_LEGS, IKError, RobotParams
+from supervisor.errors import DedsError
 
 #: ``--hold-yaw``'s yaw-servo gain (``ControlParams.yaw_servo_gain``): the fraction of the
 #: measured yaw drift corrected per tick
 HOLD_YAW_GAIN = 0.5
+
+
+class ControlParamsError(DedsError, ValueError):
+    """A control-loop setting outside its valid range."""
+
+
+@dataclass(frozen=True)
+class MotionOptions:
+    """The control loop's run options and ablations, apart from its tuned constants.
+
+    ``yaw_servo_gain``: the fraction of the measured yaw drift corrected per tick in
+    activations where no controller turns the body (0: off; ``--hold-yaw`` sets
+    ``HOLD_YAW_GAIN``). Ablations: ``lift_guard`` off lets a swing lift a foot although the
+    COM is closer than ``support_margin`` to the edge of the other feet;
+    ``placement_reach`` (None: ``ControlParams.reach``) is where a swing may put a foot —
+    a smaller region leaves every placed foot room for the body to move before the foot
+    reaches the edge of ``reach``, which still bounds the body's motion;
+    ``viable_margin`` (m, None: no check) stops a swing foot before a placement that would
+    leave no support triangle the body can be moved into with this margin (see ``viable``).
+    """
+
+    lift_guard: bool = True
+    yaw_servo_gain: float = 0.0
+    placement_reach: Reach | None = None
+    viable_margin: float | None = None
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.yaw_servo_gain <= 1.0:
+            raise ControlParamsError(
+                "yaw_servo_gain must be in [0, 1] (the fraction of the measured yaw drift "
+                f"corrected per tick), not {self.yaw_servo_gain!r}")
+        if self.viable_margin is not None and not self.viable_margin >= 0.0:
+            raise ControlParamsError(f"viable_margin must be >= 0 (m), not {self.viable_margin!r}")
 
 
 @dataclass(frozen=True)
@@ -79,33 +113,38 @@ class ControlParams:
     com_servo_gain: float = 0.5  # fraction of the measured COM drift corrected per tick
     com_servo_step: float = 0.001  # m, at most this body correction per tick
     com_servo_range: float = 0.005  # m, at most this correction in one activation
-    yaw_servo_gain: float = 0.0  # fraction of the measured yaw drift corrected per tick, in
-    # activations where no controller turns the body (0: off)
     yaw_servo_step: float = 0.002  # rad, at most this correction per tick
     yaw_servo_range: float = 0.05  # rad, at most this correction in one activation
-    lift_guard: bool = True  # a foot is not lifted while the COM is closer than
-    # support_margin to the edge of the other feet (off only for the ablation)
     resync_tol: float = 0.005  # m: a foot or body this far from its command is re-read
     critical_margins: tuple[float, ...] = (0.01, 0.02)  # m: the stance predicates'
     # thresholds (the env passes its Thresholds): the rotation servo protects the margins
     # nearest to them first
     reach: Reach = field(default_factory=Reach)
-    placement_reach: Reach | None = None  # where a swing may put a foot (None: ``reach``);
-    # a smaller region leaves every placed foot room for the body to move before the
-    # foot reaches the edge of ``reach`` (which still bounds the body's motion)
-    viable_margin: float | None = None  # m: a swing foot stops before a placement that
-    # would leave no support triangle the body can be moved into (within every foot's
-    # reach) with this margin (None: no such check; see ``viable``)
+    options: MotionOptions = field(default_factory=MotionOptions)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.foot_speed) and self.foot_speed > 0.0):
-            raise ValueError(f"foot_speed must be a speed > 0 (m/s), not {self.foot_speed!r}")
-        if not 0.0 <= self.yaw_servo_gain <= 1.0:
-            raise ValueError("yaw_servo_gain must be in [0, 1] (the fraction of the measured "
-                             f"yaw drift corrected per tick), not {self.yaw_servo_gain!r}")
+            raise ControlParamsError(
+                f"foot_speed must be a speed > 0 (m/s), not {self.foot_speed!r}")
         if not (self.yaw_servo_step >= 0.0 and self.yaw_servo_range >= 0.0):
-            raise ValueError("yaw_servo_step and yaw_servo_range must be >= 0 (rad), not "
-                             f"{self.yaw_servo_step!r} and {self.yaw_servo_range!r}")
+            raise ControlParamsError("yaw_servo_step and yaw_servo_range must be >= 0 (rad), "
+                                     f"not {self.yaw_servo_step!r} and {self.yaw_servo_range!r}")
+
+    @property
+    def lift_guard(self) -> bool:
+        return self.options.lift_guard
+
+    @property
+    def yaw_servo_gain(self) -> float:
+        return self.options.yaw_servo_gain
+
+    @property
+    def placement_reach(self) -> Reach | None:
+        return self.options.placement_reach
+
+    @property
+    def viable_margin(self) -> float | None:
+        return self.options.viable_margin
 
 
 class Backend(Protocol):

@@ -31,8 +31,10 @@ from sim.physics import PhysicsParams, PyBulletWorld, WorldState
 from sim.predicates import PredicateEvaluator, Thresholds, decode, encode
 from sim.robot import N_LEGS, RobotParams
 from sim.safety import SafetyMonitor
+from sim.tasks import reward
 from supervisor.errors import DedsError
 from supervisor.ir import Spec
+from supervisor.learning.tasks import measures
 
 #: m: the fore-aft bands of :func:`foot_bands` - a foot's offset from its neutral position
 #: along the body's x axis below −65 mm, −65..−25, −25..+25 or above +25 mm
@@ -126,7 +128,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
     thresholds). ``spec`` defaults to :func:`sim.controllers.default_spec`; any spec whose
     predicates and actions follow the control-basis conventions is accepted.
     ``backend="kinematic"`` swaps PyBullet for the ideal rigid robot (fast, for planning).
-    ``task`` selects the reward: ``"none"`` (0), ``"turn"`` (rotation minus translation) or
+    ``task`` selects the reward (:func:`sim.tasks.reward`): ``"none"`` (0), ``"turn"`` or
     ``"walk"`` (forward progress minus rotation), as in the paper.
     """
 
@@ -366,7 +368,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             "falls": self.falls,
             "foot_bands": foot_bands(self.robot, self._meas),
         }
-        return self._obs(), self._reward(rot, fwd, lat), terminated, truncated, info
+        return self._obs(), self._reward(info), terminated, truncated, info
 
     def action_masks(self) -> np.ndarray:
         """Every action is executable without a supervisor (see :class:`SupervisedEnv`)."""
@@ -406,12 +408,9 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             "predicates": np.array(decode(self._state, n), dtype=np.int8),
         }
 
-    def _reward(self, rot: float, fwd: float, lat: float) -> float:
-        if self.task == "turn":
-            return float(rot - 2.0 * math.hypot(fwd, lat))
-        if self.task == "walk":
-            return float(fwd - 0.02 * abs(rot))
-        return 0.0
+    def _reward(self, info: dict[str, Any]) -> float:
+        """The task's reward (:mod:`sim.tasks`, the learner's), 0 without a task."""
+        return 0.0 if self.task == "none" else reward(self.task, measures(info))
 
 
 class SupervisedEnv(gym.Wrapper[Obs, int, Obs, int]):

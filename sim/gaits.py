@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass, replace
 from typing import Any
 
-from sim.activation import HOLD_YAW_GAIN, ControlParams
+from sim.activation import HOLD_YAW_GAIN, ControlParams, MotionOptions
 from sim.audit import HeuristicSupervisor
 from sim.controllers import CONTACT
 from sim.env import QuadrupedDedsEnv, SupervisorLike
@@ -328,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         control = ControlParams(
             foot_speed=ControlParams.foot_speed if args.swing_speed is None else args.swing_speed,
-            yaw_servo_gain=HOLD_YAW_GAIN if args.hold_yaw else 0.0)
+            options=MotionOptions(yaw_servo_gain=HOLD_YAW_GAIN if args.hold_yaw else 0.0))
     except ValueError as exc:
         ap.error(f"--swing-speed {args.swing_speed!r}: {exc}")
     spec = load_spec(args.spec)

@@ -1,10 +1,4 @@
-"""The learning tasks and every reward weight, in one place.
-
-Rewards are computed by the learner from what the environment reports about one activation
-(``info["rotation"]``: body yaw change in rad, counter-clockwise positive;
-``info["translation_body"]``: (forward, lateral) displacement in m in the body frame at the
-start of the activation; ``info["fall"]``), not from the environment's own reward, so the
-same task definition applies to the physics robot and to the abstract test environment.
+"""The quadruped's learning tasks and every reward weight, in one place.
 
 * ``turn`` (paper Fig. 4): ``r = W_ROT * rotation − W_TRANS * ‖(forward, lateral)‖``
   — rewards counter-clockwise rotational progress, punishes translational displacement.
@@ -12,17 +6,26 @@ same task definition applies to the physics robot and to the abstract test envir
   — rewards forward progress, punishes body rotation "slightly".
 * a fall (only possible without the supervisor) adds ``−FALL_PENALTY``.
 
-The scales make a good step worth about 1: 0.1 rad of turning, or 1 cm forward.
+The scales make a good step worth about 1: 0.1 rad of turning, or 1 cm forward. The same
+reward is what :class:`sim.env.QuadrupedDedsEnv` returns from ``step`` and what the learner
+(:mod:`supervisor.learning.runner`) optimises.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import asdict, dataclass, field, fields
+from typing import Literal, get_args
 
-TASKS = ("turn", "walk")
+from supervisor.errors import DedsError, did_you_mean
+from supervisor.learning.tasks import StepMeasures
+
+TaskName = Literal["turn", "walk"]
+TASKS: tuple[TaskName, ...] = get_args(TaskName)
+
+
+class TaskError(DedsError, ValueError):
+    """An unknown task or reward weight."""
 
 
 @dataclass(frozen=True)
@@ -38,32 +41,27 @@ class TaskWeights:
     def to_dict(self) -> dict[str, float]:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: Mapping[str, float]) -> TaskWeights:
+        names = [f.name for f in fields(cls)]
+        for k in d:
+            if k not in names:
+                raise TaskError(f"unknown task weight {k!r}{did_you_mean(k, names)}; "
+                                f"the weights are {', '.join(names)}")
+        return cls(**{k: float(v) for k, v in d.items()})
+
 
 DEFAULT_WEIGHTS = TaskWeights()
 
 #: the paper's step at which exploration was switched off
-PAPER_EXPLORE_UNTIL = {"turn": 20_000, "walk": 40_000}
+PAPER_EXPLORE_UNTIL: dict[str, int] = {"turn": 20_000, "walk": 40_000}
 
 
-@dataclass(frozen=True)
-class StepMeasures:
-    """Task-relevant measures of one activation."""
-
-    rotation: float
-    forward: float
-    lateral: float
-    fall: bool
-
-    @property
-    def translation(self) -> float:
-        return math.hypot(self.forward, self.lateral)
-
-
-def measures(info: Mapping[str, Any]) -> StepMeasures:
-    fwd, lat = info.get("translation_body", (0.0, 0.0))
-    return StepMeasures(
-        float(info.get("rotation", 0.0)), float(fwd), float(lat), bool(info.get("fall", False))
-    )
+def check_task(name: str) -> TaskName:
+    if name not in TASKS:
+        raise TaskError(f"unknown task {name!r}{did_you_mean(name, TASKS)}; "
+                        f"the tasks are {', '.join(TASKS)}")
+    return name
 
 
 def reward(task: str, m: StepMeasures, w: TaskWeights = DEFAULT_WEIGHTS) -> float:
@@ -73,7 +71,8 @@ def reward(task: str, m: StepMeasures, w: TaskWeights = DEFAULT_WEIGHTS) -> floa
     elif task == "walk":
         r = w.walk_forward * m.forward - w.walk_rotation * abs(m.rotation)
     else:
-        raise ValueError(f"unknown task {task!r} (expected one of {TASKS})")
+        check_task(task)
+        raise AssertionError("unreachable")
     if m.fall:
         r -= w.fall_penalty
     return float(r)
@@ -85,3 +84,26 @@ def progress_and_error(task: str, m: StepMeasures) -> tuple[float, float]:
     if task == "turn":
         return m.rotation, m.translation
     return m.forward, abs(m.rotation)
+
+
+@dataclass(frozen=True)
+class LocomotionTask:
+    """``turn`` or ``walk`` with its weights: a :class:`supervisor.learning.tasks.Task`."""
+
+    name: TaskName
+    weights: TaskWeights = field(default=DEFAULT_WEIGHTS)
+
+    def __post_init__(self) -> None:
+        check_task(self.name)
+
+    def reward(self, m: StepMeasures) -> float:
+        return reward(self.name, m, self.weights)
+
+    def progress_and_error(self, m: StepMeasures) -> tuple[float, float]:
+        return progress_and_error(self.name, m)
+
+
+def task(name: str, weights: Mapping[str, float] | None = None) -> LocomotionTask:
+    """The task ``name`` with ``weights`` (every weight of :class:`TaskWeights` by name)."""
+    w = DEFAULT_WEIGHTS if weights is None else TaskWeights.from_dict(weights)
+    return LocomotionTask(check_task(name), w)

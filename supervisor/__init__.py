@@ -5,9 +5,20 @@ Three lines::
     from supervisor import load_spec, compile_spec, verify
     sup = compile_spec(load_spec("specs/quadruped_small.toml"))
     assert verify(sup).ok
+
+The package is the pipeline: :mod:`supervisor.spec` (spec text → :mod:`supervisor.ir`),
+:mod:`supervisor.logic` (valuations, satisfiability), :mod:`supervisor.engine` (synthesis →
+:class:`~supervisor.automaton.Supervisor`), :mod:`supervisor.analysis` (verify, explain,
+CTL), :mod:`supervisor.export` (JSON, DOT, rendering), :mod:`supervisor.learning` (the gate
+and learners over any DEDS environment), :mod:`supervisor.testing` (hypothesis strategies)
+and :mod:`supervisor.cli`. Nothing here imports the robot (:mod:`sim`).
 """
 
 from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _version
+from typing import TYPE_CHECKING
 
 from supervisor.automaton import Removal, Supervisor
 from supervisor.engine import Engine, get_engine
@@ -22,14 +33,36 @@ from supervisor.errors import (
 from supervisor.ir import Action, Binding, Constraint, Predicate, Spec
 from supervisor.spec.loader import dump_spec, load_spec, loads_spec
 from supervisor.spec.syntax import parse_expr, to_text
+from supervisor.spec.validate import validate_spec
 
-__version__ = "0.1.0"
+if TYPE_CHECKING:
+    from supervisor.analysis.verify import VerifyReport
+
+try:
+    __version__ = _version("deds-supervisor")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree, not installed
+    __version__ = "0+unknown"
 
 
-def compile_spec(spec: Spec, engine: str | Engine = "explicit") -> Supervisor:
-    """Synthesise the maximally permissive supervisor of ``spec``."""
+def compile_spec(spec: Spec, engine: str | Engine = "explicit", *,
+                 validate: bool = True) -> Supervisor:
+    """Synthesise the maximally permissive supervisor of ``spec``.
+
+    A spec built in Python is checked first as :func:`load_spec` checks a file (some legal
+    state, no action whose ``during`` or ``effect`` contradicts the domain);
+    ``validate=False`` skips that for a spec known to be valid."""
+    if validate:
+        validate_spec(spec)
     eng = get_engine(engine) if isinstance(engine, str) else engine
     return eng.synthesize(spec)
+
+
+def verify(sup: Supervisor) -> VerifyReport:
+    """Check ``sup`` against its spec's definitions, independently of the engine that built it
+    (see :func:`supervisor.analysis.verify.verify`)."""
+    from supervisor.analysis.verify import verify as _verify
+
+    return _verify(sup)
 
 
 __all__ = [
@@ -55,4 +88,5 @@ __all__ = [
     "loads_spec",
     "parse_expr",
     "to_text",
+    "verify",
 ]

@@ -8,13 +8,13 @@ build the same value (or implement the same query methods) later.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import TYPE_CHECKING, Literal
 
-from supervisor.analysis.semantics import members as _bits
 from supervisor.errors import UnknownStateError
 from supervisor.ir import Spec
+from supervisor.logic.bits import members as _bits
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -58,7 +58,6 @@ class Supervisor:
     legal_count: int
     safe_count: int
     engine: str = "explicit"
-    elapsed: float = field(default=0.0, compare=False)
 
     def __post_init__(self) -> None:
         if len(self.states) != len(self.allowed_masks):

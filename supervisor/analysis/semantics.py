@@ -26,6 +26,7 @@ from sympy.logic.boolalg import (
 )
 
 from supervisor.ir import Action, Constraint, Spec
+from supervisor.logic.bits import members
 
 
 class Semantics:
@@ -191,19 +192,6 @@ def _atom_bits(i: int, n: int) -> int:
     period = half << 1
     repeat = ((1 << (1 << n)) - 1) // ((1 << period) - 1)  # 1 every ``period`` bits
     return block * repeat
-
-
-_BYTE_MEMBERS = tuple(tuple(i for i in range(8) if b >> i & 1) for b in range(256))
-
-
-def members(bits: int) -> tuple[int, ...]:
-    """The elements of a bitset, ascending."""
-    out: list[int] = []
-    for k, byte in enumerate(bits.to_bytes((bits.bit_length() + 7) // 8, "little")):
-        if byte:
-            base = k << 3
-            out.extend(base + i for i in _BYTE_MEMBERS[byte])
-    return tuple(out)
 
 
 @lru_cache(maxsize=8)

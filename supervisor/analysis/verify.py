@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 from sympy.logic.boolalg import Boolean
 
 from supervisor.analysis.semantics import Semantics
-from supervisor.analysis.semantics import members as _members
 from supervisor.automaton import Supervisor
+from supervisor.logic.bits import members as _members
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,8 @@ from supervisor.fileio import atomic_write_text
 from supervisor.ir import Spec
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
+#: the entry-point group through which other packages add subcommands (the robot's: sim.cli)
+COMMAND_GROUP = "deds.commands"
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -275,18 +277,47 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_opt(p)
     p.set_defaults(func=cmd_dot)
 
-    for module in ("supervisor.cli.controlbasis", "sim.cli"):
-        try:
-            mod = __import__(module, fromlist=["add_parsers"])
-        except ImportError:
-            continue
-        mod.add_parsers(sub)
+    from supervisor.cli import controlbasis
+
+    controlbasis.add_parsers(sub)
+    add_plugin_commands(sub)
     return parser
+
+
+def add_plugin_commands(sub: Any) -> None:
+    """Subcommands other packages register in the ``deds.commands`` entry-point group
+    (``NAME = "module:function"``, the function adds subcommand NAME). A command whose
+    module fails to import stays listed and reports the error when run."""
+    from importlib.metadata import entry_points
+
+    for ep in sorted(entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
+        try:
+            add = ep.load()
+        except Exception as exc:  # a broken plugin must not take the other commands down
+            _add_broken(sub, ep.name, ep.value, exc)
+            continue
+        add(sub)
+
+
+def _add_broken(sub: Any, name: str, target: str, exc: BaseException) -> None:
+    why = f"{type(exc).__name__}: {exc}"
+    p = sub.add_parser(name, help=f"(unavailable: {target} failed to import)")
+    p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+
+    def broken(args: argparse.Namespace) -> int:
+        sys.stderr.write(f"deds: error: the command {name!r} could not be loaded from "
+                         f"{target}: {why}\n")
+        return EXIT_BAD
+
+    p.set_defaults(func=broken)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # bad usage (2) or --help/--version (0), also when called in-process
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD
     func: Handler = args.func
     try:
         return func(args)

@@ -60,7 +60,9 @@ def add_parsers(subparsers: Any) -> None:
 def expansion_of(path: str) -> tuple[Spec, Any]:
     """The validated spec of ``path`` and its control-basis expansion (or None)."""
     from supervisor.spec import controlbasis
-    from supervisor.spec.loader import SourceContext, _predicates, loads_spec, read_spec_text
+    from supervisor.spec.loader import loads_spec
+    from supervisor.spec.sections import read_predicates
+    from supervisor.spec.source import SourceContext, read_spec_text
 
     text = read_spec_text(path)
     spec = loads_spec(text, filename=path, default_name=Path(path).stem)
@@ -68,7 +70,7 @@ def expansion_of(path: str) -> tuple[Spec, Any]:
     if not any(k in data for k in controlbasis.TOP_LEVEL_KEYS):
         return spec, None
     ctx = SourceContext(text, path)
-    exp = controlbasis.expand(data, _predicates(ctx, data.get("predicates", {})), ctx)
+    exp = controlbasis.expand(data, read_predicates(ctx, data.get("predicates", {})), ctx)
     return spec, exp
 
 

@@ -10,7 +10,6 @@ again (lowest first) with a broadcast. No per-state Python loop runs until the
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,11 +42,7 @@ class ExplicitEngine:
     max_predicates = MAX_PREDICATES
 
     def synthesize(self, spec: Spec) -> Supervisor:
-        start = time.perf_counter()
-        run = _Run(spec)
-        sup = run.supervisor()
-        object.__setattr__(sup, "elapsed", time.perf_counter() - start)
-        return sup
+        return _Run(spec).supervisor()
 
 
 class _Run:

@@ -1,44 +1,45 @@
-"""Supervised reinforcement learning on DEDS environments (Huber & Grupen 1998, issue 6).
+"""Supervised reinforcement learning on DEDS environments (Huber & Grupen 1998).
 
-Library code, independent of the physics: any environment with ``reset(seed=)`` /
+Library code, independent of any robot: any environment with ``reset(seed=)`` /
 ``step(a)`` whose observation carries the DEDS ``state`` bitmask and whose ``info`` reports
-``rotation``, ``translation_body`` and ``fall`` can be learned on.
+``rotation``, ``translation_body`` and ``fall`` can be learned on, for any
+:class:`~supervisor.learning.tasks.Task`.
 
-* :mod:`.tasks` — the ``turn`` / ``walk`` rewards and all their weights;
+* :mod:`.gate` — the supervisor as the learner sees it: allowed actions, predictions;
+* :mod:`.tasks` — what a task is (reward, figure measures) and the per-step measures;
 * :mod:`.schedule` — Boltzmann exploration and its temperature schedule;
 * :mod:`.agent` — tabular Q-learning (``q``) and the model-based ``dyna`` method;
-* :mod:`.model` — transition counts, P̂ and model-violation reports;
+* :mod:`.transitions` — transition counts, P̂ and model-violation reports;
+* :mod:`.memory` — a one-step memory and features in the learner's state;
 * :mod:`.runner` — one trial: log, atomic checkpoints, resume by replay;
-* :mod:`.evaluate` — learning speed (activations until 90 % of the final return);
+* :mod:`.model_score` — learning speed estimated on a run's learned model;
 * :mod:`.fsm` — the learned gait as a finite-state controller and its cycles;
-* :mod:`.toy` — a small abstract DEDS env for fast tests.
+* :mod:`.abstract_env` — a small abstract DEDS env for fast tests.
 """
 
 from __future__ import annotations
 
-from sim.tasks import DEFAULT_WEIGHTS, PAPER_EXPLORE_UNTIL, TASKS, TaskWeights, reward
 from supervisor.learning.agent import METHODS, LearnerParams, QLearner
 from supervisor.learning.runner import LearnConfig, RunError, read_config, read_log, run_trial
 from supervisor.learning.schedule import TemperatureSchedule, boltzmann_choice
+from supervisor.learning.tasks import StepMeasures, Task, measures
 from supervisor.learning.transitions import FALL, TransitionModel, Violation
 
 __all__ = [
-    "DEFAULT_WEIGHTS",
     "FALL",
     "METHODS",
-    "PAPER_EXPLORE_UNTIL",
-    "TASKS",
     "LearnConfig",
     "LearnerParams",
     "QLearner",
     "RunError",
-    "TaskWeights",
+    "StepMeasures",
+    "Task",
     "TemperatureSchedule",
     "TransitionModel",
     "Violation",
     "boltzmann_choice",
+    "measures",
     "read_config",
     "read_log",
-    "reward",
     "run_trial",
 ]

@@ -18,14 +18,11 @@ gates by the DEDS state: :class:`MemoryGate` answers for a key with the underlyi
 predicted DEDS successors.
 
 A *feature* refines the key further by what the environment reports about the robot's
-configuration after each activation (``FEATURES``), which the DEDS state does not say:
-
-* ``"moved"``: whether the activation translated the body by at least
-  ``MOVED_TRANSLATION`` (from ``info["translation_body"]``, so any env that reports it);
-* ``"feet"``: ``info["foot_bands"]``, the quadruped env's fore-aft band of every foot
-  relative to its neutral position (256 values; :data:`sim.env.FOOT_BANDS`);
-* ``"feet+moved"``: both (512 values);
-* ``"none"``: no feature.
+configuration after each activation, which the DEDS state does not say. A feature is any
+object with the :class:`Feature` interface; this module ships ``none`` and ``moved``
+(whether the activation translated the body by at least ``MOVED_TRANSLATION``, from
+``info["translation_body"]``, so any env that reports it); the robot package adds its own
+(:mod:`sim.features`: each foot's fore-aft band relative to the body).
 
 Keys: ``state | (remembered + 1) << KEY_SHIFT | feature << FEATURE_SHIFT``;
 ``remembered = -1`` after a reset, so right after a reset (and without memory or feature)
@@ -36,7 +33,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -49,7 +47,6 @@ _STATE_MASK = (1 << KEY_SHIFT) - 1
 _REMEMBERED_MASK = (1 << (FEATURE_SHIFT - KEY_SHIFT)) - 1
 _FEATURE_LIMIT = 1 << (63 - FEATURE_SHIFT)
 MEMORIES = ("none", "state", "action")
-FEATURES = ("none", "moved", "feet", "feet+moved")
 #: m: an activation that translates the body less than this has not moved it (the
 #: learner's ``"moved"`` feature; the same bound as a stall, ``runner.STILL_TRANSLATION``)
 MOVED_TRANSLATION = 5e-4
@@ -61,37 +58,54 @@ def check_memory(memory: str) -> str:
     return memory
 
 
-def check_feature(feature: str) -> str:
-    if feature not in FEATURES:
-        raise ValueError(f"feature must be one of {', '.join(FEATURES)}, not {feature!r}")
-    return feature
+class Feature(Protocol):
+    """What the learner's state holds besides the DEDS state, read from an activation's info."""
+
+    @property
+    def name(self) -> str: ...
+
+    def value(self, info: Mapping[str, Any]) -> int:
+        """The feature of the configuration an activation (or a reset) left (0 ≤ v < 2**15)."""
+        ...
+
+    def describe(self, value: int) -> str:
+        """A feature value as text (for gait reports)."""
+        ...
 
 
-def feature_value(feature: str, info: Mapping[str, Any]) -> int:
-    """The feature of the configuration an activation (or a reset) left, from its ``info``
-    (a reset's info has no translation: it has not moved)."""
-    if feature == "none":
+@dataclass(frozen=True)
+class NoFeature:
+    """The DEDS state alone (the paper)."""
+
+    name: str = "none"
+
+    def value(self, info: Mapping[str, Any]) -> int:
         return 0
-    moved = int(math.hypot(*info.get("translation_body", (0.0, 0.0))) >= MOVED_TRANSLATION)
-    if feature == "moved":
-        return moved
-    if "foot_bands" not in info:
-        raise ValueError(f"feature {feature!r} needs info['foot_bands'] (the quadruped env's "
-                         "foot configuration); this environment does not report it")
-    bands = int(info["foot_bands"])
-    return bands if feature == "feet" else bands | moved << 8
+
+    def describe(self, value: int) -> str:
+        return ""
 
 
-def describe_feature(feature: str, value: int) -> str:
-    """A feature value as text: ``feet 1221`` (the bands of legs 0-3), ``moved`` / ``still``."""
-    parts = []
-    if feature in ("feet", "feet+moved"):
-        bands = value & 0xFF
-        parts.append("feet " + "".join(str(bands >> (2 * (3 - leg)) & 3) for leg in range(4)))
-    if feature in ("moved", "feet+moved"):
-        parts.append("moved" if (value >> 8 if feature == "feet+moved" else value) & 1
-                     else "still")
-    return ", ".join(parts)
+def moved(info: Mapping[str, Any]) -> int:
+    """1 when the activation translated the body by at least ``MOVED_TRANSLATION``
+    (a reset's info has no translation: it has not moved)."""
+    return int(math.hypot(*info.get("translation_body", (0.0, 0.0))) >= MOVED_TRANSLATION)
+
+
+@dataclass(frozen=True)
+class MovedFeature:
+    """Whether the last activation moved the body (1) or not (0)."""
+
+    name: str = "moved"
+
+    def value(self, info: Mapping[str, Any]) -> int:
+        return moved(info)
+
+    def describe(self, value: int) -> str:
+        return "moved" if value & 1 else "still"
+
+
+NO_FEATURE = NoFeature()
 
 
 def learner_key(state: int, remembered: int, memory: str, feature: int = 0) -> int:
@@ -141,7 +155,7 @@ class MemoryGate:
     def __init__(self, gate: Gate, memory: str, feature: str = "none") -> None:
         self.base = gate
         self.memory = check_memory(memory)
-        self.feature = check_feature(feature)
+        self.feature = feature
         self.n_actions = gate.n_actions
         self.gated = gate.gated
         self.states = gate.states  # the memory-free keys (start states after a reset)
@@ -174,6 +188,6 @@ class MemoryGate:
 
 def learner_gate(gate: Gate, memory: str, feature: str = "none") -> Gate | MemoryGate:
     """The gate the learner consults: ``gate`` itself without memory and feature."""
-    if check_memory(memory) == "none" and check_feature(feature) == "none":
+    if check_memory(memory) == "none" and feature == "none":
         return gate
     return MemoryGate(gate, memory, feature)

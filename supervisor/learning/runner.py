@@ -30,22 +30,22 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from sim.tasks import DEFAULT_WEIGHTS, TaskWeights, measures, progress_and_error, reward
 from supervisor.errors import DedsError
 from supervisor.fileio import atomic_write_bytes, atomic_write_text
 from supervisor.learning.agent import LearnerParams, QLearner
 from supervisor.learning.gate import Gate
 from supervisor.learning.memory import (
+    NO_FEATURE,
+    Feature,
     MemoryGate,
-    check_feature,
     deds_state,
-    feature_value,
     learner_gate,
     learner_key,
     remembered_of,
     step_key,
 )
 from supervisor.learning.schedule import TemperatureSchedule
+from supervisor.learning.tasks import Task, logged_measures, measures
 from supervisor.learning.transitions import FALL, Violation
 
 LOG_FIELDS = ("t", "s", "a", "s2", "r", "rot", "fwd", "lat", "tau", "fall", "pred", "reset")
@@ -83,7 +83,7 @@ class LearnConfig:
     checkpoint_every: int = 500
     snapshot_every: int = 100
     env: dict[str, Any] = field(default_factory=dict)  # how to rebuild the env (CLI-defined)
-    weights: dict[str, float] = field(default_factory=DEFAULT_WEIGHTS.to_dict)
+    weights: dict[str, float] = field(default_factory=dict)  # the task's (empty: its defaults)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -129,7 +129,6 @@ class Trial:
     def __init__(self, cfg: LearnConfig, gate: Gate | MemoryGate) -> None:
         self.cfg = cfg
         self.gate = gate
-        self.weights = TaskWeights(**cfg.weights)
         self.learner = QLearner(gate, cfg.params)
         self.rng = np.random.default_rng(cfg.seed)
         self.t = 0
@@ -213,17 +212,24 @@ def run_trial(
     gate: Gate,
     env: DedsEnvLike,
     *,
+    task: Task,
+    feature: Feature = NO_FEATURE,
     resume: bool = False,
     progress: ProgressFn | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) a trial to ``cfg.steps`` activations; returns the summary.
 
-    ``gate`` gates by DEDS state; with ``cfg.memory`` or ``cfg.feature`` the learner sees it
-    through a :class:`~supervisor.learning.memory.MemoryGate`. The log records DEDS states
-    (and, with a feature, each outcome's feature ``f``)."""
+    ``task`` gives the reward (its name must be ``cfg.task``). ``gate`` gates by DEDS state;
+    with ``cfg.memory`` or a ``feature`` (named ``cfg.feature``) the learner sees it through
+    a :class:`~supervisor.learning.memory.MemoryGate`. The log records DEDS states (and, with
+    a feature, each outcome's feature ``f``)."""
     out = Path(run_dir)
     base_gate = gate
-    feat = check_feature(cfg.feature)
+    if task.name != cfg.task:
+        raise RunError(f"the task {task.name!r} is not the configured task {cfg.task!r}")
+    if feature.name != cfg.feature:
+        raise RunError(f"the feature {feature.name!r} is not the configured {cfg.feature!r}")
+    feat = cfg.feature
     lgate = learner_gate(gate, cfg.memory, feat)
     trial = Trial(cfg, lgate)
     prev = -1  # what the current learner state remembers (-1 after a reset)
@@ -241,7 +247,7 @@ def run_trial(
         if len(rows) < trial.t:
             raise RunError(f"{out}: the log has {len(rows)} lines, the checkpoint {trial.t}")
         obs, info = _replay(env, rows, obs, info)
-        fv = feature_value(feat, info)
+        fv = feature.value(info)
         if rows and not rows[-1]["reset"]:
             prev = remembered_of(cfg.memory, int(rows[-1]["s"]), int(rows[-1]["a"]))
         atomic_write_text(log_path, "".join(json.dumps(r) + "\n" for r in rows))
@@ -251,7 +257,7 @@ def run_trial(
             raise RunError(f"{out} already holds a run (use --resume, or another --out)")
         atomic_write_text(out / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
         obs, info = env.reset(seed=cfg.seed)
-        fv = feature_value(feat, info)
+        fv = feature.value(info)
     atomic_write_text(out / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
 
     sched = cfg.schedule
@@ -280,14 +286,14 @@ def run_trial(
                                       "reset": True, "error": _describe(exc)}) + "\n")
                 trial.c.resets += 1
                 obs, info = env.reset()
-                s = learner_key(_state_of(obs), -1, mem, feature_value(feat, info))
+                s = learner_key(_state_of(obs), -1, mem, feature.value(info))
                 trial.t += 1
                 continue
             s2_deds = _state_of(obs)
-            fv = feature_value(feat, info)
+            fv = feature.value(info)
             s2 = step_key(mem, deds_state(s), a, s2_deds, fv)
             m = measures(info)
-            r = reward(cfg.task, m, trial.weights)
+            r = task.reward(m)
             outcome = FALL if m.fall else s2
             pred = (lgate.predicted(s, a, fv) if isinstance(lgate, MemoryGate)
                     else lgate.predicted(s, a))
@@ -308,7 +314,7 @@ def run_trial(
             if do_reset:
                 trial.c.resets += 1
                 obs, info = env.reset()
-                s = learner_key(_state_of(obs), -1, mem, feature_value(feat, info))
+                s = learner_key(_state_of(obs), -1, mem, feature.value(info))
             else:
                 s = s2
             trial.t += 1
@@ -325,7 +331,7 @@ def run_trial(
     trial.snapshot()
     atomic_write_bytes(ckpt, trial.checkpoint_bytes())
     wall = time.perf_counter() - t0
-    summary = summarize(out, trial, wall, trial.t - t_start)
+    summary = summarize(out, trial, task, wall, trial.t - t_start)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -352,15 +358,13 @@ def _replay(env: DedsEnvLike, rows: list[dict[str, Any]], obs: Any,
     return obs, info
 
 
-def phase_means(task: str, rows: list[dict[str, Any]], lo: int, hi: int) -> dict[str, float]:
+def phase_means(task: Task, rows: list[dict[str, Any]], lo: int, hi: int) -> dict[str, float]:
     """Mean progress / error / reward per step over log rows with lo <= t < hi, and the
     body's path over them (``net_rotation``, ``net_displacement``: see :func:`body_path`)."""
     sel = [r for r in rows if lo <= r["t"] < hi]
     if not sel:
         return {"steps": 0}
-    pe = [progress_and_error(task, measures({"rotation": r["rot"],
-                                             "translation_body": (r["fwd"], r["lat"])}))
-          for r in sel]
+    pe = [task.progress_and_error(logged_measures(r)) for r in sel]
     yaw, dist = body_path(sel)
     return {
         "steps": len(sel),
@@ -422,7 +426,8 @@ def _deds_violations(viol: list[Violation]) -> list[dict[str, int]]:
     return [Violation(s, a, s2, c).to_dict() for (s, a, s2), c in sorted(pooled.items())]
 
 
-def summarize(out: Path, trial: Trial, wall: float, new_steps: int) -> dict[str, Any]:
+def summarize(out: Path, trial: Trial, task: Task, wall: float, new_steps: int
+              ) -> dict[str, Any]:
     cfg = trial.cfg
     rows = read_log(out)
     viol = trial.learner.model.violation_list()
@@ -445,9 +450,9 @@ def summarize(out: Path, trial: Trial, wall: float, new_steps: int) -> dict[str,
         "feature": cfg.feature,
         "learner_states": trial.learner.n_rows,
         "distinct_pairs_tried": trial.learner.model.n_pairs,
-        "exploring": phase_means(cfg.task, rows, 0, cfg.explore_until),
-        "greedy": phase_means(cfg.task, rows, cfg.explore_until, cfg.steps),
-        "last_1000": phase_means(cfg.task, rows, max(0, trial.t - 1000), trial.t),
+        "exploring": phase_means(task, rows, 0, cfg.explore_until),
+        "greedy": phase_means(task, rows, cfg.explore_until, cfg.steps),
+        "last_1000": phase_means(task, rows, max(0, trial.t - 1000), trial.t),
         "still_at_end": still_tail(rows),
         "wall_seconds_this_session": round(wall, 2),
         "activations_per_second": round(new_steps / wall, 2) if wall > 0 else None,

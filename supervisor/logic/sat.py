@@ -10,9 +10,14 @@ conjunction again for every question).
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
 
+import numpy as np
 import sympy
 from sympy.logic.boolalg import And, Boolean, Not, Or, to_cnf
+
+if TYPE_CHECKING:
+    from supervisor.logic.valuations import Valuations
 
 
 class Clauses:
@@ -86,3 +91,47 @@ def _dpll(clauses: list[frozenset[int]]) -> bool:
             counts[x] = counts.get(x, 0) + 1
     lit = max(counts, key=lambda x: (counts[x], -abs(x)))
     return any(_dpll([*clauses, frozenset({choice})]) for choice in (lit, -lit))
+
+
+#: up to this many predicates, satisfiability is decided by a truth table (numpy), beyond by
+#: DPLL on cached clauses; both are exact, this only chooses the faster
+TRUTH_TABLE_LIMIT = 16
+
+
+class Satisfiability:
+    """Whether conjunctions of formulas over ``names`` have a model, memoised per question.
+
+    The one satisfiability checker of the package (spec validation, the control-basis
+    derivation): a truth table of every valuation up to :data:`TRUTH_TABLE_LIMIT`
+    predicates, :class:`Clauses` and :func:`dpll` beyond.
+    """
+
+    def __init__(self, names: Sequence[str], truth_table_limit: int | None = None) -> None:
+        self.names = tuple(names)
+        limit = TRUTH_TABLE_LIMIT if truth_table_limit is None else truth_table_limit
+        self._clauses = Clauses(self.names)
+        self._cache: dict[frozenset[Boolean], bool] = {}
+        self._vals: Valuations | None = None
+        if len(self.names) <= limit:
+            from supervisor.logic.valuations import Valuations
+
+            self._vals = Valuations(self.names)
+
+    def sat(self, exprs: Iterable[Boolean]) -> bool:
+        """Whether the conjunction of ``exprs`` has a model."""
+        key = frozenset(exprs)
+        hit = self._cache.get(key)
+        if hit is None:
+            if self._vals is not None:
+                acc = np.ones(self._vals.size, dtype=np.bool_)
+                for e in key:
+                    acc &= self._vals(e)
+                hit = bool(acc.any())
+            else:
+                hit = self._clauses.sat(key)
+            self._cache[key] = hit
+        return hit
+
+    def clauses(self, expr: Boolean) -> list[frozenset[int]]:
+        """CNF clauses of ``expr`` as sets of signed variable numbers (cached)."""
+        return self._clauses.of(expr)

@@ -9,37 +9,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
 from sympy.logic.boolalg import Boolean
 
 from supervisor.errors import SpecError
 from supervisor.ir import Constraint, Spec
-from supervisor.logic.sat import Clauses
-from supervisor.logic.valuations import Valuations
+from supervisor.logic.sat import Satisfiability
 from supervisor.spec.syntax import to_text
-
-TRUTH_TABLE_LIMIT = 16
 
 
 def _sat(exprs: Sequence[Boolean]) -> bool:
-    return Clauses(sorted({str(s) for e in exprs for s in e.free_symbols})).sat(exprs)
-
-
-class _Checker:
-    """Satisfiability by truth tables for small specs (fast), by DPLL on cached clauses
-    beyond (the domain's clauses are converted once, not once per question)."""
-
-    def __init__(self, spec: Spec) -> None:
-        self.v = Valuations(spec.predicate_names) if spec.n <= TRUTH_TABLE_LIMIT else None
-        self.clauses = Clauses(spec.predicate_names)
-
-    def sat(self, exprs: Sequence[Boolean]) -> bool:
-        if self.v is None:
-            return self.clauses.sat(exprs)
-        acc = np.ones(self.v.size, dtype=np.bool_)
-        for e in exprs:
-            acc &= self.v(e)
-        return bool(acc.any())
+    return Satisfiability(sorted({str(s) for e in exprs for s in e.free_symbols})).sat(exprs)
 
 
 def minimal_conflict(constraints: Sequence[Constraint]) -> tuple[Constraint, ...]:
@@ -62,7 +41,7 @@ def _describe(cons: Sequence[Constraint]) -> str:
 
 def validate_spec(spec: Spec) -> None:
     """Raise :class:`SpecError` when the spec has no legal state or an impossible action."""
-    check = _Checker(spec)
+    check = Satisfiability(spec.predicate_names)
     legal = (*spec.domain, *spec.safety)
     if not check.sat([c.expr for c in legal]):
         core = minimal_conflict(legal)

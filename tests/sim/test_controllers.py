@@ -8,7 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from sim.activation import ControlParams, KinematicBackend, apply_step, run_activation
+from sim.activation import (
+    ControlParams,
+    KinematicBackend,
+    MotionOptions,
+    apply_step,
+    run_activation,
+)
 from sim.controllers import (
     CONTACT,
     N_COORDS,
@@ -253,7 +259,7 @@ def test_a_swing_places_its_foot_inside_the_placement_region() -> None:
         return math.hypot(fb[0] - hx, fb[1] - hy)
 
     free = place(CP)
-    held = place(ControlParams(placement_reach=Reach(r_max=0.17)))
+    held = place(ControlParams(options=MotionOptions(placement_reach=Reach(r_max=0.17))))
     assert free > 0.17 + 0.01  # the default region lets it go further
     assert 0.17 - 0.01 < held <= 0.17 + 1e-9
 

@@ -9,7 +9,7 @@ import pytest
 from gymnasium import spaces
 from gymnasium.utils.env_checker import check_env
 
-from sim.activation import ControlParams
+from sim.activation import ControlParams, MotionOptions
 from sim.controllers import CONTACT, POSTURE, Controller, Output, default_predicates, make_action
 from sim.env import FOOT_BANDS, DisallowedActionError, QuadrupedDedsEnv, SupervisedEnv
 from sim.kinematics import Measurement
@@ -109,7 +109,7 @@ def test_a_restored_state_replays_the_same_trajectory(backend: str) -> None:
 
 
 def test_unsafe_unsupervised_action_is_a_fall() -> None:
-    env = QuadrupedDedsEnv(control=ControlParams(lift_guard=False))
+    env = QuadrupedDedsEnv(control=ControlParams(options=MotionOptions(lift_guard=False)))
     env.reset(seed=0)
     env.step(env.spec_.action_index("phi1[xy|012]"))  # COM 7 cm on leg 1 side of diagonal 0-2
     falls = env.falls
@@ -183,7 +183,8 @@ def test_rewards_follow_the_task() -> None:
     env.reset(seed=0)
     env.step(env.spec_.action_index(TURN[0]))
     _, r, _, _, info = env.step(env.spec_.action_index(TURN[1]))
-    assert r == pytest.approx(info["rotation"] - 2 * math.hypot(*info["translation_body"]))
+    # the learner's reward (sim.tasks): 10 per rad of rotation, -50 per m of translation
+    assert r == pytest.approx(10 * info["rotation"] - 50 * math.hypot(*info["translation_body"]))
     assert math.isfinite(float(r))
     env.close()
 
@@ -305,11 +306,18 @@ def test_foot_bands_say_where_the_feet_stand_relative_to_the_body() -> None:
 
 
 @pytest.mark.parametrize(("field", "value"), [
-    ("foot_speed", 0.0), ("foot_speed", float("nan")), ("yaw_servo_gain", 1.5),
-    ("yaw_servo_gain", -0.1), ("yaw_servo_step", -0.001), ("yaw_servo_range", -1.0)])
+    ("foot_speed", 0.0), ("foot_speed", float("nan")), ("yaw_servo_step", -0.001),
+    ("yaw_servo_range", -1.0)])
 def test_control_params_refuse_bad_motion_settings(field: str, value: float) -> None:
     with pytest.raises(ValueError, match=field):
         ControlParams(**{field: value})  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("yaw_servo_gain", 1.5), ("yaw_servo_gain", -0.1), ("viable_margin", -0.01)])
+def test_motion_options_refuse_bad_values(field: str, value: float) -> None:
+    with pytest.raises(ValueError, match=field):
+        MotionOptions(**{field: value})  # type: ignore[arg-type]
 
 
 def test_stance_slip_is_the_largest_move_of_a_foot_that_stayed_down() -> None:

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from sim.activation import ControlParams
+from sim.activation import ControlParams, MotionOptions
 from sim.env import QuadrupedDedsEnv
 from sim.gaits import STRAIGHT_WALK_GAIT, TURN_GAIT, WALK_GAIT, Gait, GaitReport, run_gait
 from sim.gif import render_gif
@@ -114,8 +114,11 @@ def test_gaits_command_reports_both_gaits(capsys: pytest.CaptureFixture[str]) ->
     assert all("falls 0," in ln and "unpredicted 0;" in ln for ln in out)
 
 
-def _gait_per_activation(gait: Gait, backend: str, **control: float) -> GaitReport:
-    env = QuadrupedDedsEnv(backend=backend, control=ControlParams(**control))  # type: ignore[arg-type]
+def _gait_per_activation(gait: Gait, backend: str, foot_speed: float = ControlParams.foot_speed,
+                         yaw_servo_gain: float = 0.0) -> GaitReport:
+    control = ControlParams(foot_speed=foot_speed,
+                            options=MotionOptions(yaw_servo_gain=yaw_servo_gain))
+    env = QuadrupedDedsEnv(backend=backend, control=control)  # type: ignore[arg-type]
     try:
         rep = run_gait(gait, 3, env=env)
     finally:

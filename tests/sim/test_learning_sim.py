@@ -149,9 +149,8 @@ def test_the_logged_steps_chain_to_the_robots_path(backend: str) -> None:
 
 def test_swing_speed_is_recorded_and_rebuilt(tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
-    from sim.activation import ControlParams
-    from sim.cli import control_params, make_env
-    from sim.kinematics import Reach
+    from sim.env_config import EnvConfig
+    from sim.runs import make_env
     from supervisor.learning import read_config
 
     run = tmp_path / "slow"
@@ -159,17 +158,12 @@ def test_swing_speed_is_recorded_and_rebuilt(tmp_path: Path,
     cfg = read_config(run)
     assert cfg.env["swing_speed"] == 0.3
     spec = load_spec(SPEC)
-    env = make_env(cfg.env, spec, compile_spec(spec), supervised=False)
+    env = make_env(EnvConfig.from_dict(cfg.env), spec, compile_spec(spec), supervised=False)
     try:  # the env a resumed run, a replay or a gait reading of the run is built with
         assert env.control.foot_speed == 0.3
         assert env.control.lift_guard and env.control.placement_reach is None
     finally:
         env.close()
-    # the run config's keys, each mapped onto its ControlParams field; none: the defaults
-    assert control_params({"kind": "pybullet"}) is None
-    assert control_params({"lift_guard": False, "swing_speed": 0.5, "placement_reach": 0.2,
-                           "viable_margin": 0.01}) == ControlParams(
-        lift_guard=False, foot_speed=0.5, placement_reach=Reach(r_max=0.2), viable_margin=0.01)
     capsys.readouterr()
     for bad in ("0", "-1", "nan"):
         assert main(_argv(tmp_path / f"bad{bad}", 4, "--swing-speed", bad)) == 2

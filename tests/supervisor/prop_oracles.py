@@ -1,10 +1,10 @@
 """Independent oracles for the property tests: the model's definitions, applied literally.
 
 Nothing here calls the engine, :mod:`supervisor.analysis.semantics`,
-:mod:`supervisor.logic.valuations` or :mod:`supervisor.analysis.verify`. Formulas are evaluated by sympy substitution (through
-``tests.supervisor.reference.truth``); frames are computed by comparing predicate
-values by name; sets are Python sets (or, for the exhaustive search over subsets of
-legal states, numpy arrays indexed by subset bitmask).
+:mod:`supervisor.logic.valuations` or :mod:`supervisor.analysis.verify`. Formulas are
+evaluated by sympy substitution (through ``tests.supervisor.reference.truth``); frames
+are computed by comparing predicate values by name; sets are Python sets (or, for the
+exhaustive search over subsets of legal states, numpy arrays indexed by subset bitmask).
 """
 
 from __future__ import annotations

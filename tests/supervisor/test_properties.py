@@ -301,7 +301,8 @@ def test_p5_adding_safety_never_enlarges(data: st.DataObject) -> None:
     extra = data.draw(expressions(spec.predicate_names, max_leaves=5), label="extra")
     stricter = Spec(spec.name, spec.predicates, spec.actions, spec.domain,
                     (*spec.safety, Constraint(extra, "extra")), spec.initial, spec.marked)
-    big, small = compile_spec(spec), compile_spec(stricter)
+    # the added constraint may leave no legal state: compile it anyway (the empty supervisor)
+    big, small = compile_spec(spec), compile_spec(stricter, validate=False)
     assert safe_set_of(small, Brute(stricter)) <= safe_set_of(big, Brute(spec))
     assert set(small.states) <= set(big.states)
     for s in small.states:

@@ -17,7 +17,8 @@ from typing import Any, ClassVar
 import numpy as np
 import pytest
 
-from sim.tasks import StepMeasures
+from sim.features import feature
+from sim.tasks import reward, task
 from supervisor import compile_spec, load_spec
 from supervisor.automaton import Supervisor
 from supervisor.cli import main
@@ -27,11 +28,11 @@ from supervisor.learning import (
     LearnerParams,
     QLearner,
     RunError,
+    StepMeasures,
     TemperatureSchedule,
     TransitionModel,
     boltzmann_choice,
     read_log,
-    reward,
     run_trial,
 )
 from supervisor.learning.abstract_env import AbstractDedsEnv
@@ -61,7 +62,8 @@ def _run(tmp: Path, sup: Supervisor, name: str, **kw: Any) -> dict[str, Any]:
     n = len(sup.spec.actions)
     gate = Gate(sup, n) if cfg.supervised else Gate.ungated(n)
     env = AbstractDedsEnv(sup, n, sup.initial[0])
-    return run_trial(tmp / name, cfg, gate, env)
+    return run_trial(tmp / name, cfg, gate, env, task=task(cfg.task, cfg.weights),
+                     feature=feature(cfg.feature))
 
 
 # -- exploration ----------------------------------------------------------------------------
@@ -91,17 +93,6 @@ def test_only_allowed_actions_are_explored(tmp_path: Path, sup: Supervisor) -> N
     assert len(rows) == 400 and summary["falls"] == 0
     for r in rows:
         assert r["a"] in sup.allowed(r["s"])
-
-
-# -- rewards ----------------------------------------------------------------------------------
-def test_task_rewards() -> None:
-    turn = reward("turn", StepMeasures(0.1, 0.0, 0.02, False))
-    assert turn == pytest.approx(10 * 0.1 - 50 * 0.02)
-    walk = reward("walk", StepMeasures(-0.5, 0.01, 0.0, False))
-    assert walk == pytest.approx(100 * 0.01 - 2 * 0.5)
-    assert reward("walk", StepMeasures(0, 0, 0, True)) == -10.0
-    with pytest.raises(ValueError):
-        reward("swim", StepMeasures(0, 0, 0, False))
 
 
 # -- determinism ------------------------------------------------------------------------------
@@ -156,7 +147,7 @@ def test_unpredicted_outcomes_are_reported(tmp_path: Path, sup: Supervisor) -> N
     cfg = _cfg(steps=200)
     n = len(sup.spec.actions)
     env = _LyingEnv(sup, n, sup.initial[0])
-    summary = run_trial(tmp_path / "lie", cfg, Gate(sup, n), env)
+    summary = run_trial(tmp_path / "lie", cfg, Gate(sup, n), env, task=task(cfg.task))
     rows = read_log(tmp_path / "lie")
     bad = [r for r in rows if not r["pred"]]
     assert bad and summary["unpredicted_transitions"] == len(bad)
@@ -433,7 +424,7 @@ def test_memory_learns_a_cycle_no_memoryless_policy_can_follow(tmp_path: Path,
     for mem in ("none", memory):
         cfg = LearnConfig(task="turn", steps=1500, explore_until=1000, method="q", seed=0,
                           memory=mem, q0=2.0, checkpoint_every=500, snapshot_every=100)
-        summary = run_trial(tmp_path / mem, cfg, Gate(sup, 4), _HubEnv())
+        summary = run_trial(tmp_path / mem, cfg, Gate(sup, 4), _HubEnv(), task=task(cfg.task))
         assert summary["memory"] == mem
         ck = np.load(tmp_path / mem / "checkpoint.npz")
         table = {int(k): int(a) for k, a in zip(ck["row_states"], ck["snaps"][-1], strict=True)
@@ -581,8 +572,6 @@ def test_feature_keys_round_trip_and_predictions_keep_the_observed_feature(memor
             pred = mg.predicted(k, a, 9)
             assert pred == frozenset(step_key(memory, s, a, t, 9)
                                      for t in gate.predicted(s, a) or ())
-    with pytest.raises(ValueError, match="feature"):
-        learner_gate(gate, memory, "legs")
     with pytest.raises(ValueError, match="feature 32768"):
         learner_key(1, 0, memory, 2**15)
     if memory != "none":
@@ -591,36 +580,24 @@ def test_feature_keys_round_trip_and_predictions_keep_the_observed_feature(memor
 
 
 def test_feature_values_from_the_info() -> None:
-    from supervisor.learning.memory import MOVED_TRANSLATION, feature_value
+    from supervisor.learning.memory import MOVED_TRANSLATION
+
+    def value(name: str, info: dict[str, Any]) -> int:
+        return feature(name).value(info)
 
     eps = 1e-9
-    assert feature_value("none", {}) == 0
-    assert feature_value("moved", {"translation_body": (0.0, 0.0)}) == 0
-    assert feature_value("moved", {}) == 0  # a reset has not moved
+    assert value("none", {}) == 0
+    assert value("moved", {"translation_body": (0.0, 0.0)}) == 0
+    assert value("moved", {}) == 0  # a reset has not moved
     # the bound is on the planar distance, not on each component
     d = MOVED_TRANSLATION / 2**0.5
-    assert feature_value("moved", {"translation_body": (d + eps, d + eps)}) == 1
-    assert feature_value("moved", {"translation_body": (MOVED_TRANSLATION - eps, 0.0)}) == 0
+    assert value("moved", {"translation_body": (d + eps, d + eps)}) == 1
+    assert value("moved", {"translation_body": (MOVED_TRANSLATION - eps, 0.0)}) == 0
     info = {"translation_body": (0.01, 0.0), "foot_bands": 0b10_01_11_00}
-    assert feature_value("feet", info) == 0b10_01_11_00
-    assert feature_value("feet+moved", info) == 256 + 0b10_01_11_00
+    assert value("feet", info) == 0b10_01_11_00
+    assert value("feet+moved", info) == 256 + 0b10_01_11_00
+    assert feature("feet+moved").describe(256 + 0b10_01_11_00) == "feet 2130, moved"
     with pytest.raises(ValueError, match="foot_bands"):
-        feature_value("feet", {"translation_body": (0.0, 0.0)})
-
-
-def test_a_run_on_a_subset_of_the_actions_is_read_back_with_that_subset(tmp_path: Path) -> None:
-    import dataclasses
-
-    from sim.cli import SimCliError, run_spec
-    from supervisor import compile_spec, load_spec
-
-    spec_path = str(ROOT / "specs" / "quadruped_small.toml")
-    full = load_spec(spec_path)
-    keep = [a.name for a in full.actions[::2]]
-    sub = run_spec({"spec": spec_path, "action_names": keep})
-    assert [a.name for a in sub.actions] == keep
-    assert sub == dataclasses.replace(full, actions=tuple(full.actions[::2]))
-    compile_spec(sub)
-    assert run_spec({"spec": spec_path}) == full
-    with pytest.raises(SimCliError, match="not in the spec"):
-        run_spec({"spec": spec_path, "action_names": [*keep, "fly"]})
+        value("feet", {"translation_body": (0.0, 0.0)})
+    with pytest.raises(ValueError, match="did you mean 'feet'"):
+        feature("fet")

@@ -589,10 +589,10 @@ def test_expand_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[
 
 
 def test_sat_by_dpll_gives_the_same_ir(monkeypatch: pytest.MonkeyPatch) -> None:
-    import supervisor.spec.controlbasis as cb
+    from supervisor.logic import sat
 
     want = [quadruped().actions, tri().actions, two("supersets").actions]
-    monkeypatch.setattr(cb, "BRUTE_FORCE_MAX", 0)
+    monkeypatch.setattr(sat, "TRUTH_TABLE_LIMIT", 0)
     got = [load_spec(SPECS / "quadruped.toml", validate=False).actions,
            tri(validate=False).actions, two("supersets").actions]
     assert got == want

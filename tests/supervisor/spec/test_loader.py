@@ -101,11 +101,11 @@ def test_malformed_toml_reports_position() -> None:
 
 @pytest.fixture(params=["truth table", "clauses"])
 def sat_regime(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
-    """Each semantic check in both regimes of supervisor.spec.validate (limit 0: DPLL)."""
+    """Each semantic check in both regimes of supervisor.logic.sat (limit 0: DPLL)."""
     if request.param == "clauses":
-        from supervisor.spec import validate
+        from supervisor.logic import sat
 
-        monkeypatch.setattr(validate, "TRUTH_TABLE_LIMIT", 0)
+        monkeypatch.setattr(sat, "TRUTH_TABLE_LIMIT", 0)
     return str(request.param)
 
 

@@ -1,0 +1,247 @@
+"""The robot's ``deds`` commands: ``learn``, ``plot``, ``gait``, ``replay``, ``audit``,
+``learn-speed``.
+
+They reach ``deds`` through the ``deds.commands`` entry-point group (see pyproject.toml):
+each ``add_*`` function adds one subcommand. Parsers only need argparse; a handler imports
+the physics, gymnasium, matplotlib or tqdm when it runs, after checking that the ``sim``
+extra is installed (one line and exit 2 when it is not).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+from collections.abc import Callable
+from typing import Any
+
+from sim.env_config import ENV_KINDS
+from supervisor.errors import MissingDependencyError
+
+Handler = Callable[[argparse.Namespace], int]
+
+#: what each command imports from the ``sim`` extra
+_NEEDS: dict[str, tuple[str, ...]] = {
+    "learn": ("pybullet", "gymnasium"),
+    "plot": ("matplotlib",),
+    "gait": (),
+    "replay": ("pybullet", "gymnasium", "PIL"),
+    "audit": ("pybullet", "gymnasium"),
+    "learn-speed": (),
+}
+_PACKAGE = {"PIL": "pillow"}
+_ACTION_SETS = ("paper", "gait", "walk", "straight", "restricted", "shift-reset")
+_FEATURES = ("none", "moved", "feet", "feet+moved")
+
+
+def require_extra(command: str, modules: tuple[str, ...]) -> None:
+    """Raise :class:`MissingDependencyError` (exit 2) naming the missing packages and the extra."""
+    missing = [_PACKAGE.get(m, m) for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise MissingDependencyError(
+            f"deds {command} needs the 'sim' extra (missing: {', '.join(missing)}); "
+            "install it with: pip install 'deds-supervisor[sim]'")
+
+
+def _lazy(command: str, target: str, extra: tuple[str, ...] | None = None) -> Handler:
+    """A handler that checks the extra, then imports ``module:function`` and runs it."""
+    def run(args: argparse.Namespace) -> int:
+        needs = _NEEDS[command] if extra is None else extra
+        if command == "learn" and getattr(args, "env", None) == "abstract":
+            needs = ()
+        if command == "learn" and not getattr(args, "no_progress", True):
+            needs = (*needs, "tqdm")
+        require_extra(command, needs)
+        module, _, func = target.partition(":")
+        handler: Handler = getattr(importlib.import_module(module), func)
+        return handler(args)
+    return run
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return v
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return v
+
+
+def _number(text: str) -> float:
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def _unit(text: str) -> float:
+    v = _number(text)
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be in [0, 1]")
+    return v
+
+
+def _positive(text: str) -> float:
+    v = _number(text)
+    if v <= 0.0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return v
+
+
+class _Defaults(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default where it has a value (not for flags and unset options)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default in (None, False) or action.help is None:
+            return action.help
+        return super()._get_help_string(action)
+
+
+RUN_HELP = "a run directory written by 'deds learn --out' (config.json, log.jsonl, checkpoint.npz)"
+
+
+def add_learn(sub: Any) -> None:
+    p = sub.add_parser(
+        "learn", help="supervised Q-learning of a gait on the quadruped",
+        formatter_class=_Defaults,
+        description="One learning trial on the quadruped (PyBullet by default), gated by "
+                    "the supervisor compiled from the spec. With --resume, only --steps and "
+                    "--no-progress may be given besides --out.")
+    p.add_argument("--task", choices=("turn", "walk"), help="what to learn (required)")
+    p.add_argument("--steps", type=_positive_int,
+                   help="activations in the trial (default: --explore-until + 5000)")
+    p.add_argument("--explore-until", type=_nonnegative_int,
+                   help="switch exploration off at this step (default: 20000 turn, 40000 walk)")
+    p.add_argument("--method", choices=("q", "dyna", "random"), default="dyna",
+                   help="q: plain Q-learning; dyna: + value iteration on the learned model; "
+                        "random: uniform allowed actions (baseline)")
+    p.add_argument("--no-supervisor", action="store_true",
+                   help="ablation: every action allowed; reset after a fall")
+    p.add_argument("--no-lift-guard", action="store_true",
+                   help="ablation: the swing controllers lift a foot even when the other "
+                        "feet cannot carry the robot (sim.activation.MotionOptions)")
+    p.add_argument("--swing-speed", type=_positive, metavar="M/S",
+                   help="planar speed of a swinging foot (ControlParams.foot_speed, 0.9 when "
+                        "not given); 0.3: quasi-static swings, under which PyBullet's stance "
+                        "feet do not slip")
+    p.add_argument("--hold-yaw", action="store_true",
+                   help="servo the body's measured yaw in activations that do not turn it "
+                        "(MotionOptions.yaw_servo_gain = sim.activation.HOLD_YAW_GAIN), "
+                        "so it does not rock on PyBullet's compliant stance")
+    p.add_argument("--seed", type=_nonnegative_int, default=0,
+                   help="seeds the learner's exploration and the environment")
+    p.add_argument("--out", required=True, help="run directory to write (e.g. runs/NAME)")
+    p.add_argument("--resume", action="store_true", help="continue a killed run in --out")
+    p.add_argument("--spec", help="control-basis spec of the robot (default: the quadruped's, "
+                                  "specs/quadruped.toml, shipped with the package)")
+    p.add_argument("--env", choices=ENV_KINDS, default="pybullet",
+                   help="pybullet (physics), kinematic (ideal robot) or abstract (no robot)")
+    p.add_argument("--alpha", type=_unit, default=0.1, help="learning rate")
+    p.add_argument("--gamma", type=_unit, default=0.9, help="discount factor")
+    p.add_argument("--sweeps", type=_positive_int, default=3,
+                   help="dyna: value-iteration sweeps per real step")
+    p.add_argument("--tau0", type=_positive, default=1.0,
+                   help="Boltzmann temperature at the start of exploration")
+    p.add_argument("--tau-min", type=_positive, default=0.05,
+                   help="temperature reached at --explore-until")
+    p.add_argument("--q0", type=_number, default=2.0,
+                   help="initial Q-value of every (state, action) pair (2: optimistic, so "
+                        "untried actions get explored; 0: textbook)")
+    p.add_argument("--memory", choices=("none", "state", "action"), default="none",
+                   help="a one-step memory in the learner's state, so a gait may pass one "
+                        "predicate state twice per cycle with different actions: 'state' "
+                        "(the previous DEDS state) or 'action' (the previous action); "
+                        "'none' (the paper): the DEDS state alone")
+    p.add_argument("--actions", choices=_ACTION_SETS, default="paper",
+                   help="the learner's actions: 'paper' (all the spec's) or a subset of the "
+                        "quadruped's (sim.action_sets; the supervisor is compiled for it): "
+                        "'gait' = the kinds of action the hand walking gait uses")
+    p.add_argument("--weight", action="append", metavar="NAME=VALUE",
+                   help="override a task weight (sim.tasks.TaskWeights), "
+                        "e.g. walk_rotation=3; repeatable")
+    p.add_argument("--feature", choices=_FEATURES, default="none",
+                   help="what else the learner's state holds, read after each activation: "
+                        "'moved' (whether the body moved), 'feet' (each foot's fore-aft band "
+                        "relative to the body, sim.env.FOOT_BANDS), 'feet+moved'; 'none': "
+                        "nothing")
+    p.add_argument("--checkpoint-every", type=_positive_int, default=500,
+                   help="write checkpoint.npz every N activations")
+    p.add_argument("--snapshot-every", type=_positive_int, default=100,
+                   help="record the greedy policy every N activations (for learning speed)")
+    p.add_argument("--world-seed", type=int, default=1234, help=argparse.SUPPRESS)
+    p.add_argument("--throttle", type=float, default=0.0, help=argparse.SUPPRESS)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_lazy("learn", "sim.cli.learn:cmd_learn"))
+
+
+def add_plot(sub: Any) -> None:
+    p = sub.add_parser("plot", help="the paper's Fig. 4 / Fig. 5 for a run (PNG + SVG)")
+    p.add_argument("run", help=RUN_HELP)
+    p.add_argument("--window", type=_positive_int, help="moving-average window (steps)")
+    p.set_defaults(func=_lazy("plot", "sim.cli.report:cmd_plot"))
+
+
+def add_gait(sub: Any) -> None:
+    p = sub.add_parser("gait", help="the learned greedy policy as a finite-state controller",
+                       formatter_class=_Defaults)
+    p.add_argument("run", help=RUN_HELP)
+    p.add_argument("-o", "--output", help="DOT file (default: stdout)")
+    p.add_argument("--render", choices=("svg", "png", "pdf"), help="render with Graphviz")
+    p.add_argument("--min-prob", type=_unit, default=0.05,
+                   help="drop outcomes observed with lower probability")
+    p.add_argument("--limit", type=_positive_int, default=10, help="cycles to list")
+    p.add_argument("--max-states", type=_positive_int, default=40,
+                   help="draw only the start and the listed cycles beyond this many states")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=_lazy("gait", "sim.cli.report:cmd_gait"))
+
+
+def add_replay(sub: Any) -> None:
+    p = sub.add_parser("replay", help="render the learned gait as an animated GIF",
+                       formatter_class=_Defaults)
+    p.add_argument("run", help=RUN_HELP)
+    p.add_argument("--gif", required=True, help="GIF file to write")
+    p.add_argument("--steps", type=_positive_int, default=24, help="greedy activations")
+    p.add_argument("--every", type=_positive_int, default=6, help="a frame every N ticks")
+    p.set_defaults(func=_lazy("replay", "sim.cli.report:cmd_replay"))
+
+
+def add_audit(sub: Any) -> None:
+    p = sub.add_parser("audit", help="random supervised activations vs the supervisor's model",
+                       formatter_class=_Defaults)
+    p.add_argument("spec", help="the quadruped's control-basis spec (e.g. specs/quadruped.toml)")
+    p.add_argument("--steps", type=_positive_int, default=300, help="activations")
+    p.add_argument("--seed", type=_nonnegative_int, default=0, help="seeds the action choice")
+    p.add_argument("--stick", type=_number, default=0.0,
+                   help="repeat the previous action with this probability (in [0, 1)) while "
+                        "it is allowed (a converging learner's habit; 0: uniform)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=_lazy("audit", "sim.cli.report:cmd_audit"))
+
+
+def add_learn_speed(sub: Any) -> None:
+    p = sub.add_parser("learn-speed",
+                       help="model estimate: activations until the greedy policy reaches 90%% "
+                            "of its final return, scored on the runs' pooled learned model",
+                       formatter_class=_Defaults)
+    p.add_argument("runs", nargs="+", help="run directories written by 'deds learn --out'")
+    p.add_argument("--horizon", type=_positive_int, default=200,
+                   help="activations each snapshot policy is scored over")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=_lazy("learn-speed", "sim.cli.report:cmd_learn_speed"))

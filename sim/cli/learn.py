@@ -1,0 +1,162 @@
+"""``deds learn``: one supervised learning trial on the quadruped (new, or resumed)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from sim.env_config import EnvConfig
+from sim.runs import load_run, make_env, resolve_spec, run_feature, run_task
+from sim.tasks import DEFAULT_WEIGHTS, PAPER_EXPLORE_UNTIL, TaskWeights
+from supervisor.errors import DedsError
+from supervisor.learning import LearnConfig, read_config, run_trial
+from supervisor.learning.gate import Gate
+
+EXIT_OK = 0
+#: report a stalled robot after this many trailing activations that changed nothing
+STALL_REPORT = 100
+
+
+class LearnArgsError(DedsError, ValueError):
+    """Bad input to ``deds learn``."""
+
+
+def _out(text: str) -> None:
+    sys.stdout.write(text if text.endswith("\n") else text + "\n")
+
+
+def weights_with(pairs: list[str] | None) -> dict[str, float]:
+    """The task weights with ``--weight NAME=VALUE`` overrides (names of ``TaskWeights``)."""
+    w = DEFAULT_WEIGHTS.to_dict()
+    for pair in pairs or ():
+        key, sep, value = pair.partition("=")
+        key = key.strip()
+        if not sep:
+            raise LearnArgsError(f"--weight {pair!r}: expected NAME=VALUE, e.g. walk_rotation=3")
+        try:
+            w[key] = float(value)
+        except ValueError:
+            raise LearnArgsError(f"--weight {pair!r}: {value!r} is not a number") from None
+        try:
+            TaskWeights.from_dict(w)
+        except ValueError as exc:
+            raise LearnArgsError(f"--weight {pair!r}: {exc}") from None
+    return w
+
+
+def env_config_of(args: argparse.Namespace) -> EnvConfig:
+    """The env config the flags ask for (validated: motion options need a robot)."""
+    robot_only = {"--no-lift-guard": args.no_lift_guard, "--swing-speed": args.swing_speed,
+                  "--hold-yaw": args.hold_yaw}
+    if args.env == "abstract":
+        given = [k for k, v in robot_only.items() if v not in (None, False)]
+        if given:
+            raise LearnArgsError(f"{', '.join(given)} needs a robot (--env pybullet or "
+                                 "kinematic)")
+    kw: dict[str, Any] = {"kind": args.env, "spec": resolve_spec(args.spec)}
+    if args.no_lift_guard:
+        kw["lift_guard"] = False
+    if args.swing_speed is not None:
+        kw["swing_speed"] = args.swing_speed
+    if args.hold_yaw:
+        from sim.activation import HOLD_YAW_GAIN
+
+        kw["yaw_servo_gain"] = HOLD_YAW_GAIN
+    if args.env == "abstract":
+        kw["world_seed"] = args.world_seed
+        kw["delay"] = args.throttle
+    if args.actions != "paper":
+        from sim.action_sets import action_subset
+        from supervisor.spec.loader import load_spec
+
+        try:
+            sub = action_subset(load_spec(kw["spec"]), args.actions)
+        except ValueError as exc:
+            raise LearnArgsError(str(exc)) from None
+        kw["actions"] = args.actions
+        kw["action_names"] = tuple(a.name for a in sub.actions)
+    try:
+        return EnvConfig(**kw)
+    except ValueError as exc:
+        raise LearnArgsError(str(exc)) from None
+
+
+def config_of(args: argparse.Namespace) -> LearnConfig:
+    """The configuration of a new run from the flags."""
+    if args.task is None:
+        raise LearnArgsError("--task is required (turn or walk)")
+    explore = (args.explore_until if args.explore_until is not None
+               else PAPER_EXPLORE_UNTIL[args.task])
+    steps = args.steps if args.steps is not None else explore + 5000
+    env_cfg = env_config_of(args)
+    if args.feature in ("feet", "feet+moved") and args.env == "abstract":
+        raise LearnArgsError(f"--feature {args.feature} needs a robot (--env pybullet or "
+                             "kinematic): the abstract env reports no feet")
+    try:
+        cfg = LearnConfig(
+            task=args.task, steps=steps, explore_until=explore, method=args.method,
+            supervised=not args.no_supervisor, seed=args.seed, alpha=args.alpha,
+            gamma=args.gamma, sweeps=args.sweeps, tau0=args.tau0, tau_min=args.tau_min,
+            q0=args.q0, memory=args.memory, feature=args.feature,
+            checkpoint_every=args.checkpoint_every, snapshot_every=args.snapshot_every,
+            env=env_cfg.to_dict(), weights=weights_with(args.weight))
+        _ = cfg.schedule, cfg.params
+    except ValueError as exc:
+        raise LearnArgsError(str(exc)) from None
+    return cfg
+
+
+def cmd_learn(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if args.resume:
+        cfg = read_config(out)
+        if args.steps is not None:
+            cfg = LearnConfig.from_dict({**cfg.to_dict(), "steps": args.steps})
+    else:
+        cfg = config_of(args)
+        done = out / "summary.json"
+        if (done.is_file() and (out / "config.json").is_file()
+                and read_config(out).to_dict() == cfg.to_dict()):  # idempotent (demo.sh)
+            _out(f"run {out} is already complete with this configuration "
+                 "(summary.json); nothing to do")
+            return EXIT_OK
+    env_cfg = EnvConfig.from_dict(cfg.env)
+    spec, sup = load_run(env_cfg)
+    gate = Gate(sup, len(spec.actions)) if cfg.supervised else Gate.ungated(len(spec.actions))
+    env = make_env(env_cfg, spec, sup, cfg.supervised)
+    bar: Any = None
+    progress = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.steps, unit="act", desc=f"{cfg.task}/{cfg.method}",
+                   dynamic_ncols=True)
+
+        def progress(t: int, st: dict[str, float]) -> None:
+            if bar.n == 0 and t > 1:
+                bar.update(t - 1)
+            bar.update(1)
+            if t % 10 == 0:
+                bar.set_postfix(reward=f"{st['reward']:.3f}", tau=f"{st['tau']:.3f}",
+                                falls=int(st["falls"]), refresh=False)
+    try:
+        summary = run_trial(out, cfg, gate, env, task=run_task(cfg), feature=run_feature(cfg),
+                            resume=args.resume, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+        env.close()
+    g = summary["greedy"]
+    _out(f"run {out}: {summary['steps']} activations, falls {summary['falls']}, "
+         f"unpredicted {summary['unpredicted_transitions']}, "
+         f"{summary['activations_per_second']} act/s")
+    if g.get("steps"):
+        _out(f"greedy phase ({g['steps']} steps): progress/step {g['progress']:.5f}, "
+             f"error/step {g['error']:.5f}, reward/step {g['reward']:.4f}")
+    still = int(summary.get("still_at_end", 0))
+    if still >= STALL_REPORT:
+        _out(f"stalled: the last {still} activations changed nothing (same state, no body "
+             "motion); see docs/learning.md, 'Stalls'")
+    return EXIT_OK

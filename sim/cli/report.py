@@ -1,0 +1,106 @@
+"""``deds plot | gait | replay | audit | learn-speed``: what a run (or the robot) shows."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sim.reports import gait_report, greedy_actions, plot_run
+from sim.runs import control_params, env_config, resolve_spec
+from supervisor import compile_spec, load_spec
+from supervisor.errors import DedsError
+from supervisor.fileio import atomic_write_text
+
+EXIT_OK, EXIT_FAIL = 0, 1
+
+
+class ReportArgsError(DedsError, ValueError):
+    """Bad input to a report command."""
+
+
+def _out(text: str) -> None:
+    sys.stdout.write(text if text.endswith("\n") else text + "\n")
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    for p in plot_run(args.run, args.window):
+        _out(str(p))
+    return EXIT_OK
+
+
+def cmd_gait(args: argparse.Namespace) -> int:
+    dot, named = gait_report(args.run, args.min_prob, args.limit, args.max_states)
+    if args.output:
+        atomic_write_text(args.output, dot)
+        if args.render:
+            from supervisor.export.render import render_file
+
+            target = Path(args.output).with_suffix("." + args.render)
+            render_file(dot, target, args.render)
+            _out(f"rendered {target}")
+    elif not args.json:
+        _out(dot)
+    if args.json:
+        _out(json.dumps(named, ensure_ascii=False, indent=2))
+    else:
+        _out(f"{len(named)} cycle(s) (most probable first):")
+        for c in named:
+            _out(f"  {c['name']} len {c['length']} p={c['probability']:.3f}: {c['text']}")
+    return EXIT_OK
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from sim.env import QuadrupedDedsEnv
+    from sim.gif import render_gif
+
+    cfg, spec, actions = greedy_actions(args.run, args.steps)
+    renv = QuadrupedDedsEnv(spec=spec, control=control_params(env_config(cfg)))
+    try:
+        res = render_gif(actions, args.gif, env=renv, seed=cfg.seed, every=args.every)
+    finally:
+        renv.close()
+    _out(f"{args.gif}: {res.frames} frames of {len(actions)} greedy activations")
+    return EXIT_OK
+
+
+def cmd_audit(args: argparse.Namespace) -> int:
+    from sim.audit import run_audit
+
+    if not 0.0 <= args.stick < 1.0:
+        raise ReportArgsError(f"--stick must be in [0, 1), not {args.stick}")
+    spec = load_spec(resolve_spec(args.spec))
+    sup = compile_spec(spec)
+    rep = run_audit(spec, sup, args.steps, args.seed, stick=args.stick)
+    d = rep.to_dict()
+    if args.json:
+        _out(json.dumps(d, ensure_ascii=False, indent=2, default=str))
+    else:
+        _out(f"audit {spec.name}: {rep.transitions_observed} transitions "
+             f"({rep.distinct_transitions} distinct), predicted {rep.predicted}, "
+             f"unpredicted {len(rep.unpredicted)} distinct, falls {rep.falls}, "
+             f"transient safety violations {len(rep.safety_violations)}, "
+             f"simulator errors {len(rep.sim_errors)}, "
+             f"max foot reach {rep.max_foot_reach * 1000:.1f} mm, "
+             f"{rep.activations_per_second:.1f} act/s")
+        for err in rep.sim_errors[:5]:
+            _out(f"  simulator error: {err[0]} --{err[1]}--> {err[2]}")
+        for tr in rep.unpredicted[:20]:
+            _out(f"  unpredicted: {{{', '.join(tr.state_names)}}} --{tr.action_name}--> "
+                 f"{{{', '.join(tr.outcome_names)}}} x{tr.count}")
+    return EXIT_OK if rep.ok else EXIT_FAIL
+
+
+def cmd_learn_speed(args: argparse.Namespace) -> int:
+    from supervisor.learning.model_score import learning_speed
+
+    res = learning_speed(list(args.runs), horizon=args.horizon)
+    if args.json:
+        _out(json.dumps([r.to_dict() for r in res], indent=2))
+        return EXIT_OK
+    for r in res:
+        _out(f"{r.run}: method {r.method} seed {r.seed} final score {r.final:.4f} "
+             f"reward/step, activations to 90% of own final {r.activations_to_90}, "
+             f"of the best final {r.activations_to_90_of_best}")
+    return EXIT_OK

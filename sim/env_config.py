@@ -1,0 +1,133 @@
+"""How a learning run's environment is built: the typed, validated ``env`` of its config.
+
+A run's ``config.json`` holds this as a plain table (``LearnConfig.env``) so that the
+generic runner can store it; :meth:`EnvConfig.from_dict` checks it (unknown keys are refused
+with a "did you mean") and :meth:`EnvConfig.to_dict` writes only the fields that are set,
+so a config reads as what was asked for.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING, Any, Literal, get_args
+
+from supervisor.errors import DedsError, did_you_mean
+
+if TYPE_CHECKING:
+    from sim.activation import ControlParams
+
+EnvKind = Literal["pybullet", "kinematic", "abstract"]
+ENV_KINDS: tuple[EnvKind, ...] = get_args(EnvKind)
+
+
+class EnvConfigError(DedsError, ValueError):
+    """An env config with an unknown key or a bad value."""
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The environment of a run.
+
+    ``kind``: ``pybullet`` (the physics robot), ``kinematic`` (the ideal robot) or
+    ``abstract`` (no robot: a random DEDS world over the supervisor, for tests).
+    ``spec``: the spec file (absolute path). ``actions`` / ``action_names``: a named subset
+    of the spec's actions (:mod:`sim.action_sets`) and the names it selected.
+    Motion options (robots only): ``swing_speed`` (m/s, ``ControlParams.foot_speed``),
+    ``yaw_servo_gain`` (``MotionOptions.yaw_servo_gain``), and the ablations
+    ``lift_guard`` (false: the swing controllers lift a foot whatever the support),
+    ``placement_reach`` (r_max of the region a swing may place a foot in) and
+    ``viable_margin``. ``world_seed`` and ``delay``: the abstract env's.
+    """
+
+    spec: str
+    kind: EnvKind = "pybullet"
+    actions: str | None = None
+    action_names: tuple[str, ...] | None = None
+    lift_guard: bool | None = None
+    swing_speed: float | None = None
+    yaw_servo_gain: float | None = None
+    placement_reach: float | None = None
+    viable_margin: float | None = None
+    world_seed: int = 1234
+    delay: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in ENV_KINDS:
+            raise EnvConfigError(f"env kind {self.kind!r}{did_you_mean(self.kind, ENV_KINDS)}; "
+                                 f"the kinds are {', '.join(ENV_KINDS)}")
+        motion = {"lift_guard": self.lift_guard, "swing_speed": self.swing_speed,
+                  "yaw_servo_gain": self.yaw_servo_gain,
+                  "placement_reach": self.placement_reach, "viable_margin": self.viable_margin}
+        if self.kind == "abstract":
+            set_ = [k for k, v in motion.items() if v is not None]
+            if set_:
+                raise EnvConfigError(f"{', '.join(set_)} need a robot (env kind pybullet or "
+                                     "kinematic), not the abstract env")
+        for k in ("swing_speed", "placement_reach"):
+            v = motion[k]
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise EnvConfigError(f"{k} must be a number > 0, not {v!r}")
+        if not (math.isfinite(self.delay) and self.delay >= 0):
+            raise EnvConfigError(f"delay must be >= 0 (s), not {self.delay!r}")
+        if self.kind != "abstract":
+            self.control_params()  # ControlParams holds the rules for valid motion settings
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> EnvConfig:
+        names = [f.name for f in fields(cls)]
+        for k in d:
+            if k not in names:
+                raise EnvConfigError(f"unknown env config key {k!r}{did_you_mean(k, names)}; "
+                                     f"the keys are {', '.join(names)}")
+        if "spec" not in d:
+            raise EnvConfigError("the env config has no 'spec'")
+        kw = dict(d)
+        if kw.get("action_names") is not None:
+            kw["action_names"] = tuple(str(a) for a in kw["action_names"])
+        return cls(**kw)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The set fields, in the order the CLI has always written them."""
+        out: dict[str, Any] = {"kind": self.kind, "spec": self.spec}
+        for k in ("lift_guard", "swing_speed", "yaw_servo_gain", "placement_reach",
+                  "viable_margin"):
+            v = getattr(self, k)
+            if v is not None:
+                out[k] = v
+        if self.kind == "abstract":
+            out["world_seed"] = self.world_seed
+            if self.delay:
+                out["delay"] = self.delay
+        if self.actions is not None:
+            out["actions"] = self.actions
+        if self.action_names is not None:
+            out["action_names"] = list(self.action_names)
+        return out
+
+    def control_params(self) -> ControlParams | None:
+        """The ``ControlParams`` these options ask for (None: the defaults)."""
+        motion = (self.lift_guard, self.swing_speed, self.yaw_servo_gain,
+                  self.placement_reach, self.viable_margin)
+        if all(v is None for v in motion):
+            return None
+        from sim.activation import ControlParams, MotionOptions
+        from sim.kinematics import Reach
+
+        kw: dict[str, Any] = {}
+        opts: dict[str, Any] = {}
+        if self.swing_speed is not None:
+            kw["foot_speed"] = float(self.swing_speed)
+        if self.lift_guard is not None:
+            opts["lift_guard"] = bool(self.lift_guard)
+        if self.yaw_servo_gain is not None:
+            opts["yaw_servo_gain"] = float(self.yaw_servo_gain)
+        if self.placement_reach is not None:
+            opts["placement_reach"] = Reach(r_max=float(self.placement_reach))
+        if self.viable_margin is not None:
+            opts["viable_margin"] = float(self.viable_margin)
+        try:
+            return ControlParams(options=MotionOptions(**opts), **kw)
+        except ValueError as exc:
+            raise EnvConfigError(str(exc)) from None

@@ -1,0 +1,96 @@
+"""A learning run's pieces rebuilt from its ``config.json``: spec, supervisor, env, task, feature.
+
+A run directory (:mod:`supervisor.learning.runner`) records how its environment was made
+(``LearnConfig.env``, validated as :class:`sim.env_config.EnvConfig`); these functions
+rebuild it the same way for ``deds learn``, resume, ``deds replay``, the gait reports and the
+benchmarks, so every reader of a run sees the robot it learned on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from importlib import resources
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from sim.env_config import EnvConfig
+from sim.features import feature
+from sim.tasks import LocomotionTask, task
+from supervisor import Spec, Supervisor, compile_spec, load_spec
+from supervisor.learning.abstract_env import AbstractDedsEnv
+from supervisor.learning.memory import Feature
+from supervisor.learning.runner import LearnConfig, RunError
+
+if TYPE_CHECKING:
+    from sim.activation import ControlParams
+
+
+def default_spec_path() -> str:
+    """The quadruped's control-basis spec shipped with the package (``specs/quadruped.toml``)."""
+    return str(Path(str(resources.files("sim") / "data" / "quadruped.toml")).resolve())
+
+
+def resolve_spec(path: str | os.PathLike[str] | None) -> str:
+    """The absolute path of a spec file (None: the shipped quadruped spec)."""
+    if path is None:
+        return default_spec_path()
+    p = Path(path)
+    if not p.is_file():
+        raise RunError(f"spec file not found: {path}")
+    return str(p.resolve())
+
+
+def run_spec(env_cfg: EnvConfig) -> Spec:
+    """The spec a run used: its spec file, restricted to ``env_cfg.action_names`` when a
+    run gated a subset of the spec's actions (the order of the spec is kept)."""
+    spec = load_spec(env_cfg.spec)
+    names = env_cfg.action_names
+    if names is None:
+        return spec
+    wanted = set(names)
+    missing = sorted(wanted - {a.name for a in spec.actions})
+    if missing:
+        raise RunError(f"{env_cfg.spec}: the run's actions {missing[:3]} are not in "
+                       "the spec (was it changed since the run?)")
+    return dataclasses.replace(spec, actions=tuple(a for a in spec.actions if a.name in wanted))
+
+
+def load_run(env_cfg: EnvConfig) -> tuple[Spec, Supervisor]:
+    """The run's spec and its compiled supervisor."""
+    spec = run_spec(env_cfg)
+    return spec, compile_spec(spec)
+
+
+def control_params(env_cfg: EnvConfig) -> ControlParams | None:
+    """The ``sim.activation.ControlParams`` a run's env config asks for, or None for the
+    defaults (see :class:`sim.env_config.EnvConfig` for the fields)."""
+    return env_cfg.control_params()
+
+
+def make_env(env_cfg: EnvConfig, spec: Spec, sup: Supervisor, supervised: bool) -> Any:
+    """The environment a run's ``config.json`` describes."""
+    if env_cfg.kind == "abstract":
+        return AbstractDedsEnv(sup, len(spec.actions), sup.initial[0],
+                               world_seed=env_cfg.world_seed, delay=env_cfg.delay)
+    from sim.env import QuadrupedDedsEnv, SupervisedEnv
+
+    control = control_params(env_cfg)
+    kwargs: dict[str, Any] = {} if control is None else {"control": control}
+    env = QuadrupedDedsEnv(spec=spec, backend=env_cfg.kind, **kwargs)
+    return SupervisedEnv(env, sup) if supervised else env
+
+
+def run_task(cfg: LearnConfig) -> LocomotionTask:
+    """The task a run optimises (its name and weights from the config)."""
+    return task(cfg.task, cfg.weights)
+
+
+def run_feature(cfg: LearnConfig) -> Feature:
+    """The feature a run's learner state holds."""
+    return feature(cfg.feature)
+
+
+def env_config(cfg: LearnConfig) -> EnvConfig:
+    """The run's env config, validated."""
+    return EnvConfig.from_dict(cfg.env)

@@ -1,0 +1,315 @@
+"""The derivation rules: primitives and composites of a basis, and each one's core
+:class:`~supervisor.ir.Action` (pre, during, effect, modifies; variants by cases).
+
+The rules and the argument why each encoding is exact are in docs/control-basis.md and the
+package docstring (:mod:`supervisor.spec.controlbasis`).
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import sympy
+from sympy.logic.boolalg import And, Boolean, Not
+
+from supervisor.ir import Action, Predicate, symbols_of
+from supervisor.logic.sat import Satisfiability
+from supervisor.spec.controlbasis.basis import (
+    VARIANT_ASCII,
+    VARIANT_SYMBOL,
+    Basis,
+    Primitive,
+    Resources,
+)
+from supervisor.spec.controlbasis.schema import parse_basis
+from supervisor.spec.sections import read_constraints
+from supervisor.spec.source import SourceContext
+from supervisor.spec.syntax import to_text
+
+
+@dataclass(frozen=True)
+class Derivation:
+    """How the actions of one composite were derived (for ``deds expand`` and tests).
+
+    ``reaches`` says whether the dominant's predicate is guaranteed on completion (its
+    output rule's ``effect``); ``kept`` are the preserved predicates the keep rule applies
+    to (modified, not falsified); ``forced`` those true in every legal start; ``automatic``
+    those every successor satisfies anyway (``domain ∧ d ⊨ k``); ``dropped`` maps the kept
+    predicates that need no encoding to why (``independent``: no constraint mentions them;
+    ``safe``: the transients are safe whatever they are; ``approximated``: beyond
+    ``max_split``, not encoded); ``split`` lists the predicates the action is split on;
+    ``framed`` those left out of ``modifies`` in some variant because a ``during`` conjunct
+    would contradict the domain.
+    """
+
+    combo: tuple[Primitive, ...]
+    name: str
+    alias: str
+    reaches: bool
+    moved: Resources
+    modified: tuple[str, ...]
+    falsified: tuple[str, ...]
+    kept: tuple[str, ...]
+    forced: tuple[str, ...]
+    automatic: tuple[str, ...]
+    dropped: tuple[tuple[str, str], ...]
+    split: tuple[str, ...]
+    framed: tuple[str, ...]
+    actions: tuple[Action, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class Expansion:
+    """Everything the layer generated from one spec."""
+
+    basis: Basis
+    primitives: tuple[Primitive, ...]
+    derivations: tuple[Derivation, ...]
+
+    @property
+    def actions(self) -> tuple[Action, ...]:
+        return tuple(a for d in self.derivations for a in d.actions)
+
+    def derivation_of(self, action_name: str) -> Derivation | None:
+        for d in self.derivations:
+            if any(action_name in a.names for a in d.actions):
+                return d
+        return None
+
+
+# -- the loader hook -----------------------------------------------------------------------
+def generate(data: Mapping[str, Any], predicates: list[Predicate],
+             ctx: SourceContext) -> tuple[list[Predicate], list[Action]]:
+    """The loader's hook: the full predicate list and the generated actions."""
+    exp = expand(data, predicates, ctx)
+    return list(exp.basis.predicates), list(exp.actions)
+
+
+def expand(data: Mapping[str, Any], predicates: Sequence[Predicate],
+           ctx: SourceContext) -> Expansion:
+    """Parse the control basis of ``data`` and derive every primitive and composite."""
+    basis = parse_basis(data, predicates, ctx)
+    logic = _logic_of(data, basis, ctx)
+    prims = tuple(primitives(basis))
+    derivations = tuple(derive(basis, combo, logic) for combo in composites(basis, prims))
+    return Expansion(basis, prims, derivations)
+
+
+# -- primitives and composites ----------------------------------------------------------------
+def primitives(basis: Basis) -> list[Primitive]:
+    """Every admissible (controller, inputs, outputs), in the order of the bound predicates."""
+    out: list[Primitive] = []
+    for p, c in basis.bound_predicates():
+        for o in c.outputs[p.inputs]:
+            out.append(Primitive(c.name, p.inputs, o, p.name))
+    return out
+
+
+def compatible(basis: Basis, combo: Sequence[Primitive]) -> bool:
+    """Whether ``combo`` obeys the composition rule (size, outputs, controllers)."""
+    if not 1 <= len(combo) <= basis.max_concurrent or len(set(combo)) != len(combo):
+        return False
+    for a, b in itertools.combinations(combo, 2):
+        if not basis.same_controller and a.controller == b.controller:
+            return False
+        if basis.output_rule == "disjoint" and set(a.outputs) & set(b.outputs):
+            return False
+    return True
+
+
+def composites(basis: Basis, prims: Sequence[Primitive]) -> list[tuple[Primitive, ...]]:
+    """Every action's bindings, dominant first: lone primitives, then pairs, triples…"""
+    out: list[tuple[Primitive, ...]] = [(p,) for p in prims]
+    layer: list[tuple[Primitive, ...]] = list(out)
+    for _ in range(2, basis.max_concurrent + 1):
+        nxt: list[tuple[Primitive, ...]] = []
+        for combo in layer:
+            for p in prims:
+                cand = (*combo, p)
+                if compatible(basis, cand):
+                    nxt.append(cand)
+        out.extend(nxt)
+        layer = nxt
+    return out
+
+
+# -- satisfiability over the spec's predicates ------------------------------------------------
+class Logic:
+    """Satisfiability of conjunctions over the spec's predicates, with the constraints
+    (exact: :class:`supervisor.logic.sat.Satisfiability`)."""
+
+    def __init__(self, names: tuple[str, ...], domain: Sequence[Boolean],
+                 safety: Sequence[Boolean]) -> None:
+        self.names = names
+        self.domain: Boolean = And(*domain)
+        self.safety: Boolean = And(*safety)
+        self.mentioned = frozenset().union(*(symbols_of(e) for e in (*domain, *safety)))
+        self._sat = Satisfiability(names)
+
+    def sat(self, *exprs: Boolean) -> bool:
+        return self._sat.sat(exprs)
+
+    def clauses(self, expr: Boolean) -> list[frozenset[int]]:
+        """CNF clauses of ``expr`` as sets of signed variable numbers (cached)."""
+        return self._sat.clauses(expr)
+
+
+def _logic_of(data: Mapping[str, Any], basis: Basis, ctx: SourceContext) -> Logic:
+    names = tuple(p.name for p in basis.predicates)
+    domain = read_constraints(ctx, "domain", data.get("domain", []), names)
+    safety = read_constraints(ctx, "safety", data.get("safety", []), names)
+    return Logic(names, [c.expr for c in domain], [c.expr for c in safety])
+
+
+# -- the derivation rules -------------------------------------------------------------------
+@functools.lru_cache(maxsize=4096)
+def _and(*parts: Boolean) -> Boolean:
+    """``And(*parts)``, memoised: the composites share most of their conjunctions, and
+    sympy's canonical argument ordering is the expensive part of building them."""
+    return And(*parts)
+
+
+def _sym(name: str) -> sympy.Symbol:
+    return sympy.Symbol(name)
+
+
+def moved_by(basis: Basis, combo: Sequence[Primitive]) -> Resources:
+    """Rule *moves*: the union of the bindings' outputs."""
+    return basis.canonical(r for p in combo for r in p.outputs)
+
+
+def modified_by(basis: Basis, moved: Resources) -> tuple[str, ...]:
+    """Rule *modifies*: every bound predicate whose objective depends on a moved resource."""
+    m = set(moved)
+    return tuple(p.name for p, c in basis.bound_predicates() if c.depends(p.inputs) & m)
+
+
+def falsified_by(basis: Basis, moved: Resources) -> tuple[str, ...]:
+    """Rule *lift*: predicates that need a moved, lifted resource are false during."""
+    m = set(moved)
+    return tuple(p.name for p, c in basis.bound_predicates()
+                 if set(p.inputs) & m & c.falsified_by_moving)
+
+
+def preserved_by(basis: Basis, dominant: Primitive) -> tuple[str, ...]:
+    """Rule *keep*: what the dominant keeps true if true at the start."""
+    c = basis.controller(dominant.controller)
+    if c.preserves == "none":
+        return ()
+    if c.preserves == "self":
+        return (dominant.predicate,)
+    want = set(dominant.inputs)
+    return tuple(p.name for p, pc in basis.bound_predicates()
+                 if pc.name == c.name and want <= set(p.inputs))
+
+
+def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation:
+    """The core actions of one composite (one action, or variants split on start values).
+
+    The keep rule says: each kept predicate ``k`` (preserved by the dominant, modified,
+    not falsified) that is true at the start stays true during the action *and* at its
+    completion. With ``B`` the lift negations, ``d`` the dominant's predicate:
+
+    1. *forced*: ``k`` true in every legal start satisfying ``pre``: unconditional.
+    2. The completion half is *automatic* when ``domain ∧ d ⊨ k`` (e.g. ``k = d``):
+       every successor satisfies ``k`` anyway.
+    3. The transient half needs no encoding when ``k`` is *independent* (mentioned by
+       neither domain, safety nor ``B``: fixing it cannot decide whether an unsafe
+       transient exists) or the action is *safe* anyway (``domain ∧ B ∧ forced ⊨
+       safety``): transients are only ever checked against safety.
+    4. A ``k`` that is neither forced nor both automatic and transient-free is *split*
+       on: one variant per assignment of the split predicates at the start (``pre ∧
+       ±k…``); variants that no legal start satisfies are dropped. At most
+       ``composition.max_split`` predicates are split on (in declaration order, so the
+       dominant's own first); the keep rule of the others is left unencoded
+       (*approximated*): more transients and successors than the rule allows, which is
+       sound but no longer exact.
+
+    In each action the predicates kept true (forced, or true by the variant's ``pre``)
+    are conjuncts of ``during`` and, unless automatic, of ``effect`` (encoding E1).
+    When that ``during`` would contradict the domain (the core validator rejects it)
+    they are instead left out of ``modifies`` (*framed*, encoding E2): the frame keeps
+    them at their start value, true, in every transient and successor, which is the
+    same transient and successor sets. A variant whose ``effect`` contradicts the
+    domain has no successor from any start and is dropped.
+    """
+    combo = tuple(combo)
+    dom = combo[0]
+    d = dom.predicate
+    name, alias = basis.action_name(combo), basis.action_name(combo, ascii=True)
+    moved = moved_by(basis, combo)
+    modified = modified_by(basis, moved)
+    falsified = falsified_by(basis, moved)
+    fset = set(falsified)
+    kept = tuple(k for k in preserved_by(basis, dom) if k in modified and k not in fset)
+    pre = _and(*(basis.controller(p.controller).pre for p in combo))
+    base = [Not(_sym(f)) for f in falsified]
+    forced = tuple(k for k in kept if not logic.sat(logic.domain, logic.safety, pre,
+                                                   Not(_sym(k))))
+    reaches = basis.controller(dom.controller).reaches(dom.inputs, dom.outputs)
+    automatic = tuple(k for k in kept if reaches and (
+        k == d or not logic.sat(logic.domain, _sym(d), Not(_sym(k)))))
+    base_names = set(falsified) | set(forced)
+    safe_anyway = not logic.sat(logic.domain, *base, *(_sym(k) for k in forced),
+                                Not(logic.safety))
+    dropped: list[tuple[str, str]] = []
+    cond: list[str] = []
+    for k in kept:
+        if k in forced:
+            continue
+        independent = k not in logic.mentioned and k not in base_names
+        if k in automatic and (independent or safe_anyway):
+            dropped.append((k, "independent" if independent else "safe"))
+        else:
+            cond.append(k)
+    if len(cond) > basis.max_split:  # sound approximation: leave the rest unencoded
+        dropped.extend((k, "approximated") for k in cond[basis.max_split:])
+        cond = cond[:basis.max_split]
+    bindings = tuple(basis.binding(p) for p in combo)
+    doc = _doc(basis, combo)
+    actions: list[Action] = []
+    framed: set[str] = set()
+    for values in itertools.product((True, False), repeat=len(cond)):
+        guard = [_sym(k) if v else Not(_sym(k)) for k, v in zip(cond, values, strict=True)]
+        if cond and not logic.sat(logic.domain, logic.safety, pre, *guard):
+            continue
+        true_kept = [*forced, *(k for k, v in zip(cond, values, strict=True) if v)]
+        during_parts = [*base, *(_sym(k) for k in true_kept)]
+        effect_parts = [*([_sym(d)] if reaches else []),
+                        *(_sym(k) for k in true_kept if k not in automatic)]
+        mods = list(modified)
+        if true_kept and not logic.sat(logic.domain, *during_parts):
+            during_parts = list(base)
+            mods = [m for m in modified if m not in true_kept]
+            effect_parts = [e for e in effect_parts if str(e) not in true_kept]
+            framed.update(true_kept)
+        if not logic.sat(logic.domain, *effect_parts):
+            continue
+        suffix_text = to_text(_and(*guard)) if guard else ""
+        a_name = name + (VARIANT_SYMBOL + suffix_text if guard else "")
+        a_alias = alias + (VARIANT_ASCII + suffix_text.replace(" ", "") if guard else "")
+        a_doc = doc + (f" [variant for starts with {suffix_text}]" if guard else "")
+        actions.append(Action(name=a_name, alias=None if a_alias == a_name else a_alias,
+                              doc=a_doc,
+                              pre=_and(pre, *guard), during=_and(*during_parts),
+                              effect=_and(*effect_parts), modifies=frozenset(mods),
+                              bindings=bindings))
+    return Derivation(combo=combo, name=name, alias=alias, reaches=reaches,
+                      moved=moved, modified=modified,
+                      falsified=falsified, kept=kept, forced=forced, automatic=automatic,
+                      dropped=tuple(dropped), split=tuple(cond),
+                      framed=tuple(m for m in modified if m in framed),
+                      actions=tuple(actions))
+
+
+def _doc(basis: Basis, combo: Sequence[Primitive]) -> str:
+    parts = []
+    for i, p in enumerate(combo):
+        role = "dominant" if i == 0 else "subject to the above"
+        parts.append(f"{p.controller} on {{{','.join(p.inputs)}}} ({p.predicate}) moving "
+                     f"{basis.show(p.outputs)} [{role}]")
+    return "; ".join(parts)

@@ -1,0 +1,58 @@
+"""A run's pieces rebuilt from its config (sim.runs, sim.env_config)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from sim.activation import ControlParams, MotionOptions
+from sim.env_config import EnvConfig, EnvConfigError
+from sim.kinematics import Reach
+from sim.runs import control_params, default_spec_path, run_spec
+from supervisor import compile_spec, load_spec
+from supervisor.learning import RunError
+from tests.paths import SPECS
+
+
+def test_a_run_on_a_subset_of_the_actions_is_read_back_with_that_subset() -> None:
+    spec_path = str(SPECS / "quadruped_small.toml")
+    full = load_spec(spec_path)
+    keep = tuple(a.name for a in full.actions[::2])
+    sub = run_spec(EnvConfig(spec_path, action_names=keep))
+    assert tuple(a.name for a in sub.actions) == keep
+    assert sub == dataclasses.replace(full, actions=tuple(full.actions[::2]))
+    compile_spec(sub)
+    assert run_spec(EnvConfig(spec_path)) == full
+    with pytest.raises(RunError, match="not in the spec"):
+        run_spec(EnvConfig(spec_path, action_names=(*keep, "fly")))
+
+
+def test_env_config_keys_map_onto_the_motion_settings() -> None:
+    spec = default_spec_path()
+    assert control_params(EnvConfig.from_dict({"kind": "pybullet", "spec": spec})) is None
+    cfg = EnvConfig.from_dict({"spec": spec, "lift_guard": False, "swing_speed": 0.5,
+                               "placement_reach": 0.2, "viable_margin": 0.01})
+    assert control_params(cfg) == ControlParams(
+        foot_speed=0.5, options=MotionOptions(lift_guard=False, placement_reach=Reach(r_max=0.2),
+                                              viable_margin=0.01))
+    # written back as it was read: only the fields that are set
+    assert EnvConfig.from_dict(cfg.to_dict()) == cfg
+    assert set(cfg.to_dict()) == {"kind", "spec", "lift_guard", "swing_speed",
+                                  "placement_reach", "viable_margin"}
+
+
+def test_env_config_refuses_unknown_keys_and_bad_values() -> None:
+    spec = default_spec_path()
+    with pytest.raises(EnvConfigError, match="did you mean 'swing_speed'"):
+        EnvConfig.from_dict({"spec": spec, "swing_sped": 0.3})
+    with pytest.raises(EnvConfigError, match="need a robot"):
+        EnvConfig(spec, kind="abstract", swing_speed=0.3)
+    with pytest.raises(EnvConfigError, match="yaw_servo_gain"):
+        EnvConfig(spec, yaw_servo_gain=2.0)
+    with pytest.raises(EnvConfigError, match="did you mean 'kinematic'"):
+        EnvConfig(spec, kind="kinematc")  # type: ignore[arg-type]
+
+
+def test_the_shipped_spec_is_the_repository_spec() -> None:
+    assert load_spec(default_spec_path()) == load_spec(SPECS / "quadruped.toml")
