@@ -17,10 +17,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from supervisor.fileio import atomic_write_text
 
-from supervisor.fileio import atomic_write_text  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 # (section title, module, extra args for full, extra args for quick, what it measures)
 SECTIONS = [
@@ -81,7 +80,8 @@ def main() -> int:
             continue
         with tempfile.TemporaryDirectory() as tmp:
             json_out = Path(tmp) / "rows.json"
-            cmd = [sys.executable, str(path), *(quick if args.quick else full)]
+            module = "benchmarks." + stem
+            cmd = [sys.executable, "-m", module, *(quick if args.quick else full)]
             supports_json = "--json" in path.read_text()
             if supports_json:
                 cmd += ["--json", str(json_out)]
@@ -91,7 +91,7 @@ def main() -> int:
             if proc.returncode != 0:
                 sys.stderr.write(proc.stderr)
             rows = json.loads(json_out.read_text()) if json_out.exists() else None
-        shown = " ".join(["python", script, *(quick if args.quick else full)])
+        shown = " ".join(["python -m", "benchmarks." + stem, *(quick if args.quick else full)])
         parts += [f"## {title}", "", what + ".", "", f"Command: `{shown}`", "",
                   proc.stdout.strip() if proc.returncode == 0 else
                   f"_failed with exit code {proc.returncode}:_\n\n```\n{proc.stderr[-2000:]}\n```",

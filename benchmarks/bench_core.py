@@ -13,12 +13,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from benchmarks.common import table_main
+from supervisor import compile_spec, load_spec
+from supervisor.analysis.verify import verify
 
-from benchmarks.common import table_main  # noqa: E402
-from supervisor import compile_spec, load_spec  # noqa: E402
-from supervisor.analysis.verify import verify  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @dataclass(frozen=True)

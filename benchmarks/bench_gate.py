@@ -10,20 +10,18 @@ transitions drawn from the supervisor itself, so no physics time is included.
 from __future__ import annotations
 
 import statistics
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from benchmarks.common import table_main
+from supervisor import compile_spec, load_spec
+from supervisor.learning.agent import LearnerParams, QLearner
+from supervisor.learning.gate import Gate
 
-from benchmarks.common import table_main  # noqa: E402
-from supervisor import compile_spec, load_spec  # noqa: E402
-from supervisor.learning.agent import LearnerParams, QLearner  # noqa: E402
-from supervisor.learning.gate import Gate  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @dataclass(frozen=True)

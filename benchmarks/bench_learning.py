@@ -22,20 +22,19 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from sim.env_config import EnvConfig
+from sim.runs import make_env, run_feature, run_task
+from supervisor import compile_spec, load_spec
+from supervisor.learning import LearnConfig, read_config, run_trial
+from supervisor.learning.gate import Gate
+from supervisor.learning.model_score import SpeedResult, learning_speed
 
-from sim.cli import make_env  # noqa: E402
-from supervisor import compile_spec, load_spec  # noqa: E402
-from supervisor.learning import LearnConfig, read_config, run_trial  # noqa: E402
-from supervisor.learning.gate import Gate  # noqa: E402
-from supervisor.learning.model_score import SpeedResult, learning_speed  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 SPEC = str(ROOT / "specs" / "quadruped.toml")
 SEEDS = (0, 1, 2)
@@ -66,9 +65,10 @@ def _trial(run_dir: Path, task: str, method: str, seed: int, env_kind: str, step
                       env=env_cfg)
     spec = load_spec(SPEC)
     sup = compile_spec(spec)
-    env = make_env(cfg.env, spec, sup, True)
+    env = make_env(EnvConfig.from_dict(cfg.env), spec, sup, True)
     try:
-        run_trial(run_dir, cfg, Gate(sup, len(spec.actions)), env)
+        run_trial(run_dir, cfg, Gate(sup, len(spec.actions)), env, task=run_task(cfg),
+                  feature=run_feature(cfg))
     finally:
         env.close()
 

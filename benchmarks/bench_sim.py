@@ -30,14 +30,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-
 from sim.audit import explore
-from sim.controllers import default_spec
 from sim.gaits import TURN_GAIT, WALK_GAIT, run_gait
 from sim.kinematics import Reference
 from sim.physics import PhysicsParams, PyBulletWorld
 from sim.robot import RobotParams
+from sim.spec import catalogue
 
 
 @dataclass(frozen=True)
@@ -100,7 +98,7 @@ def gait(which: str, cycles: int) -> Callable[[], tuple[int, int, float, float]]
 
 def random_safe(n: int, seed: int, backend: str) -> Callable[[], tuple[int, int]]:
     def run() -> tuple[int, int]:
-        rep = explore(default_spec(), n, seed, backend=backend)
+        rep = explore(catalogue(), n, seed, backend=backend)
         return rep.transitions_observed, int(rep.physics_steps_per_second * rep.wall_time)
 
     return run

@@ -2,7 +2,7 @@
 
 Public API (imported lazily, so ``sim.controllers`` works without loading PyBullet)::
 
-    from sim import QuadrupedDedsEnv, SupervisedEnv, run_audit, default_actions
+    from sim import QuadrupedDedsEnv, SupervisedEnv, run_audit, quadruped_spec
 """
 
 from __future__ import annotations
@@ -13,18 +13,17 @@ from typing import Any
 _EXPORTS: dict[str, str] = {
     "QuadrupedDedsEnv": "sim.env",
     "SupervisedEnv": "sim.env",
-    "DisallowedActionError": "sim.env",
+    "DisallowedActionError": "sim.errors",
     "StepRecord": "sim.env",
     "run_audit": "sim.audit",
     "explore": "sim.audit",
     "AuditReport": "sim.audit",
     "HeuristicSupervisor": "sim.audit",
-    "default_actions": "sim.controllers",
-    "default_predicates": "sim.controllers",
-    "default_spec": "sim.controllers",
+    "quadruped_spec": "sim.spec",
+    "catalogue": "sim.spec",
     "RobotParams": "sim.robot",
     "PhysicsParams": "sim.physics",
-    "ControlParams": "sim.activation",
+    "ControlParams": "sim.control_params",
     "Thresholds": "sim.predicates",
     "run_gait": "sim.gaits",
     "TURN_GAIT": "sim.gaits",
@@ -47,10 +46,9 @@ __all__ = [
     "StepRecord",
     "SupervisedEnv",
     "Thresholds",
-    "default_actions",
-    "default_predicates",
-    "default_spec",
+    "catalogue",
     "explore",
+    "quadruped_spec",
     "render_gif",
     "run_audit",
     "run_gait",

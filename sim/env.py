@@ -17,22 +17,19 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sim.activation import (
-    ActivationResult,
-    Backend,
-    ControlParams,
-    KinematicBackend,
-    run_activation,
-)
-from sim.controllers import Controller, controllers_of, default_spec
+from sim.activation import ActivationResult, run_activation
+from sim.backend import Backend, KinematicBackend
+from sim.control_params import ControlParams
+from sim.controllers import Controller, controllers_of
+from sim.errors import DisallowedActionError
 from sim.geometry import wrap_angle
 from sim.kinematics import Measurement, Reference
 from sim.physics import PhysicsParams, PyBulletWorld, WorldState
 from sim.predicates import PredicateEvaluator, Thresholds, decode, encode
 from sim.robot import N_LEGS, RobotParams
 from sim.safety import SafetyMonitor
+from sim.spec import catalogue
 from sim.tasks import reward
-from supervisor.errors import DedsError
 from supervisor.ir import Spec
 from supervisor.learning.tasks import measures
 
@@ -69,9 +66,6 @@ def foot_bands(robot: RobotParams, m: Measurement) -> int:
 
 Obs = dict[str, Any]
 
-
-class DisallowedActionError(DedsError, RuntimeError):
-    """An action the supervisor does not allow in the current state was requested."""
 
 
 class SupervisorLike(Protocol):
@@ -125,8 +119,9 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
     """Gymnasium environment of the quadruped's DEDS.
 
     Parameters are grouped in frozen dataclasses (robot geometry, physics, control,
-    thresholds). ``spec`` defaults to :func:`sim.controllers.default_spec`; any spec whose
-    predicates and actions follow the control-basis conventions is accepted.
+    thresholds). ``spec`` defaults to :func:`sim.spec.catalogue` (the quadruped's actions,
+    constraint-free); any spec whose predicates and actions follow the control-basis
+    conventions is accepted.
     ``backend="kinematic"`` swaps PyBullet for the ideal rigid robot (fast, for planning).
     ``task`` selects the reward (:func:`sim.tasks.reward`): ``"none"`` (0), ``"turn"`` or
     ``"walk"`` (forward progress minus rotation), as in the paper.
@@ -150,7 +145,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         render_mode: str | None = None,
     ) -> None:
         super().__init__()
-        self.spec_ = spec if spec is not None else default_spec()
+        self.spec_ = spec if spec is not None else catalogue()
         self.robot = robot or RobotParams()
         self.physics = physics or PhysicsParams()
         self.thresholds = thresholds or Thresholds()

@@ -13,17 +13,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any, Literal, get_args
 
-from supervisor.errors import DedsError, did_you_mean
+from sim.errors import EnvConfigError
+from supervisor.errors import did_you_mean
 
 if TYPE_CHECKING:
-    from sim.activation import ControlParams
+    from sim.control_params import ControlParams
 
 EnvKind = Literal["pybullet", "kinematic", "abstract"]
 ENV_KINDS: tuple[EnvKind, ...] = get_args(EnvKind)
 
-
-class EnvConfigError(DedsError, ValueError):
-    """An env config with an unknown key or a bad value."""
 
 
 @dataclass(frozen=True)
@@ -112,7 +110,7 @@ class EnvConfig:
                   self.placement_reach, self.viable_margin)
         if all(v is None for v in motion):
             return None
-        from sim.activation import ControlParams, MotionOptions
+        from sim.control_params import ControlParams, MotionOptions
         from sim.kinematics import Reach
 
         kw: dict[str, Any] = {}

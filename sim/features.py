@@ -13,15 +13,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
-from supervisor.errors import DedsError, did_you_mean
+from sim.errors import FeatureError
+from supervisor.errors import did_you_mean
 from supervisor.learning.memory import NO_FEATURE, Feature, MovedFeature, moved
 
 FeatureName = Literal["none", "moved", "feet", "feet+moved"]
 FEATURES: tuple[FeatureName, ...] = get_args(FeatureName)
 
-
-class FeatureError(DedsError, ValueError):
-    """An unknown feature, or an environment that does not report what a feature reads."""
 
 
 def _bands(name: str, info: Mapping[str, Any]) -> int:

@@ -14,8 +14,8 @@ import time
 from dataclasses import dataclass, replace
 from typing import Any
 
-from sim.activation import HOLD_YAW_GAIN, ControlParams, MotionOptions
 from sim.audit import HeuristicSupervisor
+from sim.control_params import HOLD_YAW_GAIN, ControlParams, MotionOptions
 from sim.controllers import CONTACT
 from sim.env import QuadrupedDedsEnv, SupervisorLike
 from sim.geometry import wrap_angle

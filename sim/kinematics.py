@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim.errors import IKError
 from sim.robot import (
     IK_STRETCH_SLACK,
     N_LEGS,
-    IKError,
     RobotParams,
     com_body,
     com_body_xy,

@@ -29,6 +29,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from sim.errors import IKError
+
 N_LEGS = 4
 LEG_NAMES: tuple[str, ...] = ("front_left", "front_right", "back_right", "back_left")
 #: Signs of the hip mount point (x, y) of each leg in the body frame.
@@ -36,9 +38,6 @@ LEG_SIGNS: tuple[tuple[int, int], ...] = ((1, 1), (1, -1), (-1, -1), (-1, 1))
 
 FloatArray = NDArray[np.float64]
 
-
-class IKError(ValueError):
-    """A foot position is outside the workspace of its leg."""
 
 
 @dataclass(frozen=True)

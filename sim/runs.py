@@ -10,25 +10,21 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sim.env_config import EnvConfig
 from sim.features import feature
+from sim.spec import default_spec_path
 from sim.tasks import LocomotionTask, task
 from supervisor import Spec, Supervisor, compile_spec, load_spec
+from supervisor.errors import RunError
 from supervisor.learning.abstract_env import AbstractDedsEnv
 from supervisor.learning.memory import Feature
-from supervisor.learning.runner import LearnConfig, RunError
+from supervisor.learning.runner import LearnConfig
 
 if TYPE_CHECKING:
-    from sim.activation import ControlParams
-
-
-def default_spec_path() -> str:
-    """The quadruped's control-basis spec shipped with the package (``specs/quadruped.toml``)."""
-    return str(Path(str(resources.files("sim") / "data" / "quadruped.toml")).resolve())
+    from sim.control_params import ControlParams
 
 
 def resolve_spec(path: str | os.PathLike[str] | None) -> str:

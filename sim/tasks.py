@@ -17,15 +17,13 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import Literal, get_args
 
-from supervisor.errors import DedsError, did_you_mean
+from sim.errors import TaskError
+from supervisor.errors import did_you_mean
 from supervisor.learning.tasks import StepMeasures
 
 TaskName = Literal["turn", "walk"]
 TASKS: tuple[TaskName, ...] = get_args(TaskName)
 
-
-class TaskError(DedsError, ValueError):
-    """An unknown task or reward weight."""
 
 
 @dataclass(frozen=True)

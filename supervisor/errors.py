@@ -94,6 +94,24 @@ class MissingDependencyError(DedsError, ImportError):
     """An optional dependency (an extra) is not installed."""
 
 
+class ExprError(SpecSyntaxError):
+    """A syntax or name error inside one expression, with the offset into its text."""
+
+    def __init__(self, message: str, text: str, offset: int) -> None:
+        self.text = text
+        self.offset = offset
+        super().__init__(message)
+
+
+class DotSizeError(DedsError, ValueError):
+    """The automaton is too large to draw readably."""
+
+
+class RunError(DedsError, ValueError):
+    """A run directory is missing, inconsistent or cannot be resumed."""
+
+
+
 def did_you_mean(name: str, candidates: list[str] | tuple[str, ...]) -> str:
     """A ``did you mean`` hint for ``name`` among ``candidates`` (empty when none is close)."""
     import difflib

@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from sim.env_config import EnvConfig
+from sim.errors import LearnArgsError
 from sim.runs import load_run, make_env, resolve_spec, run_feature, run_task
 from sim.tasks import DEFAULT_WEIGHTS, PAPER_EXPLORE_UNTIL, TaskWeights
-from supervisor.errors import DedsError
 from supervisor.learning import LearnConfig, read_config, run_trial
 from supervisor.learning.gate import Gate
 
@@ -18,9 +18,6 @@ EXIT_OK = 0
 #: report a stalled robot after this many trailing activations that changed nothing
 STALL_REPORT = 100
 
-
-class LearnArgsError(DedsError, ValueError):
-    """Bad input to ``deds learn``."""
 
 
 def _out(text: str) -> None:
@@ -61,7 +58,7 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
     if args.swing_speed is not None:
         kw["swing_speed"] = args.swing_speed
     if args.hold_yaw:
-        from sim.activation import HOLD_YAW_GAIN
+        from sim.control_params import HOLD_YAW_GAIN
 
         kw["yaw_servo_gain"] = HOLD_YAW_GAIN
     if args.env == "abstract":

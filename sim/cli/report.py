@@ -7,17 +7,14 @@ import json
 import sys
 from pathlib import Path
 
+from sim.errors import ReportArgsError
 from sim.reports import gait_report, greedy_actions, plot_run
 from sim.runs import control_params, env_config, resolve_spec
 from supervisor import compile_spec, load_spec
-from supervisor.errors import DedsError
 from supervisor.fileio import atomic_write_text
 
 EXIT_OK, EXIT_FAIL = 0, 1
 
-
-class ReportArgsError(DedsError, ValueError):
-    """Bad input to a report command."""
 
 
 def _out(text: str) -> None:

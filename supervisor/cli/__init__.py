@@ -161,7 +161,8 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
 
 def cmd_ctl(args: argparse.Namespace) -> int:
-    from supervisor.analysis.ctl import ModelChecker, parse_ctl
+    from supervisor.analysis.ctl import ModelChecker
+    from supervisor.analysis.ctl_syntax import parse_ctl
 
     sup = load_supervisor_arg(args.target, args.engine)
     mc = ModelChecker(sup)

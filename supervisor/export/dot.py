@@ -12,14 +12,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from supervisor.automaton import Supervisor
-from supervisor.errors import DedsError
+from supervisor.errors import DotSizeError
 
 DEFAULT_MAX_STATES = 400
 DEFAULT_MAX_EDGES = 1500
 
-
-class DotSizeError(DedsError, ValueError):
-    """The automaton is too large to draw readably."""
 
 
 def visible_text(text: str) -> str:

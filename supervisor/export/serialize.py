@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from supervisor.automaton import Removal, Supervisor
-from supervisor.errors import DedsError, SpecError, SpecFileError, SpecSyntaxError
+from supervisor.errors import DedsError, ExprError, SpecError, SpecFileError, SpecSyntaxError
 from supervisor.ir import Action, Binding, Constraint, Predicate, Spec
-from supervisor.spec.syntax import ExprError, parse_expr, to_text
+from supervisor.spec.syntax import parse_expr, to_text
 
 IR_FORMAT = "deds-ir"
 SUPERVISOR_FORMAT = "deds-supervisor"

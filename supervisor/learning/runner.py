@@ -30,7 +30,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from supervisor.errors import DedsError
+from supervisor.errors import RunError
 from supervisor.fileio import atomic_write_bytes, atomic_write_text
 from supervisor.learning.agent import LearnerParams, QLearner
 from supervisor.learning.gate import Gate
@@ -50,9 +50,6 @@ from supervisor.learning.transitions import FALL, Violation
 
 LOG_FIELDS = ("t", "s", "a", "s2", "r", "rot", "fwd", "lat", "tau", "fall", "pred", "reset")
 
-
-class RunError(DedsError, ValueError):
-    """A run directory is missing, inconsistent or cannot be resumed."""
 
 
 class DedsEnvLike(Protocol):

@@ -16,13 +16,14 @@ from typing import Any
 from sympy.logic.boolalg import Boolean
 
 from supervisor.errors import (
+    ExprError,
     Location,
     SpecError,
     SpecFileError,
     SpecSyntaxError,
     did_you_mean,
 )
-from supervisor.spec.syntax import ExprError, parse_expr
+from supervisor.spec.syntax import parse_expr
 
 
 @dataclass

@@ -35,7 +35,7 @@ from sympy.logic.boolalg import (
     Xor,
 )
 
-from supervisor.errors import SpecError, SpecSyntaxError, did_you_mean
+from supervisor.errors import ExprError, SpecError, did_you_mean
 
 KEYWORDS = ("true", "false")
 OPERATORS = ("<->", "->", "~", "&", "|", "^", "(", ")")
@@ -47,14 +47,6 @@ class Token:
     text: str
     offset: int
 
-
-class ExprError(SpecSyntaxError):
-    """A syntax or name error inside one expression, with the offset into its text."""
-
-    def __init__(self, message: str, text: str, offset: int) -> None:
-        self.text = text
-        self.offset = offset
-        super().__init__(message)
 
 
 def tokenize(text: str) -> list[Token]:

@@ -7,18 +7,13 @@ import json
 
 import pytest
 
-from sim.audit import (
-    HeuristicSupervisor,
-    action_kind,
-    explore,
-    format_semantics,
-    predicate_role,
-    run_audit,
-)
-from sim.controllers import controllers_of, default_spec
+from sim.audit import HeuristicSupervisor, explore, run_audit
+from sim.audit_report import action_kind, format_semantics, predicate_role
+from sim.controllers import controllers_of
 from sim.predicates import PredicateRule
+from sim.spec import catalogue
 
-SPEC = default_spec()
+SPEC = catalogue()
 
 
 class Everything(HeuristicSupervisor):

@@ -8,31 +8,24 @@ import math
 import numpy as np
 import pytest
 
-from sim.activation import (
-    ControlParams,
-    KinematicBackend,
-    MotionOptions,
-    apply_step,
-    run_activation,
-)
+from sim.activation import run_activation
+from sim.backend import KinematicBackend
+from sim.control_params import ControlParams, MotionOptions
 from sim.controllers import (
     CONTACT,
     N_COORDS,
     POSTURE,
     Controller,
     Output,
-    composite_name,
     controllers_of,
-    default_actions,
-    default_predicates,
-    default_spec,
     direction,
     nullspace_project,
     objective,
-    primitive_controllers,
 )
 from sim.kinematics import Reference
+from sim.motion import apply_step
 from sim.robot import RobotParams
+from sim.spec import catalogue, quadruped_spec
 from supervisor.ir import Action, Binding, Spec
 
 P = RobotParams()
@@ -43,18 +36,36 @@ PAPER = [
 ]
 
 
+def composite_name(ctrls: list[Controller] | tuple[Controller, ...], ascii: bool = False) -> str:
+    """docs/control-basis.md's naming rule, written out here: ``sub ◁ dom``, dominant last."""
+    names = [c.ascii_name if ascii else c.name for c in reversed(ctrls)]
+    return ("<" if ascii else " ◁ ").join(names)
+
+
 def test_names_follow_the_convention() -> None:
     assert composite_name(PAPER) == "Φ2[φ|0123] ◁ Φ1[0|012]"
     assert composite_name(PAPER, ascii=True) == "phi2[phi|0123]<phi1[0|012]"
     assert Controller(CONTACT, (1, 2, 3), Output("xy")).name == "Φ1[xy|123]"
 
 
-def test_default_catalogue() -> None:
-    acts = default_actions()
+def test_the_specs_names_are_the_controllers_names() -> None:
+    """specs/quadruped.toml names every action; the controllers its bindings decode to
+    carry the same names (so the one spec and the robot's controllers agree)."""
+    for a in catalogue().actions:
+        ctrls = controllers_of(a)
+        assert a.name == composite_name(ctrls)
+        assert a.alias == composite_name(ctrls, ascii=True)
+
+
+def test_the_catalogue_of_the_quadruped_spec() -> None:
+    # by the composition rule (docs/quadruped.md): 30 primitives (5 stances x (own legs +
+    # xy) = 21 contact, 4 x (leg, φ) + 1 = 9 posture), composites Φ1 ◁ Φ2 and Φ2 ◁ Φ1 with
+    # disjoint outputs: 21 x 9 pairs less the 16 that share a leg output, both ways round
+    acts = catalogue().actions
     assert len(acts) == 30 + 2 * (21 * 9 - 16)
-    assert len(default_actions("none")) == 30
-    spec = default_spec()
-    assert isinstance(spec, Spec) and spec.n == 10
+    assert len(catalogue(composites=False).actions) == 30
+    spec = catalogue()
+    assert isinstance(spec, Spec) and spec.n == 10 and spec.domain == () == spec.safety
     a = acts[spec.action_index("Φ2[φ|0123] ◁ Φ1[0|012]")]
     assert a.alias == "phi2[phi|0123]<phi1[0|012]"
     assert a.bindings == (
@@ -67,7 +78,9 @@ def test_default_catalogue() -> None:
         ctrls = controllers_of(act)
         outs = [set(c.output.coords) for c in ctrls]
         assert len(ctrls) <= 2 and (len(outs) == 1 or not outs[0] & outs[1])
-    preds = default_predicates()
+    # every action of the spec runs one of the catalogue's compositions
+    assert {b.bindings for b in quadruped_spec().actions} == {b.bindings for b in acts}
+    preds = quadruped_spec().predicates
     assert [p.name for p in preds] == [f"p{i}" for i in range(1, 11)]
     assert preds[0].inputs == ("1", "2", "3") and preds[0].controller == "contact"
     assert preds[9].inputs == ("0", "1", "2", "3") and preds[9].controller == "posture"
@@ -100,7 +113,10 @@ def _start_poses() -> list[Reference]:
     return out
 
 
-@pytest.mark.parametrize("ctrl", primitive_controllers(), ids=lambda c: c.ascii_name)
+PRIMITIVES = [controllers_of(a)[0] for a in catalogue(composites=False).actions]
+
+
+@pytest.mark.parametrize("ctrl", PRIMITIVES, ids=lambda c: c.ascii_name)
 def test_each_controller_decreases_its_objective(ctrl: Controller) -> None:
     for ref in _start_poses():
         if ctrl.output.kind == "leg":  # first make it safe to lift that leg (COM over the others)
@@ -211,7 +227,7 @@ def test_control_basis_does_not_load_pybullet() -> None:
 
     code = (
         "import sys, sim, sim.controllers, sim.predicates, sim.activation; "
-        "sim.controllers.default_actions(); assert 'pybullet' not in sys.modules"
+        "import sim.spec; sim.spec.catalogue(); assert 'pybullet' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
 
@@ -220,7 +236,7 @@ def test_body_motion_keeps_every_foot_in_its_reach_region() -> None:
     # foot 0 starts 3 cm outside its region (a measured pose). A body step towards foot 0
     # reduces its violation but drives foot 2 (diagonally opposite) out of its region: the
     # step must be scaled back so that no foot leaves its region or goes further out.
-    from sim.activation import _apply_body
+    from sim.motion import apply_body
 
     cp = ControlParams()
     ref = Reference.neutral(P)
@@ -237,7 +253,7 @@ def test_body_motion_keeps_every_foot_in_its_reach_region() -> None:
     before = [viol(leg) for leg in range(4)]
     step = np.zeros(11)
     step[0], step[1] = 0.2 * math.cos(a), 0.2 * math.sin(a)  # 20 cm towards foot 0
-    limited = _apply_body(ref, step, cp)
+    limited = apply_body(ref, step, cp)
     after = [viol(leg) for leg in range(4)]
     assert limited
     assert all(v <= max(b, 0.0) + 1e-9 for v, b in zip(after, before, strict=True)), after
@@ -267,8 +283,8 @@ def test_a_swing_places_its_foot_inside_the_placement_region() -> None:
 def _viable_by_grid(ref: Reference, cp: ControlParams, margin: float) -> bool:
     """Brute force: some body position on a 5 mm grid (same yaw, the COM's offset as now)
     keeps every foot in reach and puts the COM ``margin`` inside a support triangle."""
-    from sim.activation import _foot_violations
     from sim.geometry import stability_margin
+    from sim.motion import foot_violations
 
     cx, cy = ref.com_xy()
     ox, oy = cx - ref.x, cy - ref.y
@@ -277,7 +293,7 @@ def _viable_by_grid(ref: Reference, cp: ControlParams, margin: float) -> bool:
     for i in range(-40, 41):
         for j in range(-40, 41):
             bx, by = ref.x + 0.005 * i, ref.y + 0.005 * j
-            if max(_foot_violations(cp.reach, P, ref.feet, bx, by, ref.phi)) > 1e-9:
+            if max(foot_violations(cp.reach, P, ref.feet, bx, by, ref.phi)) > 1e-9:
                 continue
             if any(stability_margin((bx + ox, by + oy), t) >= margin for t in tris):
                 return True
@@ -285,7 +301,7 @@ def _viable_by_grid(ref: Reference, cp: ControlParams, margin: float) -> bool:
 
 
 def test_viability_of_a_stance_against_a_grid_search() -> None:
-    from sim.activation import viable
+    from sim.motion import viable
 
     neutral = Reference.neutral(P)
     assert viable(neutral, CP, 0.02) and _viable_by_grid(neutral, CP, 0.02)

@@ -9,10 +9,12 @@ import pytest
 from gymnasium import spaces
 from gymnasium.utils.env_checker import check_env
 
-from sim.activation import ControlParams, MotionOptions
-from sim.controllers import CONTACT, POSTURE, Controller, Output, default_predicates, make_action
-from sim.env import FOOT_BANDS, DisallowedActionError, QuadrupedDedsEnv, SupervisedEnv
+from sim.control_params import ControlParams, MotionOptions
+from sim.controllers import CONTACT, POSTURE, Controller, Output
+from sim.env import FOOT_BANDS, QuadrupedDedsEnv, SupervisedEnv
+from sim.errors import DisallowedActionError
 from sim.kinematics import Measurement
+from sim.spec import quadruped_spec
 from supervisor import compile_spec
 from supervisor.ir import Action, Predicate, Spec
 from tests.sim.conftest import FakeSupervisor
@@ -156,10 +158,14 @@ def test_supervised_env_reports_unpredicted_and_dead_ends(env: QuadrupedDedsEnv)
         unsupervised.step(ok)
 
 
+def _action(c: Controller) -> Action:
+    return Action(c.name, bindings=(c.binding(),))
+
+
 def test_env_accepts_a_spec_using_the_conventions() -> None:
     c = Controller(CONTACT, (1, 2, 3), Output("xy"))
     p = Controller(POSTURE, (0,), Output("leg", 0))
-    spec = Spec("mini", default_predicates()[:6], (make_action([c]), make_action([p])))
+    spec = Spec("mini", quadruped_spec().predicates[:6], (_action(c), _action(p)))
     env = QuadrupedDedsEnv(spec, backend="kinematic")
     env.reset(seed=0)
     assert isinstance(env.observation_space, spaces.Dict)
@@ -169,12 +175,12 @@ def test_env_accepts_a_spec_using_the_conventions() -> None:
     _, _, _, _, info = env.step(0)
     assert info["predicates"] == ("p1", "p5")
     env.close()
-    bad = Spec("bad", (Predicate("q", controller="path", inputs=("0",)),), (make_action([c]),))
+    bad = Spec("bad", (Predicate("q", controller="path", inputs=("0",)),), (_action(c),))
     with pytest.raises(ValueError):
         QuadrupedDedsEnv(bad, backend="kinematic")
     with pytest.raises(ValueError):
         QuadrupedDedsEnv(
-            Spec("plain", default_predicates(), (Action("noop"),)), backend="kinematic"
+            Spec("plain", quadruped_spec().predicates, (Action("noop"),)), backend="kinematic"
         )
 
 

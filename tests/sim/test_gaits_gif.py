@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from sim.activation import ControlParams, MotionOptions
+from sim.control_params import ControlParams, MotionOptions
 from sim.env import QuadrupedDedsEnv
 from sim.gaits import STRAIGHT_WALK_GAIT, TURN_GAIT, WALK_GAIT, Gait, GaitReport, run_gait
 from sim.gif import render_gif

@@ -9,15 +9,16 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim.controllers import STANCES, default_predicates
+from sim.controllers import STANCES
 from sim.geometry import stability_margin
 from sim.kinematics import Measurement, Reference
 from sim.predicates import PredicateEvaluator, Thresholds, decode, encode, holds
 from sim.robot import RobotParams
+from sim.spec import quadruped_spec
 
 P = RobotParams()
 TH = Thresholds()
-EV = PredicateEvaluator(default_predicates(), P, TH)
+EV = PredicateEvaluator(quadruped_spec().predicates, P, TH)
 
 
 def pose(dx: float = 0.0, dy: float = 0.0, lifted: tuple[int, ...] = ()) -> Measurement:
@@ -61,7 +62,7 @@ def test_thresholds_are_used() -> None:
     m = pose(-0.05, -0.05)
     strict = dataclasses.replace(TH, contact_margin=0.2, contact_margin_hold=0.2,
                                  contact_margin_all=0.2)
-    loose = PredicateEvaluator(default_predicates(), P, strict)
+    loose = PredicateEvaluator(quadruped_spec().predicates, P, strict)
     assert not any(loose.values(m)[:5])
 
 

@@ -219,7 +219,7 @@ def test_com_body_is_exactly_the_sum_over_the_link_centres(joints: list) -> None
 def test_cached_kinematics_equal_fresh_ones_after_any_step(
     leg: int, dx: float, dy: float, dxy: float, dphi: float
 ) -> None:
-    from sim.activation import apply_step
+    from sim.motion import apply_step
 
     ref = Reference.neutral(P, 0.01, -0.02, 0.3)
     ref.com()  # fill the caches
@@ -237,7 +237,7 @@ def test_cached_kinematics_equal_fresh_ones_after_any_step(
 def test_a_memoised_body_move_is_that_of_its_own_pose(
     leg: int, axis: int, delta: float, dphi: float
 ) -> None:
-    import sim.activation as act
+    import sim.motion as act
 
     d = np.zeros(11)
     d[2] = dphi
@@ -245,11 +245,11 @@ def test_a_memoised_body_move_is_that_of_its_own_pose(
     b = Reference.neutral(P, 0.01, -0.02, 0.3)
     b.feet[leg][axis] += delta  # another pose, one coordinate apart
     b.invalidate()
-    act._MOVED.clear()
-    want = act._moved_body(b, d)
-    act._MOVED.clear()
-    act._moved_body(a, d)  # remembered
-    assert act._moved_body(b, d) == want
+    act.MOVED.clear()
+    want = act.moved_body(b, d)
+    act.MOVED.clear()
+    act.moved_body(a, d)  # remembered
+    assert act.moved_body(b, d) == want
 
 
 _foot = st.tuples(st.floats(-0.35, 0.35), st.floats(-0.35, 0.35), st.floats(-0.2, 0.05))
@@ -272,20 +272,20 @@ def test_written_out_ik_is_leg_ik_bit_for_bit(leg: int, foot: tuple) -> None:
 def test_written_out_reach_violations_are_reach_violations(
     x: float, y: float, phi: float, feet: list
 ) -> None:
-    from sim.activation import _foot_violations
+    from sim.motion import foot_violations
 
     ref = Reference(P, x, y, phi, [[fx, fy, P.foot_height()] for fx, fy in feet])
     reach = Reach()
     want: list[float] = []
     for i in range(4):
         want.extend(reach.violations(P, i, ref.world_to_body((feet[i][0], feet[i][1]))))
-    assert _foot_violations(reach, P, ref.feet, x, y, phi) == want
+    assert foot_violations(reach, P, ref.feet, x, y, phi) == want
 
     class Wider(Reach):  # a subclass keeps its own region
         def violations(self, p: RobotParams, leg: int, xy: tuple) -> tuple[float, float]:
             return (float(leg), 1.0)
 
-    assert _foot_violations(Wider(), P, ref.feet, x, y, phi) == [0.0, 1.0, 1.0, 1.0,
+    assert foot_violations(Wider(), P, ref.feet, x, y, phi) == [0.0, 1.0, 1.0, 1.0,
                                                                   2.0, 1.0, 3.0, 1.0]
 
 

@@ -6,7 +6,7 @@ import dataclasses
 
 import pytest
 
-from sim.activation import ControlParams, MotionOptions
+from sim.control_params import ControlParams, MotionOptions
 from sim.env_config import EnvConfig, EnvConfigError
 from sim.kinematics import Reach
 from sim.runs import control_params, default_spec_path, run_spec

@@ -48,7 +48,8 @@ from supervisor import (
     parse_expr,
     to_text,
 )
-from supervisor.analysis.ctl import Formula, ModelChecker, parse_ctl
+from supervisor.analysis.ctl import ModelChecker
+from supervisor.analysis.ctl_syntax import Formula, parse_ctl
 from supervisor.automaton import Supervisor
 from supervisor.errors import SpecError
 from supervisor.export.dot import supervisor_dot, visible_text

@@ -8,7 +8,7 @@ import itertools
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, Literal
 
-from supervisor.errors import SpecSyntaxError, did_you_mean
+from supervisor.errors import ExprError, SpecSyntaxError, did_you_mean
 from supervisor.ir import Predicate
 from supervisor.spec.controlbasis.basis import (
     COMPOSITION_KEYS,
@@ -28,7 +28,7 @@ from supervisor.spec.controlbasis.basis import (
     Resources,
 )
 from supervisor.spec.source import SourceContext, check_keys, err, string, typename
-from supervisor.spec.syntax import ExprError, parse_expr
+from supervisor.spec.syntax import parse_expr
 
 
 # -- parsing -------------------------------------------------------------------------------

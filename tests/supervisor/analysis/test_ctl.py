@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from supervisor import compile_spec, loads_spec
-from supervisor.analysis.ctl import check, parse_ctl
+from supervisor.analysis.ctl import check
+from supervisor.analysis.ctl_syntax import parse_ctl
 from supervisor.automaton import Supervisor
 from supervisor.errors import CTLSyntaxError
 

@@ -8,7 +8,8 @@ import pydot
 import pytest
 
 from supervisor import compile_spec, load_spec, loads_spec
-from supervisor.export.dot import DotSizeError, supervisor_dot
+from supervisor.errors import DotSizeError
+from supervisor.export.dot import supervisor_dot
 from supervisor.export.render import render_bytes
 from tests.conftest import requires_dot
 from tests.paths import SPECS

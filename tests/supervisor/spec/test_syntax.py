@@ -8,9 +8,9 @@ import pytest
 import sympy
 from sympy.logic.boolalg import And, Equivalent, Implies, Not, Or, Xor
 
-from supervisor.errors import SpecSyntaxError
+from supervisor.errors import ExprError, SpecSyntaxError
 from supervisor.logic.valuations import evaluate
-from supervisor.spec.syntax import ExprError, parse_expr, to_text
+from supervisor.spec.syntax import parse_expr, to_text
 
 a, b, c, d = sympy.symbols("a b c d")
 NAMES = ("a", "b", "c", "d")

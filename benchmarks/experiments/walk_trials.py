@@ -15,10 +15,10 @@ margins), and tries every allowed action from that configuration
 (``QuadrupedDedsEnv.save_state`` / ``restore_state``): which of them move the robot, and
 what each costs in reward.
 
-    python benchmarks/walk_trials.py run --out out/walk/r-dyna-state-s0 --actions restricted \
-        --method dyna --memory state
-    python benchmarks/walk_trials.py trap out/walk/r-dyna-state-s0
-    python benchmarks/walk_trials.py demo --memory state     # the hand gait as a demonstration
+    python -m benchmarks.experiments.walk_trials run --out out/walk/r-dyna-state-s0 \
+        --actions restricted --method dyna --memory state
+    python -m benchmarks.experiments.walk_trials trap out/walk/r-dyna-state-s0
+    python -m benchmarks.experiments.walk_trials demo --memory state  # the hand gait, shown
 
 ``cycle``: what a hand-written cycle of actions does per cycle (forward, lateral, rotation)
 - whether an action set can walk at all.
@@ -31,7 +31,7 @@ and error per activation (walk: forward, |rotation|; turn: rotation, translation
 greedy path (net yaw, net displacement: the library's ``runner.body_path``), falls and
 unpredicted outcomes - docs/results.md's tables.
 
-    python benchmarks/walk_trials.py table out/s7/walk-w60-q8-s*
+    python -m benchmarks.experiments.walk_trials table out/s7/walk-w60-q8-s*
 """
 
 from __future__ import annotations
@@ -40,18 +40,15 @@ import argparse
 import itertools
 import math
 import statistics
-import sys
 from collections.abc import Mapping
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from sim.action_sets import ACTION_SETS, action_subset  # noqa: E402
-from sim.activation import ControlParams  # noqa: E402
-from sim.cli import control_params  # noqa: E402
-from supervisor import compile_spec, load_spec  # noqa: E402
-from supervisor.ir import Spec  # noqa: E402
+from sim.action_sets import ACTION_SETS, action_subset
+from sim.control_params import ControlParams
+from sim.env_config import EnvConfig
+from sim.runs import control_params, default_spec_path, run_task
+from supervisor import compile_spec, load_spec
+from supervisor.ir import Spec
 
 
 def action_set(spec_path: str, actions: str) -> Spec:
@@ -64,11 +61,12 @@ def action_set(spec_path: str, actions: str) -> Spec:
 
 def control_of(env_cfg: Mapping[str, object]) -> ControlParams:
     """The ControlParams a run's ``env`` config asks for (the CLI's reading of it)."""
-    return control_params(env_cfg) or ControlParams()
+    return control_params(EnvConfig.from_dict(env_cfg)) or ControlParams()
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from sim import QuadrupedDedsEnv
+    from sim.features import feature
     from sim.tasks import DEFAULT_WEIGHTS
     from supervisor.learning.gate import Gate
     from supervisor.learning.runner import LearnConfig, run_trial
@@ -94,7 +92,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     env = QuadrupedDedsEnv(spec, task="walk", backend=args.backend,
                            control=control_of(cfg.env))
     try:
-        summary = run_trial(args.out, cfg, Gate(sup, len(spec.actions)), env)
+        summary = run_trial(args.out, cfg, Gate(sup, len(spec.actions)), env,
+                            task=run_task(cfg), feature=feature(cfg.feature))
     finally:
         env.close()
     g = summary["greedy"]
@@ -108,8 +107,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_trap(args: argparse.Namespace) -> int:
     from sim import QuadrupedDedsEnv
     from sim.geometry import stability_margin
-    from sim.tasks import measures, reward
+    from sim.tasks import reward
     from supervisor.learning.runner import read_config, read_log, still_tail
+    from supervisor.learning.tasks import measures
 
     cfg = read_config(args.run)
     rows = read_log(args.run)
@@ -164,10 +164,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     from sim import QuadrupedDedsEnv
     from sim.gaits import WALK_GAIT
-    from sim.tasks import measures, reward
+    from sim.tasks import reward
     from supervisor.learning.agent import LearnerParams, QLearner
     from supervisor.learning.gate import Gate
     from supervisor.learning.memory import deds_state, learner_gate, learner_key, step_key
+    from supervisor.learning.tasks import measures
 
     spec = action_set(args.spec, args.actions)
     sup = compile_spec(spec)
@@ -238,7 +239,7 @@ def cmd_table(args: argparse.Namespace) -> int:
         cfg = read_config(d)
         rows = read_log(d)
         lo = cfg.explore_until if len(rows) > cfg.explore_until else 0
-        g = phase_means(cfg.task, rows, lo, len(rows))
+        g = phase_means(run_task(cfg), rows, lo, len(rows))
         if g["steps"] == 0:
             print(f"| {d.name} | {len(rows)} | — | — | — | — | — |")
             continue
@@ -256,7 +257,7 @@ def cmd_table(args: argparse.Namespace) -> int:
 
 def _learner_options(p: argparse.ArgumentParser, actions: str, method: str) -> None:
     """The spec, action set and learner options ``run`` and ``demo`` share."""
-    p.add_argument("--spec", default="specs/quadruped.toml")
+    p.add_argument("--spec", default=default_spec_path())
     p.add_argument("--actions", default=actions, choices=("paper", *ACTION_SETS))
     p.add_argument("--method", default=method, choices=("q", "dyna"))
     p.add_argument("--memory", default="state", choices=("none", "state", "action"))

@@ -9,7 +9,7 @@ progress its own optimal policy does not deliver is not Markov in the learner's 
 same (state, action) moves the robot differently in configurations the state does not tell
 apart.
 
-    python benchmarks/walk_abstraction.py out/runs/walk-q-s0 out/runs/walk-dyna-s0
+    python -m benchmarks.experiments.walk_abstraction out/runs/walk-q-s0 out/runs/walk-dyna-s0
 """
 
 from __future__ import annotations
@@ -17,21 +17,17 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from supervisor.learning.memory import step_key  # noqa: E402
-from supervisor.learning.model_score import (  # noqa: E402
+from supervisor.learning.memory import step_key
+from supervisor.learning.model_score import (
     model_optimal_policy,
     policy_score,
     run_model,
     visit_distribution,
 )
-from supervisor.learning.runner import read_config  # noqa: E402
-from supervisor.learning.transitions import TransitionModel  # noqa: E402
+from supervisor.learning.runner import read_config
+from supervisor.learning.transitions import TransitionModel
 
 
 def execute(policy: dict[int, int], spec_path: str, memory: str, task: str,

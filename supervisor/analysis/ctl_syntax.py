@@ -1,0 +1,161 @@
+"""CTL formulas over a spec's predicates: the syntax tree (:class:`Formula`) and the parser
+(:func:`parse_ctl`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from supervisor.errors import CTLSyntaxError, did_you_mean
+
+UNARY = ("EX", "AX", "EF", "AF", "EG", "AG")
+
+
+KEYWORDS = (*UNARY, "E", "A", "U", "true", "false")
+
+
+@dataclass(frozen=True)
+class Formula:
+    """A CTL formula tree: ``op`` is a predicate name for atoms."""
+
+    op: str
+    args: tuple[Formula, ...] = ()
+
+    def __str__(self) -> str:
+        o, a = self.op, self.args
+        if not a:
+            return o
+        if o == "~":
+            return f"~{_paren(a[0])}"
+        if o in UNARY:
+            return f"{o} {_paren(a[0])}"
+        if o in ("EU", "AU"):
+            return f"{o[0]} [{a[0]} U {a[1]}]"
+        return f"{_paren(a[0], o)} {o} {_paren(a[1], o)}"
+
+
+def _paren(f: Formula, parent: str = "") -> str:
+    if not f.args or f.op in ("~", "EU", "AU") or (f.op == parent and parent in "&|^"):
+        return str(f)
+    return f"({f})"
+
+
+# -- parsing --------------------------------------------------------------------------------
+_OPS = ("<->", "->", "~", "&", "|", "^", "(", ")", "[", "]")
+
+
+def _tokens(text: str) -> list[tuple[str, int]]:
+    out: list[tuple[str, int]] = []
+    i = 0
+    while i < len(text):
+        c = text[i]
+        if c.isspace():
+            i += 1
+            continue
+        if c.isascii() and (c.isalpha() or c == "_"):
+            j = i
+            while j < len(text) and text[j].isascii() and (text[j].isalnum() or text[j] == "_"):
+                j += 1
+            out.append((text[i:j], i))
+            i = j
+            continue
+        for op in _OPS:
+            if text.startswith(op, i):
+                out.append((op, i))
+                i += len(op)
+                break
+        else:
+            raise CTLSyntaxError(_at(text, i, f"unexpected character {c!r}"))
+    out.append(("", len(text)))
+    return out
+
+
+def _at(text: str, offset: int, message: str) -> str:
+    return f"CTL column {offset + 1}: {message}\n    {text}\n    {' ' * offset}^"
+
+
+class _Parser:
+    def __init__(self, text: str, names: tuple[str, ...]) -> None:
+        self.text, self.names = text, names
+        self.toks = _tokens(text)
+        self.i = 0
+
+    def peek(self) -> str:
+        return self.toks[self.i][0]
+
+    def take(self, expected: str | None = None) -> str:
+        tok, off = self.toks[self.i]
+        if expected is not None and tok != expected:
+            raise CTLSyntaxError(_at(self.text, off, f"expected {expected!r}, found "
+                                                     f"{tok or 'end of formula'!r}"))
+        self.i += 1
+        return tok
+
+    def parse(self) -> Formula:
+        f = self.iff()
+        tok, off = self.toks[self.i]
+        if tok:
+            raise CTLSyntaxError(_at(self.text, off, f"unexpected {tok!r}"))
+        return f
+
+    def iff(self) -> Formula:
+        left = self.implies()
+        if self.peek() == "<->":
+            self.take()
+            return Formula("<->", (left, self.implies()))
+        return left
+
+    def implies(self) -> Formula:
+        left = self.binary(0)
+        if self.peek() == "->":
+            self.take()
+            return Formula("->", (left, self.implies()))
+        return left
+
+    def binary(self, level: int) -> Formula:
+        ops = ("|", "^", "&")
+        if level == len(ops):
+            return self.unary()
+        left = self.binary(level + 1)
+        while self.peek() == ops[level]:
+            self.take()
+            left = Formula(ops[level], (left, self.binary(level + 1)))
+        return left
+
+    def unary(self) -> Formula:
+        tok, off = self.toks[self.i]
+        if tok == "~":
+            self.take()
+            return Formula("~", (self.unary(),))
+        if tok in UNARY:
+            self.take()
+            return Formula(tok, (self.unary(),))
+        if tok in ("E", "A"):
+            self.take()
+            self.take("[")
+            left = self.iff()
+            self.take("U")
+            right = self.iff()
+            self.take("]")
+            return Formula(tok + "U", (left, right))
+        if tok == "(":
+            self.take()
+            inner = self.iff()
+            self.take(")")
+            return inner
+        if tok in ("true", "false"):
+            self.take()
+            return Formula(tok)
+        if tok and (tok[0].isalpha() or tok[0] == "_") and tok not in KEYWORDS:
+            if tok not in self.names:
+                raise CTLSyntaxError(_at(self.text, off, f"unknown predicate {tok!r}"
+                                         + did_you_mean(tok, self.names)))
+            self.take()
+            return Formula(tok)
+        raise CTLSyntaxError(_at(self.text, off, f"expected a formula, found "
+                                                 f"{tok or 'end of formula'!r}"))
+
+
+def parse_ctl(text: str, predicates: tuple[str, ...]) -> Formula:
+    """Parse a CTL formula over ``predicates``."""
+    return _Parser(text, predicates).parse()
