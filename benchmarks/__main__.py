@@ -98,10 +98,9 @@ def main() -> int:
                   ""]
         results[stem] = rows if rows is not None else proc.stdout
     parts += ["## Reading the numbers", "",
-              "How these figures compare with the goals of issue 7 (compile + verify < 50 ms, "
-              "cold CLI < 1 s, gate < 1 µs, ≥ 50 activations/s), what the profiles showed and "
-              "what was changed because of them: [benchmarks-notes.md](benchmarks-notes.md) "
-              "(hand-written, dated, for the run it names).", ""]
+              "The targets these figures are read against: compile + verify of the quadruped "
+              "< 50 ms, a cold CLI command < 1 s, a gate lookup < 1 µs, ≥ 50 activations/s "
+              "per core on PyBullet.", ""]
     atomic_write_text(args.out, "\n".join(parts) + "\n")
     atomic_write_text(ROOT / "benchmarks" / "results.json", json.dumps(results, indent=1) + "\n")
     print(f"wrote {args.out} and benchmarks/results.json")

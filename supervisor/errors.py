@@ -112,6 +112,10 @@ class RunError(DedsError, ValueError):
 
 
 
+class LearnConfigError(DedsError, ValueError):
+    """A learning run's configuration with an unknown key or a value out of range."""
+
+
 def did_you_mean(name: str, candidates: list[str] | tuple[str, ...]) -> str:
     """A ``did you mean`` hint for ``name`` among ``candidates`` (empty when none is close)."""
     import difflib

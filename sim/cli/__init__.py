@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 from collections.abc import Callable
 from typing import Any
 
@@ -34,9 +33,17 @@ _ACTION_SETS = ("paper", "gait", "walk", "straight", "restricted", "shift-reset"
 _FEATURES = ("none", "moved", "feet", "feet+moved")
 
 
+def _importable(module: str) -> bool:
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        return False
+    return True
+
+
 def require_extra(command: str, modules: tuple[str, ...]) -> None:
     """Raise :class:`MissingDependencyError` (exit 2) naming the missing packages and the extra."""
-    missing = [_PACKAGE.get(m, m) for m in modules if importlib.util.find_spec(m) is None]
+    missing = [_PACKAGE.get(m, m) for m in modules if not _importable(m)]
     if missing:
         raise MissingDependencyError(
             f"deds {command} needs the 'sim' extra (missing: {', '.join(missing)}); "

@@ -26,11 +26,11 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Literal, Protocol, get_args
 
 import numpy as np
 
-from supervisor.errors import RunError
+from supervisor.errors import LearnConfigError, RunError, did_you_mean
 from supervisor.fileio import atomic_write_bytes, atomic_write_text
 from supervisor.learning.agent import LearnerParams, QLearner
 from supervisor.learning.gate import Gate
@@ -61,12 +61,23 @@ class DedsEnvLike(Protocol):
     def close(self) -> None: ...
 
 
+Method = Literal["q", "dyna", "random"]
+Memory = Literal["none", "state", "action"]
+
+
 @dataclass(frozen=True)
 class LearnConfig:
+    """Everything a run is: written to ``config.json``, checked on construction.
+
+    ``task`` and ``feature`` name a :class:`~supervisor.learning.tasks.Task` and a
+    :class:`~supervisor.learning.memory.Feature` the caller resolves (the robot's in
+    :mod:`sim.tasks`, :mod:`sim.features`); ``env`` is how the caller rebuilds the
+    environment (the robot's :class:`sim.env_config.EnvConfig`)."""
+
     task: str = "turn"
     steps: int = 25_000
     explore_until: int = 20_000
-    method: str = "q"
+    method: Method = "q"
     supervised: bool = True
     seed: int = 0
     alpha: float = 0.1
@@ -75,20 +86,41 @@ class LearnConfig:
     tau0: float = 1.0
     tau_min: float = 0.05
     q0: float = 0.0
-    memory: str = "none"  # "state" / "action": a one-step memory in the learner's state (.memory)
+    memory: Memory = "none"  # "state" / "action": a one-step memory in the learner's state
     feature: str = "none"  # "moved" / "feet" / "feet+moved": what the env reports (.memory)
     checkpoint_every: int = 500
     snapshot_every: int = 100
     env: dict[str, Any] = field(default_factory=dict)  # how to rebuild the env (CLI-defined)
     weights: dict[str, float] = field(default_factory=dict)  # the task's (empty: its defaults)
 
+    def __post_init__(self) -> None:
+        if self.method not in get_args(Method):
+            raise LearnConfigError(f"method {self.method!r}"
+                                   f"{did_you_mean(self.method, get_args(Method))}; "
+                                   f"the methods are {', '.join(get_args(Method))}")
+        if self.memory not in get_args(Memory):
+            raise LearnConfigError(f"memory {self.memory!r}"
+                                   f"{did_you_mean(self.memory, get_args(Memory))}; "
+                                   f"the memories are {', '.join(get_args(Memory))}")
+        for name in ("steps", "checkpoint_every", "snapshot_every", "sweeps"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v > 0):
+                raise LearnConfigError(f"{name} must be a whole number > 0, not {v!r}")
+        if not (isinstance(self.explore_until, int) and self.explore_until >= 0):
+            raise LearnConfigError(f"explore_until must be a whole number >= 0, "
+                                   f"not {self.explore_until!r}")
+
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LearnConfig:
-        known = {k: d[k] for k in cls.__dataclass_fields__ if k in d}
-        return cls(**known)
+        names = list(cls.__dataclass_fields__)
+        for k in d:
+            if k not in names:
+                raise LearnConfigError(f"unknown run config key {k!r}{did_you_mean(k, names)}; "
+                                       f"the keys are {', '.join(names)}")
+        return cls(**d)
 
     @property
     def schedule(self) -> TemperatureSchedule:
@@ -451,6 +483,6 @@ def summarize(out: Path, trial: Trial, task: Task, wall: float, new_steps: int
         "greedy": phase_means(task, rows, cfg.explore_until, cfg.steps),
         "last_1000": phase_means(task, rows, max(0, trial.t - 1000), trial.t),
         "still_at_end": still_tail(rows),
-        "wall_seconds_this_session": round(wall, 2),
+        "wall_seconds": round(wall, 2),  # of this invocation (a resumed run: since resuming)
         "activations_per_second": round(new_steps / wall, 2) if wall > 0 else None,
     }

@@ -305,7 +305,7 @@ def test_viability_of_a_stance_against_a_grid_search() -> None:
 
     neutral = Reference.neutral(P)
     assert viable(neutral, CP, 0.02) and _viable_by_grid(neutral, CP, 0.02)
-    # the absorbing square of docs/results.md ("Session 5"): feet in the body frame (mm)
+    # the absorbing "split" of docs/results.md (walking): feet in the body frame (mm)
     square = Reference.neutral(P)
     for leg, (x, y) in enumerate([(181.5, 219.1), (188.7, -237.5), (-237.6, -213.9),
                                   (-229.6, 222.6)]):

@@ -51,7 +51,7 @@ def sympy_value(expr: sympy.Basic, valuation: dict[str, bool]) -> bool:
 
 
 class Brute:
-    """The definitions of the model (issue 2), literally, over one small spec."""
+    """The definitions of the model (docs/semantics.md), literally, over one small spec."""
 
     def __init__(self, spec: Spec) -> None:
         self.spec = spec

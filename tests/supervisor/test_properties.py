@@ -1,6 +1,7 @@
-"""Property-based tests of the core (issue 4), each against an independent oracle.
+"""Property-based tests of the core, each against an independent oracle.
 
-Test names start with ``test_pN_`` where N is the property number of issue 4:
+Test names start with ``test_pN_`` where N is the property's number
+(docs/property-testing.md):
 
 1. expression semantics and the printer/parser round trip;   2. spec and supervisor
 round trips;   3. soundness;   4. maximal permissiveness;   5. monotonicity;
