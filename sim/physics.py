@@ -18,7 +18,8 @@ import pybullet as pb
 
 from sim.geometry import tilt_from_quaternion, yaw_from_quaternion
 from sim.kinematics import Measurement, Reference
-from sim.robot import ACTUATED_JOINTS, FOOT_LINKS, N_LEGS, RobotParams, clip_joints, urdf
+from sim.robot import N_LEGS, RobotParams, clip_joints
+from sim.urdf import ACTUATED_JOINTS, FOOT_LINKS, urdf
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from supervisor.learning.fsm import (
     fsm_dot,
 )
 from supervisor.learning.memory import deds_state, feature_of, remembered, step_key
-from supervisor.learning.runner import load_checkpoint_arrays
+from supervisor.learning.rundir import load_checkpoint_arrays
 from supervisor.learning.tasks import logged_measures
 from supervisor.learning.transitions import TransitionModel
 

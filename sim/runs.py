@@ -20,8 +20,8 @@ from sim.tasks import LocomotionTask, task
 from supervisor import Spec, Supervisor, compile_spec, load_spec
 from supervisor.errors import RunError
 from supervisor.learning.abstract_env import AbstractDedsEnv
+from supervisor.learning.config import LearnConfig
 from supervisor.learning.memory import Feature
-from supervisor.learning.runner import LearnConfig
 
 if TYPE_CHECKING:
     from sim.control_params import ControlParams

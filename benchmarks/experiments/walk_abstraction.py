@@ -26,7 +26,7 @@ from supervisor.learning.model_score import (
     run_model,
     visit_distribution,
 )
-from supervisor.learning.runner import read_config
+from supervisor.learning.rundir import read_config
 from supervisor.learning.transitions import TransitionModel
 
 

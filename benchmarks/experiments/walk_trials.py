@@ -68,8 +68,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from sim import QuadrupedDedsEnv
     from sim.features import feature
     from sim.tasks import DEFAULT_WEIGHTS
+    from supervisor.learning.config import LearnConfig
     from supervisor.learning.gate import Gate
-    from supervisor.learning.runner import LearnConfig, run_trial
+    from supervisor.learning.runner import run_trial
 
     spec = action_set(args.spec, args.actions)
     sup = compile_spec(spec)
@@ -108,7 +109,8 @@ def cmd_trap(args: argparse.Namespace) -> int:
     from sim import QuadrupedDedsEnv
     from sim.geometry import stability_margin
     from sim.tasks import reward
-    from supervisor.learning.runner import read_config, read_log, still_tail
+    from supervisor.learning.rundir import read_config, read_log
+    from supervisor.learning.summary import still_tail
     from supervisor.learning.tasks import measures
 
     cfg = read_config(args.run)
@@ -228,7 +230,8 @@ def cmd_cycle(args: argparse.Namespace) -> int:
 def cmd_table(args: argparse.Namespace) -> int:
     """Print a markdown table of walking runs' greedy-phase measures, from their logs."""
     from supervisor.learning import read_log
-    from supervisor.learning.runner import phase_means, read_config
+    from supervisor.learning.rundir import read_config
+    from supervisor.learning.summary import phase_means
 
     print("| run | steps | greedy progress / act. (walk: forward; turn: rotation) | greedy error "
           "/ act. (walk: \\|rotation\\|; turn: translation) | greedy path: net yaw (rad), net "

@@ -21,7 +21,9 @@ from __future__ import annotations
 
 from supervisor.errors import RunError
 from supervisor.learning.agent import METHODS, LearnerParams, QLearner
-from supervisor.learning.runner import LearnConfig, read_config, read_log, run_trial
+from supervisor.learning.config import LearnConfig
+from supervisor.learning.rundir import read_config, read_log
+from supervisor.learning.runner import run_trial
 from supervisor.learning.schedule import TemperatureSchedule, boltzmann_choice
 from supervisor.learning.tasks import StepMeasures, Task, measures
 from supervisor.learning.transitions import FALL, TransitionModel, Violation

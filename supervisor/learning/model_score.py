@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from supervisor.learning.runner import load_checkpoint_arrays, read_config
+from supervisor.learning.rundir import load_checkpoint_arrays, read_config
 from supervisor.learning.transitions import FALL, TransitionModel
 
 

@@ -126,7 +126,7 @@ def test_the_logged_steps_chain_to_the_robots_path(backend: str) -> None:
     import math
 
     from sim import WALK_GAIT, QuadrupedDedsEnv
-    from supervisor.learning.runner import body_path
+    from supervisor.learning.summary import body_path
 
     env = QuadrupedDedsEnv(load_spec(SPEC), task="walk", backend=backend)
     try:

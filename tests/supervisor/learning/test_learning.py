@@ -470,7 +470,7 @@ def test_model_optimal_policy_is_the_brute_force_optimum() -> None:
 
 
 def test_a_stall_is_the_tail_of_activations_that_changed_nothing() -> None:
-    from supervisor.learning.runner import is_still, still_tail
+    from supervisor.learning.summary import is_still, still_tail
 
     def row(s: int, s2: int, fwd: float = 0.0, lat: float = 0.0, rot: float = 0.0) -> dict:
         return {"s": s, "s2": s2, "fwd": fwd, "lat": lat, "rot": rot}
@@ -522,7 +522,7 @@ def test_policy_scores_match_the_state_by_state_definition() -> None:
 
 
 def test_the_body_path_chains_body_frame_steps() -> None:
-    from supervisor.learning.runner import body_path
+    from supervisor.learning.summary import body_path
 
     def row(fwd: float, lat: float, rot: float) -> dict[str, float]:
         return {"fwd": fwd, "lat": lat, "rot": rot}
