@@ -1,0 +1,1 @@
+"""Exports of a compiled supervisor for people: the self-contained HTML explorer."""
