@@ -219,7 +219,8 @@ def run_data(sup: Supervisor, run: str | Path, *, min_prob: float = 0.05, limit:
     missing = [a.name for a in rspec.actions if a.name not in names]
     if missing:
         raise ExplorerError(f"--run {run}: the run's action(s) {missing[:3]} are not actions "
-                            f"of the explored spec {spec.name!r}")
+                            f"of the explored spec {spec.name!r} (the run was learned on "
+                            f"{cfg.env.get('spec')})")
     amap = {i: names[a.name] for i, a in enumerate(rspec.actions)}
 
     def label(key: int) -> str:
