@@ -353,7 +353,8 @@
     const edgeLayer = s("g", { id: "edges" });
     const hlLayer = s("g", { id: "highlights" });
     const nodeLayer = s("g", { id: "nodes" });
-    root.append(edgeLayer, hlLayer, nodeLayer);
+    const topLayer = s("g", { id: "top" }); // halo and step numbers, above the nodes
+    root.append(edgeLayer, hlLayer, nodeLayer, topLayer);
     if (view.edges) {
       for (const [a, b] of view.edges) edgeLayer.append(edgePath(a, b, "edge", null));
     }
@@ -486,17 +487,22 @@
   // -- highlights -----------------------------------------------------------------------------
   function highlight() {
     const layer = $("highlights");
+    const top = $("top");
     if (!layer) return;
     layer.replaceChildren();
+    top.replaceChildren();
     const view = ui.view;
     const key = view.keyOf;
-    document.querySelectorAll(".node.selected, .node.sat, .node.onpath, .node.oncycle")
-      .forEach((e) => e.classList.remove("selected", "sat", "onpath", "oncycle"));
+    document.querySelectorAll(".node.selected, .node.sat, .node.unsat, .node.onpath, "
+      + ".node.oncycle").forEach((e) => e.classList.remove("selected", "sat", "unsat", "onpath",
+      "oncycle"));
     const nodeEl = (st) => document.getElementById((view.full ? "n-" : "q-") + key(st));
     if (ui.selected !== null && M.index.has(ui.selected)) {
       const i = M.index.get(ui.selected);
       const e = nodeEl(ui.selected);
       if (e) e.classList.add("selected");
+      const p = geo.pos.get(key(ui.selected));
+      if (p) top.append(s("circle", { class: "halo", cx: p[0], cy: p[1], r: view.full ? 12 : 17 }));
       if (!view.edges && M.sets && ui.action === null) {
         const seen = new Set();
         for (const t of M.union[i]) {
@@ -537,9 +543,13 @@
     }
     if (ui.ctl !== null) {
       const r = M.ctl[ui.ctl];
-      for (const st of r.satisfying) {
+      const sat = new Set(r.satisfying);
+      for (const st of M.states) {
         const e = nodeEl(st);
-        if (e) e.classList.add("sat");
+        if (e && sat.has(st)) e.classList.add("sat");
+      }
+      if (view.full) {
+        for (const st of M.states) if (!sat.has(st)) nodeEl(st).classList.add("unsat");
       }
       r.path.forEach(([st], j) => {
         const e = nodeEl(st);
@@ -551,7 +561,7 @@
         if (p) {
           const t = s("text", { x: p[0] + 9, y: p[1] - 8, class: "steplabel" });
           t.textContent = String(j);
-          layer.append(t);
+          top.append(t);
         }
       });
       if (r.loop_start !== null && r.loop_start !== undefined && r.path.length) {
@@ -789,7 +799,7 @@
       box.append(h("div", { class: "small", text: r.path_kind + ":" }), ol);
     } else {
       box.append(h("div", { class: "small", text: "no path for this formula (paths come with a "
-        + "true EX/EF/EG/E[U] or a false AX/AF/AG/A[U]); its satisfying states are marked." }));
+        + "true EX/EF/EG/E[U] or a false AX/AF/AG/A[U]); the states that do not satisfy it are dimmed." }));
     }
     highlight();
   }
@@ -901,7 +911,20 @@
       $("notice").replaceChildren(h("p", { text: "cannot show the embedded data: " + err.message }));
       throw err;
     }
-    window.dedsExplorer = { select, model: () => M, ui };
+    // for scripts and benchmarks: the same actions as the controls
+    window.dedsExplorer = {
+      select, model: () => M, ui,
+      project(names) {
+        ui.project = names.map((n) => M.preds.indexOf(n)).filter((i) => i >= 0);
+        M.preds.forEach((p, i) => {
+          const cb = document.querySelector(`#project input[data-pred="${CSS.escape(p)}"]`);
+          if (cb) cb.checked = ui.project.includes(i);
+        });
+        ui.zoom = null;
+        draw();
+      },
+      readyMs: performance.now(),
+    };
   }
   main();
 })();
