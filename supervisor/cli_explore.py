@@ -60,6 +60,10 @@ def cmd_explore(args: argparse.Namespace) -> int:
     page = build_explorer(sup, ctl=args.ctl, run=args.run, source=args.target,
                           min_prob=args.min_prob, cycle_limit=args.cycles)
     atomic_write_text(out, page)
+    if not sup.realizable:
+        sys.stderr.write(f"deds: warning: {sup.spec.name} is unrealizable from "
+                         f"{len(sup.unrealizable)} initial state(s); the page lists them "
+                         "under 'Removed states' with their reasons\n")
     size = len(page.encode("utf-8"))
     sys.stdout.write(f"wrote {out} ({sup.n_states} states, {sup.n_allowed} allowed pairs, "
                      f"{len(args.ctl)} CTL formula(s){', run ' + args.run if args.run else ''};"

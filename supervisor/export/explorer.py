@@ -278,6 +278,10 @@ def _curve(run: Path) -> tuple[str | None, str]:
         except ImportError as exc:
             return None, (f"no learning curve: deds plot needs matplotlib ({exc}); "
                           "pip install 'deds-supervisor[sim]'")
+        except DedsError as exc:  # an empty log, a read-only run directory
+            if not png.is_file():
+                return None, f"no learning curve: {exc}"
+            note = f"{png} (older than the log: {exc})"
     data = base64.b64encode(png.read_bytes()).decode("ascii")
     return "data:image/png;base64," + data, note
 

@@ -39,6 +39,33 @@ ROOT = Path(__file__).resolve().parents[2]
 QUADRUPED = ROOT / "specs" / "quadruped.toml"
 SMALL = ROOT / "specs" / "quadruped_small.toml"
 
+#: a spec whose fixpoint removes {x} in round 1 and {y} in round 2
+CHAIN = """
+safety = ["~dead"]
+initial = "~x & ~y & ~dead"
+[predicates]
+x = "x"
+y = "y"
+dead = "dead"
+[[actions]]
+name = "goy"
+pre = "~x & ~y"
+effect = "y"
+[[actions]]
+name = "gox"
+pre = "y"
+effect = "x & ~y"
+[[actions]]
+name = "stay"
+pre = "~x & ~y"
+effect = "~x & ~y"
+[[actions]]
+name = "die"
+pre = "x"
+during = "~dead"
+effect = "dead"
+"""
+
 
 # -- helpers shared with test_explorer_browser.py -------------------------------------------
 class _Page(HTMLParser):
@@ -79,11 +106,12 @@ def embedded_data(text: str) -> Any:
     return json.loads(data)
 
 
-def learn_abstract(out: Path, spec: Path = QUADRUPED, steps: int = 300) -> Path:
+def learn_abstract(out: Path, spec: Path = QUADRUPED, steps: int = 300,
+                   memory: str = "none") -> Path:
     """A short real learning run on the abstract (physics-free) environment."""
     rc = main(["learn", "--task", "turn", "--steps", str(steps), "--explore-until",
                str(steps * 2 // 3), "--seed", "0", "--env", "abstract", "--spec", str(spec),
-               "--out", str(out), "--no-progress"])
+               "--memory", memory, "--out", str(out), "--no-progress"])
     assert rc == 0
     return out
 
@@ -125,6 +153,12 @@ def abstract_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return learn_abstract(tmp_path_factory.mktemp("run") / "turn")
 
 
+@pytest.fixture(scope="module")
+def memory_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A run whose learner state is (DEDS state, previous DEDS state)."""
+    return learn_abstract(tmp_path_factory.mktemp("run") / "turn-memory", memory="state")
+
+
 # -- reasons --------------------------------------------------------------------------------
 def check_reasons(sup: Supervisor, states: list[int]) -> None:
     reasons = Reasons(sup)
@@ -153,31 +187,7 @@ def test_reasons_equal_explain_with_blocking_removals(spec: Spec) -> None:
 
 def test_reasons_equal_explain_on_a_removal_chain() -> None:
     """Rounds 1 and 2 of the fixpoint, a 'leaves' through an illegal and a removed state."""
-    sup = compile_spec(loads_spec("""
-safety = ["~dead"]
-initial = "~x & ~y & ~dead"
-[predicates]
-x = "x"
-y = "y"
-dead = "dead"
-[[actions]]
-name = "goy"
-pre = "~x & ~y"
-effect = "y"
-[[actions]]
-name = "gox"
-pre = "y"
-effect = "x & ~y"
-[[actions]]
-name = "stay"
-pre = "~x & ~y"
-effect = "~x & ~y"
-[[actions]]
-name = "die"
-pre = "x"
-during = "~dead"
-effect = "dead"
-"""))
+    sup = compile_spec(loads_spec(CHAIN))
     assert {r.rank for r in sup.removed} == {1, 2}
     check_reasons(sup, list(range(8)))
 
@@ -309,11 +319,13 @@ def test_explorer_html_of_a_plain_supervisor_document(small: Supervisor) -> None
 
 
 # -- the learning run -----------------------------------------------------------------------
-def test_run_data_matches_its_log_and_deds_gait(quad: Supervisor, abstract_run: Path,
+@pytest.mark.parametrize("which", ["abstract_run", "memory_run"])
+def test_run_data_matches_its_log_and_deds_gait(quad: Supervisor, which: str,
+                                               request: pytest.FixtureRequest,
                                                capsys: pytest.CaptureFixture[str]) -> None:
-    data = explorer_data(quad, run=None)
     from supervisor.export.explorer import run_data
 
+    abstract_run: Path = request.getfixturevalue(which)
     run = run_data(quad, abstract_run)
     # outcome counts per (DEDS state, action): counted again from the run's log
     counts: Counter[tuple[int, int, int]] = Counter()
@@ -332,16 +344,18 @@ def test_run_data_matches_its_log_and_deds_gait(quad: Supervisor, abstract_run: 
     assert [c["probability"] for c in run["cycles"]] == pytest.approx(
         [c["probability"] for c in gait])
     for c in run["cycles"]:
-        assert [quad.spec.format_state(s) for s in c["states"]] == c["labels"]
+        for s, label in zip(c["states"], c["labels"], strict=True):
+            assert label.startswith(quad.spec.format_state(s))  # with a memory: "... from {..}"
         for s, a in zip(c["states"], c["actions"], strict=True):
             assert a in quad.allowed(s)
-    greedy = dict(run["greedy"])
+    greedy = {tuple(x) for x in run["greedy"]}
+    assert all(a in quad.allowed(s) for s, a in greedy)
     for e in run["policy_edges"]:
-        assert greedy[e["src"]] == e["action"]
-        assert counts[e["src"], e["action"], e["dst"]] == e["count"]
+        assert (e["src"], e["action"]) in greedy
+        if run["memory"] == "none":  # keys are DEDS states: the edge counts are the log's
+            assert counts[e["src"], e["action"], e["dst"]] == e["count"]
     assert run["curve"].startswith("data:image/png;base64,")
     assert base64.b64decode(run["curve"].split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
-    assert data["run"] is None
 
 
 # -- the CLI --------------------------------------------------------------------------------

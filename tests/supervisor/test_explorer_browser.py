@@ -27,10 +27,10 @@ from supervisor import compile_spec, load_spec, loads_spec
 from supervisor.automaton import Supervisor
 from supervisor.cli import main
 from supervisor.ctl import ModelChecker, parse_ctl
-from supervisor.explain import explain_action
+from supervisor.explain import explain_action, explain_state
 from supervisor.export.explorer import build_explorer
 
-from .test_explorer import QUADRUPED, SMALL, learn_abstract
+from .test_explorer import CHAIN, QUADRUPED, SMALL, learn_abstract
 
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 
@@ -222,6 +222,40 @@ def test_run_cycles_and_learning_curve(on_page: Any, run_dir: Path,
     assert on_page.find_elements(By.CSS_SELECTOR, "#highlights path.edge.policy")
     width = on_page.execute_script("return document.getElementById('curve').naturalWidth")
     assert width > 100
+
+
+@pytest.mark.parametrize("initial", ["~x & ~y & ~dead", "y & ~x & ~dead", "dead"])
+def test_removed_states_show_the_reasons_explain_gives(driver: Any, tmp_path: Path,
+                                                       initial: str) -> None:
+    """The removal chain: {x} in round 1, {y} in round 2; from {y} (removed) or {dead}
+    (unsafe) the spec is unrealizable and the supervisor has no state."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    text = CHAIN.replace('initial = "~x & ~y & ~dead"', f"initial = {json.dumps(initial)}")
+    sup = compile_spec(loads_spec(text))
+    assert sup.realizable == (initial == "~x & ~y & ~dead")
+    page = tmp_path / "chain.html"
+    page.write_text(build_explorer(sup), encoding="utf-8")
+    open_page(driver, page)
+    listed = [int(li.get_attribute("data-state"))
+              for li in driver.find_elements(By.CSS_SELECTOR, "#removed-states li[data-state]")]
+    expected = [r.state for r in sup.removed]
+    expected += [u for u in sup.unrealizable if u not in expected]
+    assert listed == expected and listed
+    assert len(driver.find_elements(By.CSS_SELECTOR, ".node")) == sup.n_states
+    for s in listed:
+        driver.find_element(By.CSS_SELECTOR, f'#removed-states li[data-state="{s}"]').click()
+        WebDriverWait(driver, 10).until(
+            lambda d, s=s: d.find_element(By.ID, "panel").get_attribute("data-state") == str(s))
+        exp = explain_state(sup, s)
+        assert driver.find_element(By.ID, "status-text").text == exp.text.splitlines()[0]
+        driver.find_element(By.CSS_SELECTOR, "#removed-all summary").click()
+        WebDriverWait(driver, 10).until(
+            lambda d: d.find_elements(By.CSS_SELECTOR, "#removed-all li[data-action]"))
+        shown = [li.text for li in driver.find_elements(By.CSS_SELECTOR,
+                                                         "#removed-all li[data-action]")]
+        assert shown == [r.text for r in exp.actions]
 
 
 def test_large_supervisor_opens_on_a_projection(driver: Any, tmp_path: Path) -> None:

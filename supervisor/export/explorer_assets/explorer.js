@@ -844,9 +844,12 @@
   function renderRemoved() {
     const ul = $("removed-states");
     ul.replaceChildren();
-    const all = M.removed.map((r) => ({ state: r.state, text: "round " + r.rank + ", " + r.kind }))
-      .concat(M.unrealizable.map((u) => ({ state: u.state, text: "initial, unrealizable ("
-        + (u.status || "outside the safe set") + ")" })));
+    const unreal = new Map(M.unrealizable.map((u) => [u.state, u]));
+    const all = M.removed.map((r) => ({ state: r.state, text: "round " + r.rank + ", " + r.kind
+      + (unreal.has(r.state) ? "; initial: unrealizable" : "") }))
+      .concat(M.unrealizable.filter((u) => !M.removedOf.has(u.state)).map((u) => ({
+        state: u.state, text: "initial, unrealizable (" + (u.status || "outside the safe set")
+          + ")" })));
     if (!all.length) {
       ul.append(h("li", { class: "small", text: "none: every legal state is in the safe set" }));
       return;
