@@ -32,8 +32,7 @@ from supervisor.semantics import semantics_of
 from supervisor.serialize import dumps, supervisor_from_dict, supervisor_to_dict
 from supervisor.strategies import specs
 from supervisor.verify import verify
-
-from .prop_oracles import Brute
+from tests.supervisor.prop_oracles import Brute
 
 ROOT = Path(__file__).resolve().parents[2]
 QUADRUPED = ROOT / "specs" / "quadruped.toml"

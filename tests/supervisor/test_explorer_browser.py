@@ -29,8 +29,7 @@ from supervisor.cli import main
 from supervisor.ctl import ModelChecker, parse_ctl
 from supervisor.explain import explain_action, explain_state
 from supervisor.export.explorer import build_explorer
-
-from .test_explorer import CHAIN, QUADRUPED, SMALL, learn_abstract
+from tests.supervisor.test_explorer import CHAIN, QUADRUPED, SMALL, learn_abstract
 
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 

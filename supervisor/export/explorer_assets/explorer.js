@@ -240,7 +240,9 @@
       const i = M.index.get(state);
       return label + " is supervised; allowed: " + M.allowed[i].map(actionName).join(", ");
     }
-    return label + " is not in this supervisor";
+    return label + " is not a state of this supervisor (impossible, unsafe or unreachable): "
+      + "deds explain TARGET --state \"" + bits(state).map((i) => M.preds[i]).join(" ")
+      + "\" says which";
   }
 
   // -- the view: full or projected ------------------------------------------------------------
@@ -305,7 +307,9 @@
       const rows = Math.ceil(nds.length / cols);
       const w = cols * cell + cell * 0.8, hgt = rows * cell + 18;
       if (x > 0 && x + w > maxW) { x = 0; y += rowH + 10; rowH = 0; }
-      labels.push({ x, y: y + 11, text: g.ck.idx.length ? fmtOn(gk, g.ck.idx) : "" });
+      // a projected node already says its valuation: label only groups of several nodes
+      const named = g.ck.idx.length && (view.full || nds.length > 1);
+      labels.push({ x, y: y + 11, text: named ? fmtOn(gk, g.ck.idx) : "" });
       nds.forEach((nd, k) => {
         pos.set(nd.key, [x + cell / 2 + (k % cols) * cell, y + 18 + cell / 2
           + Math.floor(k / cols) * cell]);
