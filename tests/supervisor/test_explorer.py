@@ -421,3 +421,19 @@ def test_cli_run_of_another_spec_exits_2(tmp_path: Path,
     assert rc == 2 and "are not actions of the explored spec 'quadruped'" in err
     assert "quadruped_small.toml" in err
     assert not (tmp_path / "x.html").exists()
+
+
+def test_cli_unrealizable_spec_still_gets_a_page(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    spec = tmp_path / "chain.toml"
+    spec.write_text(CHAIN.replace('initial = "~x & ~y & ~dead"', 'initial = "y & ~x & ~dead"'))
+    out = tmp_path / "chain.html"
+    rc, _, err = run_cli(capsys, "explore", str(spec), "-o", str(out))
+    assert rc == 0 and "unrealizable from 1 initial state(s)" in err
+    data = embedded_data(out.read_text(encoding="utf-8"))
+    assert data["supervisor"]["states"] == []
+    assert [u["state"] for u in data["unrealizable"]] == [2]  # {y}: bit 1
+    assert data["unrealizable"][0]["status"] == "removed"
+    removed = {str(r["state"]) for r in data["supervisor"]["removed"]}
+    assert {"1", "2"} <= removed  # {x} and {y}, removed in rounds 1 and 2
+    assert set(data["reasons"]) == removed  # every removed state is explained
