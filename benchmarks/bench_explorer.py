@@ -120,8 +120,9 @@ def run(quick: bool) -> list[Row]:
               [f"a{i}" for i in range(6)], repeats),
     ]
     if not quick:
-        rows.append(_case("12 free predicates (flip_i)", flip_spec(12), ["EF a11"],
-                          [f"a{i}" for i in range(6)], repeats))
+        for n in (12, 14):
+            rows.append(_case(f"{n} free predicates (flip_i)", flip_spec(n), [f"EF a{n - 1}"],
+                              [f"a{i}" for i in range(6)], repeats))
     return rows
 
 

@@ -39,9 +39,9 @@ DRAW_LIMIT = 400
 #: merged edges drawn at once; past it only the selected state's edges (and highlights)
 EDGE_LIMIT = 1500
 #: (state, action) pairs whose reasons are embedded; past it the page says to use deds explain
-EXPLAIN_LIMIT = 2_000_000
-#: allowed (state, action) pairs the page can hold at all
-MAX_PAIRS = 2_000_000
+EXPLAIN_LIMIT = 1_000_000
+#: allowed (state, action) pairs the page can hold at all (about 30 MB of page)
+MAX_PAIRS = 500_000
 #: projected classes the page opens on when the full graph is past DRAW_LIMIT
 PROJECT_LIMIT = 64
 

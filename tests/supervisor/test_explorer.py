@@ -437,3 +437,18 @@ def test_cli_unrealizable_spec_still_gets_a_page(tmp_path: Path,
     removed = {str(r["state"]) for r in data["supervisor"]["removed"]}
     assert {"1", "2"} <= removed  # {x} and {y}, removed in rounds 1 and 2
     assert set(data["reasons"]) == removed  # every removed state is explained
+
+
+def test_past_the_size_limits(small: Supervisor, tmp_path: Path,
+                              capsys: pytest.CaptureFixture[str],
+                              monkeypatch: pytest.MonkeyPatch) -> None:
+    import supervisor.export.explorer as ex
+
+    monkeypatch.setattr(ex, "EXPLAIN_LIMIT", small.n_states * len(small.spec.actions) - 1)
+    data = explorer_data(small)
+    assert not data["explained"] and data["reasons"] == {}
+    assert data["limits"]["explain"] == ex.EXPLAIN_LIMIT  # the page states the limit it met
+    monkeypatch.setattr(ex, "MAX_PAIRS", small.n_allowed - 1)
+    rc, _, err = run_cli(capsys, "explore", str(SMALL), "-o", str(tmp_path / "x.html"))
+    assert rc == 2 and "1,692 allowed pairs, more than the explorer's limit of 1,691" in err
+    assert not (tmp_path / "x.html").exists()

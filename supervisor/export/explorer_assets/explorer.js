@@ -9,7 +9,7 @@
     pre: "precondition false", transient: "unsafe transient", no_outcome: "no outcome",
     leaves: "can leave the safe set", allowed: "allowed",
   };
-  const DEFAULT_LIMITS = { draw: 400, edges: 1500, explain: 2000000, project: 64 };
+  const DEFAULT_LIMITS = { draw: 400, edges: 1500, explain: 1000000, project: 64 };
 
   let M = null; // the normalised model
   const ui = {
@@ -441,6 +441,10 @@
         + M.limits.draw + "): it shows the projection on " + view.proj.map((i) => M.preds[i])
         .join(", ") + " (each node merges the states that agree on them). Untick every "
         + "predicate to draw all states; click a node to list its states.");
+    }
+    if (view.full && M.states.length > M.limits.draw) {
+      add("Every one of the " + M.states.length.toLocaleString() + " states is drawn (more than "
+        + M.limits.draw + "): the page may be slow; tick predicates to draw a projection.");
     }
     if (!view.edges && M.sets) {
       add("The " + (view.full ? "closed loop" : "projection") + " has "
