@@ -257,6 +257,29 @@ def test_removed_states_show_the_reasons_explain_gives(driver: Any, tmp_path: Pa
         assert shown == [r.text for r in exp.actions]
 
 
+@pytest.mark.parametrize("label", ["it's \"safe\" \\ here", "it's safe", "Φ ◁ \"q\"", "tab\there"])
+def test_reason_text_quotes_labels_as_explain_does(driver: Any, tmp_path: Path,
+                                                   label: str) -> None:
+    """explain prints a constraint's label with Python's repr(); the page must too."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    text = CHAIN.replace('safety = ["~dead"]',
+                         f"safety = [{{ expr = \"~dead\", name = {json.dumps(label)} }}]")
+    sup = compile_spec(loads_spec(text))
+    assert sup.spec.safety[0].label == label
+    page = tmp_path / "labels.html"
+    page.write_text(build_explorer(sup), encoding="utf-8")
+    open_page(driver, page)
+    x = sup.spec.parse_state("x")
+    driver.find_element(By.CSS_SELECTOR, f'#removed-states li[data-state="{x}"]').click()
+    die = sup.spec.action_index("die")
+    Select(driver.find_element(By.ID, "removed-select")).select_by_value(str(die))
+    want = explain_action(sup, x, die)
+    assert want.constraint == label
+    assert driver.find_element(By.CSS_SELECTOR, "#reason .text").text == want.text
+
+
 def test_large_supervisor_opens_on_a_projection(driver: Any, tmp_path: Path) -> None:
     from selenium.webdriver.common.by import By
 
