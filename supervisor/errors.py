@@ -116,6 +116,10 @@ class LearnConfigError(DedsError, ValueError):
     """A learning run's configuration with an unknown key or a value out of range."""
 
 
+class ExplorerError(DedsError, ValueError):
+    """The explorer cannot be built from this input."""
+
+
 def did_you_mean(name: str, candidates: list[str] | tuple[str, ...]) -> str:
     """A ``did you mean`` hint for ``name`` among ``candidates`` (empty when none is close)."""
     import difflib

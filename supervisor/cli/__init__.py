@@ -278,9 +278,10 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_opt(p)
     p.set_defaults(func=cmd_dot)
 
-    from supervisor.cli import controlbasis
+    from supervisor.cli import controlbasis, explore
 
     controlbasis.add_parsers(sub)
+    explore.add_parsers(sub)
     add_plugin_commands(sub)
     return parser
 

@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from sim.errors import IKError
 from sim.kinematics import Measurement, Reach, Reference
 from sim.robot import (
-    IKError,
     RobotParams,
     com_body,
     com_body_of_links,
@@ -20,8 +20,8 @@ from sim.robot import (
     leg_ik,
     leg_ik_gradient,
     leg_jacobian,
-    urdf,
 )
+from sim.urdf import urdf
 
 P = RobotParams()
 
