@@ -70,8 +70,28 @@ def _tokens(text: str) -> list[tuple[str, int]]:
     return out
 
 
-def _at(text: str, offset: int, message: str) -> str:
-    return f"CTL column {offset + 1}: {message}\n    {text}\n    {' ' * offset}^"
+def _at(text: str, offset: int, message: str, width: int = 72) -> str:
+    """``message`` at column ``offset + 1``, with the text around it and a caret."""
+    lo = max(0, min(offset - width // 2, len(text) - width))
+    shown = text[lo:lo + width]
+    pre = "…" if lo > 0 else ""
+    post = "…" if lo + width < len(text) else ""
+    return (f"CTL column {offset + 1}: {message}\n    {pre}{shown}{post}\n"
+            f"    {' ' * (len(pre) + offset - lo)}^")
+
+
+#: the deepest formula tree accepted (the checker and the printer recurse on the tree)
+MAX_DEPTH = 100
+
+
+def depth(f: Formula) -> int:
+    """The height of the formula tree (an atom: 1), without recursion."""
+    best, stack = 0, [(f, 1)]
+    while stack:
+        g, d = stack.pop()
+        best = max(best, d)
+        stack.extend((a, d + 1) for a in g.args)
+    return best
 
 
 class _Parser:
@@ -79,6 +99,11 @@ class _Parser:
         self.text, self.names = text, names
         self.toks = _tokens(text)
         self.i = 0
+        self.nesting = 0
+
+    def too_deep(self) -> CTLSyntaxError:
+        return CTLSyntaxError(_at(self.text, self.toks[self.i][1],
+                                  f"formula nested too deeply (more than {MAX_DEPTH} levels)"))
 
     def peek(self) -> str:
         return self.toks[self.i][0]
@@ -96,6 +121,9 @@ class _Parser:
         tok, off = self.toks[self.i]
         if tok:
             raise CTLSyntaxError(_at(self.text, off, f"unexpected {tok!r}"))
+        if depth(f) > MAX_DEPTH:  # a long flat chain of binary operators
+            raise CTLSyntaxError(_at(self.text, 0, f"formula nested too deeply (its tree has "
+                                                  f"more than {MAX_DEPTH} levels)"))
         return f
 
     def iff(self) -> Formula:
@@ -106,11 +134,14 @@ class _Parser:
         return left
 
     def implies(self) -> Formula:
-        left = self.binary(0)
-        if self.peek() == "->":
+        parts = [self.binary(0)]  # right-associative, folded without recursion
+        while self.peek() == "->":
             self.take()
-            return Formula("->", (left, self.implies()))
-        return left
+            parts.append(self.binary(0))
+        f = parts[-1]
+        for left in reversed(parts[:-1]):
+            f = Formula("->", (left, f))
+        return f
 
     def binary(self, level: int) -> Formula:
         ops = ("|", "^", "&")
@@ -123,6 +154,15 @@ class _Parser:
         return left
 
     def unary(self) -> Formula:
+        self.nesting += 1
+        if self.nesting > MAX_DEPTH:
+            raise self.too_deep()
+        try:
+            return self._unary()
+        finally:
+            self.nesting -= 1
+
+    def _unary(self) -> Formula:
         tok, off = self.toks[self.i]
         if tok == "~":
             self.take()
@@ -158,4 +198,8 @@ class _Parser:
 
 def parse_ctl(text: str, predicates: tuple[str, ...]) -> Formula:
     """Parse a CTL formula over ``predicates``."""
-    return _Parser(text, predicates).parse()
+    try:
+        return _Parser(text, predicates).parse()
+    except RecursionError:  # pragma: no cover - MAX_DEPTH keeps the parser below the limit
+        raise CTLSyntaxError(f"CTL: formula nested too deeply (more than {MAX_DEPTH} levels)"
+                             ) from None

@@ -50,6 +50,7 @@ from supervisor.spec.source import (
     string_list,
     typename,
 )
+from supervisor.spec.syntax import named_predicates
 from supervisor.spec.writer import dump_spec
 
 CORE_KEYS = ("name", "doc", "domain", "safety", "initial", "marked", "predicates", "actions")
@@ -167,6 +168,10 @@ def _action(ctx: SourceContext, i: int, table: object, names: tuple[str, ...]) -
                        f"unknown predicate {m!r} in modifies" + did_you_mean(m, names), m)
     exprs = {k: expr_at(ctx, f"{key}.{k}", table.get(k, "true"), names)
              for k in ("pre", "during", "effect")}
+    # the frame: every predicate the text of during or effect names, even where sympy's
+    # simplification drops it (x -> x is true, but the action still may change x)
+    named = frozenset().union(*(named_predicates(table[k]) for k in ("during", "effect")
+                                if isinstance(table.get(k), str)))
     raw_bindings = table.get("bindings", [])
     if not isinstance(raw_bindings, list):
         raise err(ctx, f"{key}.bindings", "bindings must be an array of tables, got "
@@ -188,7 +193,8 @@ def _action(ctx: SourceContext, i: int, table: object, names: tuple[str, ...]) -
     try:
         return Action(name=aname, alias=alias,
                       doc=string(ctx, f"{key}.doc", table.get("doc", "")),
-                      modifies=frozenset(modifies), location=ctx.locate(f"{key}.name", aname),
+                      modifies=frozenset(modifies) | named,
+                      location=ctx.locate(f"{key}.name", aname),
                       bindings=tuple(bindings), **exprs)
     except SpecError as exc:
         raise err(ctx, f"{key}.name", exc.message) from None

@@ -49,6 +49,13 @@ class Token:
 
 
 
+def named_predicates(text: str) -> frozenset[str]:
+    """The predicates an expression's text names, whether or not its value depends on them
+    (``x -> x`` names ``x``): an action's frame is taken from what the spec says, not from
+    the simplified formula (docs/semantics.md)."""
+    return frozenset(t.text for t in tokenize(text) if t.kind == "ident" and t.text not in KEYWORDS)
+
+
 def tokenize(text: str) -> list[Token]:
     tokens: list[Token] = []
     i = 0

@@ -32,9 +32,9 @@ from supervisor.export.explorer import (
 from supervisor.export.serialize import dumps, supervisor_from_dict, supervisor_to_dict
 from supervisor.ir import Spec
 from supervisor.testing.strategies import specs
+from tests.paths import ROOT
 from tests.supervisor.prop_oracles import Brute
 
-ROOT = Path(__file__).resolve().parents[2]
 QUADRUPED = ROOT / "specs" / "quadruped.toml"
 SMALL = ROOT / "specs" / "quadruped_small.toml"
 
