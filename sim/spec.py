@@ -32,6 +32,18 @@ def quadruped_spec() -> Spec:
     return load_spec(default_spec_path())
 
 
+def check_robot_spec(spec: Spec) -> None:
+    """Raise ValueError unless the robot can run ``spec``: every predicate a contact or
+    posture predicate on legs, every action bound to the quadruped's controllers."""
+    from sim.controllers import controllers_of
+    from sim.predicates import PredicateRule
+
+    for p in spec.predicates:
+        PredicateRule.from_predicate(p)
+    for a in spec.actions:
+        controllers_of(a)
+
+
 def catalogue(spec: Spec | None = None, composites: bool = True) -> Spec:
     """``spec``'s distinct controller compositions as actions with ``pre``, ``during`` and
     ``effect`` true, in the spec's order, and no constraints (default: the quadruped).

@@ -45,3 +45,22 @@ def _umask() -> int:
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def refuse_overwriting_inputs(output: str | os.PathLike[str] | None,
+                              *inputs: str | os.PathLike[str] | None, flag: str = "-o") -> None:
+    """Raise :class:`OutputError` (exit 2) when ``output`` is one of ``inputs`` (also through
+    a link): no command replaces what it reads."""
+    if output is None:
+        return
+    out = Path(output)
+    for src in inputs:
+        if src is None:
+            continue
+        p = Path(src)
+        try:
+            same = out.exists() and p.exists() and out.samefile(p)
+        except OSError:
+            same = False
+        if same or out.resolve() == p.resolve():
+            raise OutputError(f"{flag} {output}: refusing to overwrite the input file {src}")

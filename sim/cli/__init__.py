@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -56,13 +57,22 @@ def _lazy(command: str, target: str, extra: tuple[str, ...] | None = None) -> Ha
         needs = _NEEDS[command] if extra is None else extra
         if command == "learn" and getattr(args, "env", None) == "abstract":
             needs = ()
-        if command == "learn" and not getattr(args, "no_progress", True):
+        if command in ("learn", "audit") and not getattr(args, "no_progress", True):
             needs = (*needs, "tqdm")
         require_extra(command, needs)
         module, _, func = target.partition(":")
         handler: Handler = getattr(importlib.import_module(module), func)
         return handler(args)
     return run
+
+
+def progress_bar(args: argparse.Namespace, total: int, desc: str) -> Any:
+    """A tqdm bar on stderr, or None with ``--no-progress`` or when stderr is not a terminal."""
+    if getattr(args, "no_progress", False) or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="act", desc=desc, dynamic_ncols=True)
 
 
 def _positive_int(text: str) -> int:
@@ -193,7 +203,9 @@ def add_learn(sub: Any) -> None:
                    help="record the greedy policy every N activations (for learning speed)")
     p.add_argument("--world-seed", type=int, default=1234, help=argparse.SUPPRESS)
     p.add_argument("--throttle", type=float, default=0.0, help=argparse.SUPPRESS)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (there is none when stderr is not a terminal); "
+                        "may be given with --resume")
     p.set_defaults(func=_lazy("learn", "sim.cli.learn:cmd_learn"))
 
 
@@ -239,6 +251,8 @@ def add_audit(sub: Any) -> None:
                    help="repeat the previous action with this probability (in [0, 1)) while "
                         "it is allowed (a converging learner's habit; 0: uniform)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (there is none when stderr is not a terminal)")
     p.set_defaults(func=_lazy("audit", "sim.cli.report:cmd_audit"))
 
 

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from sim.cli import progress_bar
 from sim.env_config import EnvConfig
 from sim.errors import LearnArgsError
 from sim.runs import load_run, make_env, resolve_spec, run_feature, run_task
@@ -107,6 +108,9 @@ def config_of(args: argparse.Namespace) -> LearnConfig:
 
 def cmd_learn(args: argparse.Namespace) -> int:
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise LearnArgsError(f"--out {args.out}: a file is there; --out names a run "
+                             "directory (new, or with --resume the run's)")
     if args.resume:
         cfg = read_config(out)
         if args.steps is not None:
@@ -123,13 +127,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
     spec, sup = load_run(env_cfg)
     gate = Gate(sup, len(spec.actions)) if cfg.supervised else Gate.ungated(len(spec.actions))
     env = make_env(env_cfg, spec, sup, cfg.supervised)
-    bar: Any = None
+    bar: Any = progress_bar(args, cfg.steps, f"{cfg.task}/{cfg.method}")
     progress = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=cfg.steps, unit="act", desc=f"{cfg.task}/{cfg.method}",
-                   dynamic_ncols=True)
+    if bar is not None:
 
         def progress(t: int, st: dict[str, float]) -> None:
             if bar.n == 0 and t > 1:

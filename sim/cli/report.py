@@ -7,11 +7,13 @@ import json
 import sys
 from pathlib import Path
 
+from sim.cli import progress_bar
 from sim.errors import ReportArgsError
 from sim.reports import gait_report, greedy_actions, plot_run
 from sim.runs import control_params, env_config, resolve_spec
+from sim.spec import check_robot_spec
 from supervisor import compile_spec, load_spec
-from supervisor.fileio import atomic_write_text
+from supervisor.fileio import atomic_write_text, refuse_overwriting_inputs
 
 EXIT_OK, EXIT_FAIL = 0, 1
 
@@ -27,7 +29,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _run_files(run: str) -> list[Path]:
+    d = Path(run)
+    return [p for p in d.iterdir() if p.is_file()] if d.is_dir() else []
+
+
 def cmd_gait(args: argparse.Namespace) -> int:
+    refuse_overwriting_inputs(args.output, *_run_files(args.run))
     dot, named = gait_report(args.run, args.min_prob, args.limit, args.max_states)
     if args.output:
         atomic_write_text(args.output, dot)
@@ -52,6 +60,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from sim.env import QuadrupedDedsEnv
     from sim.gif import render_gif
 
+    refuse_overwriting_inputs(args.gif, *_run_files(args.run), flag="--gif")
     cfg, spec, actions = greedy_actions(args.run, args.steps)
     renv = QuadrupedDedsEnv(spec=spec, control=control_params(env_config(cfg)))
     try:
@@ -68,8 +77,22 @@ def cmd_audit(args: argparse.Namespace) -> int:
     if not 0.0 <= args.stick < 1.0:
         raise ReportArgsError(f"--stick must be in [0, 1), not {args.stick}")
     spec = load_spec(resolve_spec(args.spec))
+    try:
+        check_robot_spec(spec)
+    except ValueError as exc:
+        raise ReportArgsError(
+            f"{args.spec}: the robot cannot audit this spec: {exc}. It audits specs whose "
+            "predicates and actions are bound to the quadruped's control basis (contact and "
+            "posture controllers on legs 0-3, body x, y and phi), as specs/quadruped.toml "
+            "is") from None
     sup = compile_spec(spec)
-    rep = run_audit(spec, sup, args.steps, args.seed, stick=args.stick)
+    bar = progress_bar(args, args.steps, f"audit {spec.name}")
+    try:
+        rep = run_audit(spec, sup, args.steps, args.seed, stick=args.stick,
+                        progress=None if bar is None else lambda i, n: bar.update(1))
+    finally:
+        if bar is not None:
+            bar.close()
     d = rep.to_dict()
     if args.json:
         _out(json.dumps(d, ensure_ascii=False, indent=2, default=str))

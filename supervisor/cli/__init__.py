@@ -16,7 +16,7 @@ from typing import Any
 from supervisor import __version__
 from supervisor.automaton import Supervisor
 from supervisor.errors import DedsError, SpecError
-from supervisor.fileio import atomic_write_text
+from supervisor.fileio import atomic_write_text, refuse_overwriting_inputs
 from supervisor.ir import Spec
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
@@ -79,6 +79,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     from supervisor.analysis.explain import explain_unrealizable
     from supervisor.export.serialize import dumps, spec_to_dict, supervisor_to_dict
 
+    refuse_overwriting_inputs(args.output, args.spec)
     spec = load_spec_arg(args.spec)
     if args.ir:
         text = dumps(spec_to_dict(spec))
@@ -178,6 +179,11 @@ def cmd_ctl(args: argparse.Namespace) -> int:
 def cmd_dot(args: argparse.Namespace) -> int:
     from supervisor.export.dot import supervisor_dot
 
+    refuse_overwriting_inputs(args.output, args.target)
+    if args.output and args.render:
+        refuse_overwriting_inputs(Path(args.output).with_suffix("." + args.render), args.target)
+    if args.project is not None and not args.project.replace(",", " ").split():
+        raise DedsError("--project needs at least one predicate (e.g. --project p1,p2)")
     sup = load_supervisor_arg(args.target, args.engine)
     project = None
     if args.project:

@@ -146,6 +146,9 @@ def _emit(text: str, output: str | None) -> None:
 
 
 def cmd_expand(args: argparse.Namespace) -> int:
+    from supervisor.fileio import refuse_overwriting_inputs
+
+    refuse_overwriting_inputs(args.output, args.spec)
     spec, exp = expansion_of(args.spec)
     if args.json:
         text = json.dumps(expand_json(spec, exp, args.spec), ensure_ascii=False, indent=1) + "\n"

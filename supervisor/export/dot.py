@@ -38,9 +38,11 @@ def quote(text: str) -> str:
 
 
 def html_escape(text: str) -> str:
-    """Text for an HTML-like Graphviz label (valid XML: no control characters)."""
+    """Text for an HTML-like Graphviz label (valid XML: no control characters). Brackets are
+    character references: Graphviz 2.43's lexer rejects a ``]`` right after a tag."""
     safe = visible_text(text).replace("\n", " ")
-    return safe.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    safe = safe.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return safe.replace("[", "&#91;").replace("]", "&#93;")
 
 
 def node_id(state: int) -> str:

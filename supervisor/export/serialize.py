@@ -149,6 +149,7 @@ def supervisor_from_dict(data: Any, where: str = "supervisor") -> Supervisor:
         raise SpecError(f"{where}: unsupported version {data.get('version')!r}")
     spec = spec_from_dict(data.get("ir"), f"{where}.ir")
     try:
+        _check_states(data, spec, where)
         states = tuple(int(s["state"]) for s in data["states"])
         masks = []
         for s in data["states"]:
@@ -164,13 +165,80 @@ def supervisor_from_dict(data: Any, where: str = "supervisor") -> Supervisor:
                         for r in data["removed"])
         unreal = tuple(int(u["state"]) for u in data["unrealizable"])
         counts = data["counts"]
-        return Supervisor(spec, states, initial, tuple(masks), removed, unreal,
-                          int(counts["legal"]), int(counts["safe"]),
-                          engine=str(data.get("summary", {}).get("engine", "explicit")))
-    except (KeyError, TypeError, ValueError) as exc:
+        sup = Supervisor(spec, states, initial, tuple(masks), removed, unreal,
+                         int(counts["legal"]), int(counts["safe"]),
+                         engine=str(data.get("summary", {}).get("engine", "explicit")))
+        _check_consistent(data, sup, where)
+        return sup
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
         if isinstance(exc, DedsError):
             raise
-        raise SpecError(f"{where}: malformed supervisor document ({exc!r})") from None
+        raise SpecError(f"{where}: malformed supervisor document ({type(exc).__name__}: "
+                        f"{exc})") from None
+
+
+def _bad(where: str, path: str, message: str) -> SpecError:
+    return SpecError(f"{where}: {path}: {message} (the file is inconsistent; was it edited?)")
+
+
+def _check_states(data: dict[str, Any], spec: Spec, where: str) -> None:
+    """Every listed state is a valuation of the spec's predicates, listed once, and its
+    ``true`` list says what its bitmask says."""
+    def bad(path: str, message: str) -> SpecError:
+        return _bad(where, path, message)
+
+    for key in ("states", "removed", "unrealizable"):
+        if not isinstance(data.get(key), list):
+            raise bad(key, f"expected a list, got {type(data.get(key)).__name__}")
+    limit = 1 << spec.n
+    for key in ("states", "removed", "unrealizable"):
+        seen: set[int] = set()
+        for i, entry in enumerate(data[key]):
+            s = entry["state"]
+            if not isinstance(s, int) or isinstance(s, bool) or not 0 <= s < limit:
+                raise bad(f"{key}[{i}].state", f"{s!r} is not a state of {spec.n} predicates "
+                          f"(an integer in 0..{limit - 1})")
+            if s in seen:
+                raise bad(f"{key}[{i}].state", f"state {s} is listed twice")
+            seen.add(s)
+            if "true" in entry and list(entry["true"]) != list(spec.true_in(s)):
+                raise bad(f"{key}[{i}].true", f"{entry['true']!r} is not what the bitmask {s} "
+                          f"says: {list(spec.true_in(s))!r}")
+
+
+def _check_consistent(data: dict[str, Any], sup: Supervisor, where: str) -> None:
+    """Every field that repeats what another says must agree with it (docs/json-schema.md):
+    a state's ``true`` list with its bitmask, an entry's action name with its index, the
+    listed successors with S(s, a), ``predicates`` and ``summary`` with the IR and the
+    states. What the file claims beyond that (which states, which actions are allowed, the
+    removal rounds) is what ``deds verify`` re-derives and checks."""
+    spec = sup.spec
+
+    def bad(path: str, message: str) -> SpecError:
+        return _bad(where, path, message)
+
+    if data.get("predicates", list(spec.predicate_names)) != list(spec.predicate_names):
+        raise bad("predicates", f"{data.get('predicates')!r} is not the IR's "
+                  f"{list(spec.predicate_names)!r}")
+    if list(sup.states) != sorted(sup.states):
+        raise bad("states", "the states are not sorted")
+    for i, entry in enumerate(data["states"]):
+        for j, a in enumerate(entry["allowed"]):
+            index = int(a["index"])
+            if a.get("action") != spec.actions[index].name:
+                raise bad(f"states[{i}].allowed[{j}].action", f"{a.get('action')!r} is not "
+                          f"action {index}, {spec.actions[index].name!r}")
+            if "successors" in a:
+                want = list(sup.successors(int(entry["state"]), index))
+                if sorted(a["successors"]) != want:
+                    raise bad(f"states[{i}].allowed[{j}].successors",
+                              f"{a['successors']!r} is not S(s, a) = {want!r}")
+    if "summary" in data:
+        want_summary = sup.summary()
+        for k, v in data["summary"].items():
+            if k in want_summary and want_summary[k] != v:
+                raise bad(f"summary.{k}", f"{v!r}, but the file's states and IR give "
+                          f"{want_summary[k]!r}")
 
 
 def dumps(data: dict[str, Any], compact: bool = False) -> str:

@@ -29,7 +29,7 @@ from pathlib import Path
 import pydot
 import pytest
 import sympy
-from hypothesis import Phase, assume, given, note, settings
+from hypothesis import Phase, assume, example, given, note, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import (
     RuleBasedStateMachine,
@@ -527,6 +527,8 @@ def _graphviz_json(text: str) -> dict:
 @requires_dot
 @settings(max_examples=10)
 @given(specs(max_predicates=3, max_actions=3, marked=None).filter(_plain_spec))
+@example(Spec("]", (Predicate("p1"),), (Action("a"),)))  # Graphviz 2.43: "]" after a tag
+@example(Spec("[]", (Predicate("p1"),), (Action("]"),)))
 def test_p7_graphviz_reads_the_same_graph(spec: Spec) -> None:
     """Graphviz's own parser (``dot -Tjson``) sees the same nodes and edges."""
     sup = compile_spec(spec)

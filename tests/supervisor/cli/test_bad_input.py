@@ -1,0 +1,87 @@
+"""Bad input to the CLI, as a new user gives it: every case in a subprocess, exit 2 (bad input)
+with a message that names what is wrong, never a traceback; exit 1 only for a failed check."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.paths import ROOT, SPECS
+
+SMALL = str(SPECS / "quadruped_small.toml")
+
+
+def deds(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "supervisor", *args], capture_output=True,
+                          text=True, cwd=cwd, check=False)
+
+
+def assert_bad_input(out: subprocess.CompletedProcess[str], *needles: str) -> None:
+    assert out.returncode == 2, (out.returncode, out.stdout, out.stderr)
+    assert "Traceback" not in out.stderr, out.stderr
+    for n in needles:
+        assert n in out.stderr, (n, out.stderr)
+
+
+@pytest.fixture(scope="module")
+def compiled(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("sup") / "small.json"
+    assert deds("compile", SMALL, "-o", str(path), "--successors").returncode == 0
+    return path
+
+
+@pytest.mark.parametrize("formula", [
+    "(" * 150 + "p1" + ")" * 150, "AG " * 10000 + "p1", "~" * 100000 + "p1",
+    "p1 -> " * 3000 + "p1", "p1 & " * 3000 + "p1"])
+def test_deeply_nested_ctl_is_bad_input(compiled: Path, formula: str) -> None:
+    assert_bad_input(deds("ctl", str(compiled), formula), "nested too deeply")
+
+
+def _tampered(compiled: Path, tmp: Path, edit: object) -> Path:
+    data = json.loads(compiled.read_text())
+    edit(data)  # type: ignore[operator]
+    out = tmp / "tampered.json"
+    out.write_text(json.dumps(data))
+    return out
+
+
+@pytest.mark.parametrize(("edit", "path"), [
+    (lambda d: d["states"][0].update(state=99999), "states[0].state"),
+    (lambda d: d["states"][0].update(state="x"), "states[0].state"),
+    (lambda d: d["states"][1].update(true=["p1"]), "states[1].true"),
+    (lambda d: d["states"][0]["allowed"][0].update(successors=[1, 2, 3]),
+     "states[0].allowed[0].successors"),
+    (lambda d: d["states"][0]["allowed"][0].update(action="fly"), "states[0].allowed[0].action"),
+    (lambda d: d["summary"].update(supervisor_states=77), "summary.supervisor_states"),
+    (lambda d: d["summary"].update(allowed_pairs=999), "summary.allowed_pairs"),
+    (lambda d: d.update(predicates=["q"] * len(d["predicates"])), "predicates"),
+    (lambda d: d["states"].append(d["states"][0]), "listed twice"),
+])
+def test_an_inconsistent_supervisor_file_is_bad_input(compiled: Path, tmp_path: Path,
+                                                       edit: object, path: str) -> None:
+    bad = _tampered(compiled, tmp_path, edit)
+    assert_bad_input(deds("verify", str(bad)), path)
+
+
+def test_an_untampered_file_still_verifies(compiled: Path) -> None:
+    assert deds("verify", str(compiled)).returncode == 0
+
+
+def test_compile_refuses_to_overwrite_its_input(tmp_path: Path) -> None:
+    spec = tmp_path / "same.toml"
+    spec.write_text(Path(SMALL).read_text())
+    before = spec.read_text()
+    assert_bad_input(deds("compile", str(spec), "-o", str(spec)), "refusing to overwrite")
+    assert spec.read_text() == before
+    assert_bad_input(deds("dot", str(spec), "-o", str(spec)), "refusing to overwrite")
+    assert_bad_input(deds("expand", str(SPECS / "quadruped.toml"), "-o",
+                          str(SPECS / "quadruped.toml")), "refusing to overwrite")
+
+
+def test_an_empty_projection_is_bad_input() -> None:
+    assert_bad_input(deds("dot", SMALL, "--project", ""), "--project")
+    assert_bad_input(deds("dot", SMALL, "--project", " , "), "--project")
