@@ -1,0 +1,1 @@
+"""Exports of compiled supervisors to external model checkers (Promela for SPIN)."""
