@@ -275,7 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_opt(p)
     p.set_defaults(func=cmd_dot)
 
-    for module in ("cli_controlbasis", "cli_sim"):
+    for module in ("cli_controlbasis", "cli_sim", "cli_export"):
         try:
             mod = __import__(f"supervisor.{module}", fromlist=["add_parsers"])
         except ImportError:

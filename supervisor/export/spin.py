@@ -81,8 +81,8 @@ def parse_pan_output(text: str, trail: Path | None = None) -> SpinReport:
         transitions=int(float(_number(r"([\d.e+]+) transitions", text, float))),
         elapsed_seconds=float(_number(r"elapsed time ([\d.e+]+) seconds", text, float)),
         assertion_violated=assertion.group(1) if assertion else None,
-        invalid_end_state="invalid end state" in text,
-        acceptance_cycle="acceptance cycle" in text,
+        invalid_end_state=re.search(r"invalid end state \(at depth", text) is not None,
+        acceptance_cycle=re.search(r"acceptance cycle \(at depth", text) is not None,
         complete="max search depth too small" not in text,
         trail=trail if trail is not None and trail.exists() else None,
     )
