@@ -68,8 +68,8 @@ def promela_expr(expr: Boolean, var: str, spec: Spec) -> str:
         spec.bit(expr.name)  # an unknown name is a bug in the IR, not in the export
         return f"P_{expr.name}({var})"
     args = [promela_expr(a, var, spec) for a in expr.args]
-    if isinstance(expr, Not):
-        return f"!{args[0]}"
+    if isinstance(expr, Not):  # parenthesised: `!!` is a Promela operator
+        return f"(!{args[0]})"
     if isinstance(expr, And):
         return "(" + " && ".join(args) + ")"
     if isinstance(expr, Or):
@@ -77,7 +77,7 @@ def promela_expr(expr: Boolean, var: str, spec: Spec) -> str:
     if isinstance(expr, Xor):  # operands are 0/1, so bitwise xor is parity
         return "(" + " ^ ".join(args) + ")"
     if isinstance(expr, Implies):
-        return f"(!{args[0]} || {args[1]})"
+        return f"((!{args[0]}) || {args[1]})"
     if isinstance(expr, Equivalent):
         return "(" + " && ".join(f"({a} == {b})" for a, b in itertools.pairwise(args)) + ")"
     if isinstance(expr, ITE):
@@ -389,7 +389,7 @@ def promela_model(sup: Supervisor, ltl: str | None = None) -> PromelaModel:
     ]
     for a in used:
         out.append(f"  :: ALLOWED_{a} -> atomic {{ act = {a}; assert(PRE_{a}(cur)); "
-                   f"goto run_{kind_of[a]} }}  /* pre; {_comment(spec.actions[a].name)} */")
+                   f"goto run_{kind_of[a]} }}  /* pre */  /* {_comment(spec.actions[a].name)} */")
     out.append("  od;")
     for k in kinds.values():
         out += [
@@ -400,7 +400,7 @@ def promela_model(sup: Supervisor, ltl: str | None = None) -> PromelaModel:
             "      do",
             f"      :: y = (cur & ~FRAME_{k}) | x;",
             "         if",
-            f"         :: RUN_OK_{k}(y) && !SAFE(y) -> trans = y; break",
+            f"         :: RUN_OK_{k}(y) && !(SAFE(y)) -> trans = y; break",
             f"         :: else -> if :: x == 0 -> break :: else -> x = (x - 1) & FRAME_{k} fi",
             "         fi",
             "      od; x = 0; y = 0 };",

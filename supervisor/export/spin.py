@@ -139,10 +139,12 @@ class TrailStep:
 class Trail:
     """A SPIN counterexample mapped back to the spec.
 
-    ``steps`` are the actions the run took from its initial state; ``state`` is the
-    supervised state where it ends and ``action`` the action running there (None between
-    actions, as at a deadlock); ``transient`` the unsafe transient, when that is the
-    error; ``check`` the comment of the failed assertion, or ``"deadlock"``.
+    ``steps`` are the actions the run took from its initial state, the last one
+    included; ``state`` is the valuation where it ends (an outcome of the last step, or
+    the state it started from when the error came before any outcome) and ``action`` the
+    action still running (None between actions, as at a deadlock); ``transient`` the
+    unsafe transient, when that is the error; ``check`` the comment of the failed
+    assertion in the model, or ``"deadlock"``.
     """
 
     initial: int
@@ -159,9 +161,9 @@ class Trail:
         lines = [f"SPIN counterexample ({self.check}):", f"  start {fmt(self.initial)}"]
         for st in self.steps:
             lines.append(f"  at {fmt(st.state)}: {spec.actions[st.action].name}")
-        lines.append(f"  ends at {fmt(self.state)}")
-        if self.action is not None:
-            lines.append(f"  running {spec.actions[self.action].name}")
+        lines.append(f"  ends at {fmt(self.state)}"
+                     + ("" if self.action is None else
+                        f" while {spec.actions[self.action].name} runs"))
         if self.transient is not None:
             lines.append(f"  transient {fmt(self.transient)}")
         return "\n".join(lines)
@@ -211,8 +213,6 @@ def parse_trail(text: str, model: PromelaModel) -> Trail:
     if initial is None:
         raise SpinError("the trail never reaches an initial state")
     action = values["act"] if values["act"] >= 0 else None
-    if action is not None and steps and steps[-1].action == action:
-        steps.pop()  # the action still running at the end is reported as `action`
     if "assertion violated" in error and line is not None:
         source = model.text.splitlines()[line - 1]
         c = re.search(r"/\*\s*(.*?)\s*\*/", source)
