@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import re
 import tempfile
 from pathlib import Path
 
@@ -23,7 +24,13 @@ from supervisor.cli import main
 from supervisor.ctl import check
 from supervisor.evaluate import evaluate
 from supervisor.explain import explain_action
-from supervisor.export.promela import LTLSyntaxError, PromelaModel, parse_ltl, promela_model
+from supervisor.export.promela import (
+    LTLSyntaxError,
+    PromelaModel,
+    parse_ltl,
+    promela_model,
+    spin_ltl,
+)
 from supervisor.export.spin import (
     SpinReport,
     Trail,
@@ -139,7 +146,7 @@ def test_a_state_without_actions_is_a_deadlock_at_that_state(small: Supervisor,
 
 # -- random specs ---------------------------------------------------------------------------
 @requires_spin
-@settings(max_examples=6)
+@settings(max_examples=12)
 @given(data=st.data(), sup=supervisors(max_predicates=4, max_actions=3, docs=False))
 def test_spin_agrees_with_the_verifier_on_random_specs(data: st.DataObject,
                                                        sup: Supervisor) -> None:
@@ -196,10 +203,13 @@ def test_ltl_claims_agree_with_the_equivalent_ctl(small: Supervisor, ltl: str,
 
 
 def test_ltl_notations_are_the_same_formula() -> None:
-    names = ("p1", "p2", "G")
+    names = ("p1", "p2")
     assert parse_ltl("G (p1 -> F p2)", names) == parse_ltl("[](p1 -> <>p2)", names)
     assert parse_ltl("~p1 & p2 | p1", names) == parse_ltl("(!p1 && p2) || p1", names)
-    assert parse_ltl("[] G", names).args[0].op == "G"  # a predicate named G is the predicate
+    assert parse_ltl("p1 R p2", names) == parse_ltl("p1 V p2", names)
+    assert spin_ltl(parse_ltl("G (p1 -> F p2)", names)) == "[]((P_p1(cur) -> <>(P_p2(cur))))"
+    # a predicate named like an operator is the predicate
+    assert parse_ltl("[] G", ("G",)).args[0].op == "G"
 
 
 @pytest.mark.parametrize(("text", "message"), [
@@ -209,7 +219,7 @@ def test_ltl_notations_are_the_same_formula() -> None:
     ("p1 $ p2", "unexpected character '$'"),
 ])
 def test_bad_ltl_is_rejected(text: str, message: str) -> None:
-    with pytest.raises(LTLSyntaxError, match=message.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(LTLSyntaxError, match=re.escape(message)):
         parse_ltl(text, ("p1", "p2"))
 
 
