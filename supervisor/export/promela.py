@@ -262,7 +262,9 @@ class PromelaModel:
 
 
 def _comment(text: str) -> str:
-    return text.replace("*/", "* /").replace("/*", "/ *")
+    """``text`` safe inside a one-line C comment (of a ``#define`` too)."""
+    flat = "".join(" " if not c.isprintable() else c for c in text)
+    return flat.replace("*/", "* /").replace("/*", "/ *").replace("\\", "\\ ")
 
 
 def _choose(target: str, base: str, mask: str, ok: str, indent: str,
@@ -337,7 +339,7 @@ def promela_model(sup: Supervisor, ltl: str | None = None) -> PromelaModel:
         "",
     ]
     for i, p in enumerate(spec.predicates):
-        doc = f"  /* {_comment(p.doc)} */" if p.doc and "\n" not in p.doc else ""
+        doc = f"  /* {_comment(p.doc)} */" if p.doc else ""
         out.append(f"#define P_{p.name}(v) (((v) >> {i}) & 1){doc}")
     out += [
         "",

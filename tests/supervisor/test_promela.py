@@ -144,10 +144,17 @@ def test_a_state_without_actions_is_a_deadlock_at_that_state(small: Supervisor,
     assert victim in small.successors(last.state, last.action)
 
 
+@requires_spin
+def test_a_search_cut_by_the_depth_bound_is_not_a_pass(small: Supervisor) -> None:
+    with tempfile.TemporaryDirectory(prefix="deds-spin-") as d:
+        report = run_spin(promela_model(small), d, depth=50)
+    assert report.errors == 0 and not report.complete and not report.ok
+
+
 # -- random specs ---------------------------------------------------------------------------
 @requires_spin
 @settings(max_examples=12)
-@given(data=st.data(), sup=supervisors(max_predicates=4, max_actions=3, docs=False))
+@given(data=st.data(), sup=supervisors(max_predicates=4, max_actions=3))
 def test_spin_agrees_with_the_verifier_on_random_specs(data: st.DataObject,
                                                        sup: Supervisor) -> None:
     """A compiled supervisor passes, unless an initial state is unrealizable (SPIN starts
