@@ -18,7 +18,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from supervisor import compile_spec, load_spec
+from supervisor import compile_spec, load_spec, loads_spec
 from supervisor.automaton import Outcomes, Supervisor
 from supervisor.cli import main
 from supervisor.ctl import check
@@ -153,7 +153,7 @@ def test_a_search_cut_by_the_depth_bound_is_not_a_pass(small: Supervisor) -> Non
 
 # -- random specs ---------------------------------------------------------------------------
 @requires_spin
-@settings(max_examples=12)
+@settings(max_examples=15)
 @given(data=st.data(), sup=supervisors(max_predicates=4, max_actions=3))
 def test_spin_agrees_with_the_verifier_on_random_specs(data: st.DataObject,
                                                        sup: Supervisor) -> None:
@@ -168,26 +168,97 @@ def test_spin_agrees_with_the_verifier_on_random_specs(data: st.DataObject,
         assert trail.check in ("deadlock", "safety in the initial state")
         return
     assert report.ok, report.output
-    bad = [(s, a) for s in sup.states for a in range(len(sup.spec.actions))
-           if a not in sup.allowed(s)]
+    bad: dict[str, list[tuple[int, int]]] = {}
+    for s in sup.states:
+        for a in range(len(sup.spec.actions)):
+            if a not in sup.allowed(s):
+                bad.setdefault(explain_action(sup, s, a).code, []).append((s, a))
     if not bad:
         return
-    s, a = data.draw(st.sampled_from(bad))
+    reason = data.draw(st.sampled_from(sorted(bad)))  # every kind of fault, not just the usual
+    s, a = data.draw(st.sampled_from(bad[reason]))
+    assert_tampering_is_found(sup, s, a)
+
+
+EXPECTED_CHECK = {"pre": ("pre",), "transient": ("safety while the action runs",),
+                  "no_outcome": ("an outcome exists",),
+                  "leaves": ("safety in the outcome", "deadlock")}
+
+
+def assert_tampering_is_found(sup: Supervisor, s: int, a: int) -> Trail:
+    """With ``a`` also allowed at ``s``, SPIN fails in that step, for the reason
+    `deds explain` gives for not allowing it."""
     reason = explain_action(sup, s, a).code
-    assert reason in ("pre", "transient", "no_outcome", "leaves")
     broken = tamper(sup, s, a)
     report, trail = spin(promela_model(broken))
     assert report.errors == 1 and trail is not None, report.output
     assert_run_ends_with(trail, broken, s, a)
-    expected = {"pre": "pre", "transient": "safety while the action runs",
-                "no_outcome": "an outcome exists"}
-    if reason in expected:
-        assert trail.check == expected[reason]
-        assert (trail.state, trail.action) == (s, a)
-    else:  # an outcome outside the supervisor: unsafe there, or a deadlock
-        assert trail.check in ("safety in the outcome", "deadlock")
-        assert not sup.is_supervised(trail.state)
+    assert trail.check in EXPECTED_CHECK[reason]
+    if reason == "leaves":  # the run ends in an outcome outside the supervisor
         assert trail.state in Outcomes(sup.spec)(s, a)
+        assert not sup.is_supervised(trail.state)
+    else:
+        assert (trail.state, trail.action) == (s, a)
+    return trail
+
+
+KINDS = """
+name = "kinds"
+domain = ["~(x & z)"]
+safety = ["~bad"]
+initial = "~x & ~y & ~bad"
+
+[predicates]
+x = "a switch"
+y = "a trap: no action works there"
+z = "a lock: x cannot be on while it is"
+bad = "the unsafe condition"
+
+[[actions]]
+name = "flip"
+pre = "~y"
+modifies = ["x"]
+
+[[actions]]
+name = "needs_bad"
+pre = "bad"
+
+[[actions]]
+name = "wobble"
+during = "bad"
+effect = "~bad"
+
+[[actions]]
+name = "spoil"
+during = "~bad"
+effect = "bad"
+
+[[actions]]
+name = "trap"
+during = "~bad"
+effect = "y"
+
+[[actions]]
+name = "clash"
+effect = "x"
+"""
+
+
+@requires_spin
+@pytest.mark.parametrize(("action", "reason", "check_"), [
+    ("needs_bad", "pre", "pre"),
+    ("wobble", "transient", "safety while the action runs"),
+    ("clash", "no_outcome", "an outcome exists"),
+    ("spoil", "leaves", "safety in the outcome"),
+    ("trap", "leaves", "deadlock"),
+])
+def test_every_kind_of_fault_is_found_where_it_is(action: str, reason: str,
+                                                   check_: str) -> None:
+    sup = compile_spec(loads_spec(KINDS))
+    a = sup.spec.action_index(action)
+    s = next(s for s in sup.states if a not in sup.allowed(s)
+             and explain_action(sup, s, a).code == reason)
+    assert assert_tampering_is_found(sup, s, a).check == check_
 
 
 # -- LTL ------------------------------------------------------------------------------------
