@@ -331,7 +331,7 @@ def promela_model(sup: Supervisor, ltl: str | None = None) -> PromelaModel:
         f"{sup.n_allowed} allowed (state, action) pairs.",
         " *",
         " * cur   the supervised state: bit i is predicate i (P_name(v) reads one);",
-        " * trans -1, or a transient of action `act` that violates safety (then an assert fails);",
+        " * unsafe -1, or a transient of action `act` that violates safety (then an assert fails);",
         " * act   the running action's index, -1 between actions; x, y, last: scratch.",
         " * No state is a valid end state: where no allowed action is enabled, SPIN",
         " * reports an invalid end state (a deadlock).",
@@ -371,7 +371,7 @@ def promela_model(sup: Supervisor, ltl: str | None = None) -> PromelaModel:
     out += [
         "",
         "int cur = -1;      /* -1 before the initial state is chosen */",
-        "int trans = -1;",
+        "int unsafe = -1;",
         "short act = -1;",
         "int x, y, last;",
         "#define STARTED (cur >= 0)",
@@ -392,21 +392,23 @@ def promela_model(sup: Supervisor, ltl: str | None = None) -> PromelaModel:
     for a in used:
         out.append(f"  :: ALLOWED_{a} -> atomic {{ act = {a}; assert(PRE_{a}(cur)); "
                    f"goto run_{kind_of[a]} }}  /* pre */  /* {_comment(spec.actions[a].name)} */")
+    if not used:
+        out.append("  :: false -> skip  /* no action is allowed anywhere: a deadlock */")
     out.append("  od;")
     for k in kinds.values():
         out += [
             f"run_{k}:",
             "  atomic {",
-            "    d_step {  /* every transient: trans := one that is unsafe, if any */",
+            "    d_step {  /* every transient: unsafe := one that violates safety, if any */",
             f"      x = FRAME_{k};",
             "      do",
             f"      :: y = (cur & ~FRAME_{k}) | x;",
             "         if",
-            f"         :: RUN_OK_{k}(y) && !(SAFE(y)) -> trans = y; break",
+            f"         :: RUN_OK_{k}(y) && !(SAFE(y)) -> unsafe = y; break",
             f"         :: else -> if :: x == 0 -> break :: else -> x = (x - 1) & FRAME_{k} fi",
             "         fi",
             "      od; x = 0; y = 0 };",
-            "    assert(trans < 0);  /* safety while the action runs */",
+            "    assert(unsafe < 0);  /* safety while the action runs */",
             *_choose("cur", "cur", f"FRAME_{k}", f"END_OK_{k}", "    ", "an outcome exists"),
             "    assert(SAFE(cur));  /* safety in the outcome */",
             "    act = -1; goto loop",

@@ -186,7 +186,7 @@ def read_trail(workdir: str | os.PathLike[str], model: PromelaModel,
 
 def parse_trail(text: str, model: PromelaModel) -> Trail:
     """The :class:`Trail` of ``spin -t -p -g`` output on a model from :func:`promela_model`."""
-    values: dict[str, int] = {"cur": -1, "act": -1, "trans": -1}
+    values: dict[str, int] = {"cur": -1, "act": -1, "unsafe": -1}
     initial: int | None = None
     steps: list[TrailStep] = []
     line: int | None = None
@@ -221,5 +221,5 @@ def parse_trail(text: str, model: PromelaModel) -> Trail:
         check = "assertion"
     else:
         check = "deadlock"
-    transient = values["trans"] if values["trans"] >= 0 else None
+    transient = values["unsafe"] if values["unsafe"] >= 0 else None
     return Trail(initial, tuple(steps), values["cur"], action, transient, check, line)

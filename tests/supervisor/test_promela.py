@@ -160,8 +160,6 @@ def test_spin_agrees_with_the_verifier_on_random_specs(data: st.DataObject,
     """A compiled supervisor passes, unless an initial state is unrealizable (SPIN starts
     from every initial state of the spec); one more (state, action) pair makes SPIN fail
     there."""
-    if not sup.states:
-        return
     report, trail = spin(promela_model(sup))
     if not sup.realizable:
         assert trail is not None and trail.initial in sup.unrealizable, report.output
