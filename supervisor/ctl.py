@@ -3,7 +3,8 @@
 The Kripke structure has the supervisor's states; ``s → t`` when some allowed
 action at ``s`` can end in ``t``. Path quantifiers range over every path the
 supervised system can take (any allowed action, any outcome). The supervisor is
-deadlock-free, so every path is infinite.
+deadlock-free, so every path is infinite; a (tampered) file that is not, or that lets an
+action end outside its states, is refused with :class:`~supervisor.errors.SpecError`.
 
 Syntax (loosest first)::
 
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 import networkx as nx
 
 from .automaton import Supervisor
-from .errors import CTLSyntaxError, did_you_mean
+from .errors import CTLSyntaxError, SpecError, did_you_mean
 from .ir import RESERVED
 
 UNARY = ("EX", "AX", "EF", "AF", "EG", "AG")
@@ -236,9 +237,18 @@ class ModelChecker:
         self.states = frozenset(sup.states)
         self.succ: dict[int, list[tuple[int, int]]] = {s: [] for s in sup.states}
         self.pred: dict[int, set[int]] = {s: set() for s in sup.states}
+        fmt = sup.spec.format_state
         for s, a, t in sup.transitions():
+            if t not in self.pred:  # only a tampered file: the semantics needs closure
+                raise SpecError(f"not a closed supervisor: {sup.spec.actions[a].name} at "
+                                f"{fmt(s)} can end in {fmt(t)}, which it does not list "
+                                "(run deds verify)")
             self.succ[s].append((a, t))
             self.pred[t].add(s)
+        dead = next((s for s in sup.states if not self.succ[s]), None)
+        if dead is not None:
+            raise SpecError(f"not a deadlock-free supervisor: no action is allowed at "
+                            f"{fmt(dead)} (run deds verify)")
         self._memo: dict[Formula, frozenset[int]] = {}
 
     def sat(self, f: Formula) -> frozenset[int]:

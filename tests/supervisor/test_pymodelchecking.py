@@ -11,6 +11,7 @@ definitions in ``~ & | ->``, so those operators are checked against the definiti
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,10 @@ from hypothesis import strategies as st
 
 from supervisor import compile_spec, load_spec
 from supervisor.automaton import Supervisor
+from supervisor.cli import main
 from supervisor.ctl import Formula, ModelChecker, parse_ctl
+from supervisor.errors import SpecError
+from supervisor.serialize import dumps, supervisor_to_dict
 from supervisor.strategies import supervisors
 
 pmc = pytest.importorskip("pyModelChecking", reason="pyModelChecking is not installed "
@@ -132,3 +136,28 @@ def test_quadruped_properties_agree(quadruped: tuple[Supervisor, ModelChecker, A
     theirs = set(CTL.modelcheck(k, to_pmc(parse_ctl(text, sup.spec.predicate_names))))
     assert ours.satisfying == theirs
     assert ours.holds == (set(sup.initial) <= theirs)
+
+
+# -- structures that are not total ----------------------------------------------------------
+def test_a_supervisor_file_that_is_not_closed_or_has_a_dead_end_is_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """pyModelChecking refuses a relation that is not total; `deds ctl` refuses a file
+    whose closed loop would not be total (or would leave its states) instead of giving
+    dead ends a meaning of its own."""
+    sup = compile_spec(load_spec(SPECS / "quadruped_small.toml"))
+    s0 = sup.initial[0]
+    t = next(t for t in sup.successors(s0, sup.allowed(s0)[0]) if t != s0)
+    i = sup.states.index(t)
+    open_ = dataclasses.replace(sup, states=sup.states[:i] + sup.states[i + 1:],
+                                allowed_masks=sup.allowed_masks[:i] + sup.allowed_masks[i + 1:])
+    with pytest.raises(SpecError, match="not a closed supervisor"):
+        ModelChecker(open_)
+    dead = dataclasses.replace(sup, allowed_masks=(0, *sup.allowed_masks[1:]))
+    with pytest.raises(SpecError, match="not a deadlock-free supervisor"):
+        ModelChecker(dead)
+    with pytest.raises(RuntimeError, match="supposed be total"):
+        pmc.Kripke(S=[0, 1], S0=[0], R=[(0, 1)], L={})
+    path = tmp_path / "open.json"
+    path.write_text(dumps(supervisor_to_dict(open_)), encoding="utf-8")
+    assert main(["ctl", str(path), "AG p5"]) == 2
+    assert "not a closed supervisor" in capsys.readouterr().err
