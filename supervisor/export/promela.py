@@ -231,7 +231,7 @@ class _LTLParser:
 def parse_ltl(text: str, predicates: tuple[str, ...]) -> LTL:
     """Parse an LTL formula over ``predicates`` (SPIN's notation or ``G F ~ & |``).
 
-    A predicate named like an operator (``G``, ``F``, ``U`` ...) is the predicate;
+    A predicate named like an operator (``G``, ``F``, ``W``, ``R``, ``V``, ``X``) is the predicate;
     write the operator as ``[]``, ``<>`` then.
     """
     try:
