@@ -284,10 +284,11 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_opt(p)
     p.set_defaults(func=cmd_dot)
 
-    from supervisor.cli import controlbasis, explore
+    from supervisor.cli import controlbasis, explore, export
 
     controlbasis.add_parsers(sub)
     explore.add_parsers(sub)
+    export.add_parsers(sub)
     add_plugin_commands(sub)
     return parser
 

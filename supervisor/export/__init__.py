@@ -1,1 +1,2 @@
-"""Exports of a compiled supervisor for people: the self-contained HTML explorer."""
+"""Exports of a compiled supervisor: JSON, DOT and rendering, the self-contained HTML
+explorer, and Promela for the SPIN model checker."""
