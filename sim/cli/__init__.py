@@ -121,6 +121,33 @@ def _positive(text: str) -> float:
     return v
 
 
+class _Given(argparse._StoreAction):
+    """Stores the value and records that the option was given (``args.given``)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        namespace.given = {*getattr(namespace, "given", set()), self.dest}
+        super().__call__(parser, namespace, values, option_string)
+
+
+class _GivenTrue(argparse._StoreTrueAction):
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        namespace.given = {*getattr(namespace, "given", set()), self.dest}
+        super().__call__(parser, namespace, values, option_string)
+
+
+class _GivenAppend(argparse._AppendAction):
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        namespace.given = {*getattr(namespace, "given", set()), self.dest}
+        super().__call__(parser, namespace, values, option_string)
+
+
+#: what ``deds learn --resume`` takes besides ``--out``: everything else is the run's config
+RESUME_FLAGS = ("steps", "no_progress")
+
+
 class _Defaults(argparse.ArgumentDefaultsHelpFormatter):
     """Shows an option's default where it has a value (not for flags and unset options)."""
 
@@ -138,72 +165,76 @@ def add_learn(sub: Any) -> None:
         "learn", help="supervised Q-learning of a gait on the quadruped",
         formatter_class=_Defaults,
         description="One learning trial on the quadruped (PyBullet by default), gated by "
-                    "the supervisor compiled from the spec. With --resume, only --steps and "
-                    "--no-progress may be given besides --out.")
-    p.add_argument("--task", choices=("turn", "walk"), help="what to learn (required)")
-    p.add_argument("--steps", type=_positive_int,
+                    "the supervisor compiled from the spec. With --resume, only --steps (to "
+                    "extend the run) and --no-progress may be given besides --out: the rest "
+                    "is the run's config.json.")
+    p.add_argument("--task", action=_Given, choices=("turn", "walk"),
+                   help="what to learn (required)")
+    p.add_argument("--steps", action=_Given, type=_positive_int,
                    help="activations in the trial (default: --explore-until + 5000)")
-    p.add_argument("--explore-until", type=_nonnegative_int,
+    p.add_argument("--explore-until", action=_Given, type=_nonnegative_int,
                    help="switch exploration off at this step (default: 20000 turn, 40000 walk)")
-    p.add_argument("--method", choices=("q", "dyna", "random"), default="dyna",
+    p.add_argument("--method", action=_Given, choices=("q", "dyna", "random"), default="dyna",
                    help="q: plain Q-learning; dyna: + value iteration on the learned model; "
                         "random: uniform allowed actions (baseline)")
-    p.add_argument("--no-supervisor", action="store_true",
+    p.add_argument("--no-supervisor", action=_GivenTrue,
                    help="ablation: every action allowed; reset after a fall")
-    p.add_argument("--no-lift-guard", action="store_true",
+    p.add_argument("--no-lift-guard", action=_GivenTrue,
                    help="ablation: the swing controllers lift a foot even when the other "
                         "feet cannot carry the robot (sim.activation.MotionOptions)")
-    p.add_argument("--swing-speed", type=_positive, metavar="M/S",
+    p.add_argument("--swing-speed", action=_Given, type=_positive, metavar="M/S",
                    help="planar speed of a swinging foot (ControlParams.foot_speed, 0.9 when "
                         "not given); 0.3: quasi-static swings, under which PyBullet's stance "
                         "feet do not slip")
-    p.add_argument("--hold-yaw", action="store_true",
+    p.add_argument("--hold-yaw", action=_GivenTrue,
                    help="servo the body's measured yaw in activations that do not turn it "
                         "(MotionOptions.yaw_servo_gain = sim.activation.HOLD_YAW_GAIN), "
                         "so it does not rock on PyBullet's compliant stance")
-    p.add_argument("--seed", type=_nonnegative_int, default=0,
+    p.add_argument("--seed", action=_Given, type=_nonnegative_int, default=0,
                    help="seeds the learner's exploration and the environment")
     p.add_argument("--out", required=True, help="run directory to write (e.g. runs/NAME)")
-    p.add_argument("--resume", action="store_true", help="continue a killed run in --out")
-    p.add_argument("--spec", help="control-basis spec of the robot (default: the quadruped's, "
+    p.add_argument("--resume", action=_GivenTrue, help="continue a killed run in --out")
+    p.add_argument("--spec", action=_Given,
+                   help="control-basis spec of the robot (default: the quadruped's, "
                                   "specs/quadruped.toml, shipped with the package)")
-    p.add_argument("--env", choices=ENV_KINDS, default="pybullet",
+    p.add_argument("--env", action=_Given, choices=ENV_KINDS, default="pybullet",
                    help="pybullet (physics), kinematic (ideal robot) or abstract (no robot)")
-    p.add_argument("--alpha", type=_unit, default=0.1, help="learning rate")
-    p.add_argument("--gamma", type=_unit, default=0.9, help="discount factor")
-    p.add_argument("--sweeps", type=_positive_int, default=3,
+    p.add_argument("--alpha", action=_Given, type=_unit, default=0.1, help="learning rate")
+    p.add_argument("--gamma", action=_Given, type=_unit, default=0.9, help="discount factor")
+    p.add_argument("--sweeps", action=_Given, type=_positive_int, default=3,
                    help="dyna: value-iteration sweeps per real step")
-    p.add_argument("--tau0", type=_positive, default=1.0,
+    p.add_argument("--tau0", action=_Given, type=_positive, default=1.0,
                    help="Boltzmann temperature at the start of exploration")
-    p.add_argument("--tau-min", type=_positive, default=0.05,
+    p.add_argument("--tau-min", action=_Given, type=_positive, default=0.05,
                    help="temperature reached at --explore-until")
-    p.add_argument("--q0", type=_number, default=2.0,
+    p.add_argument("--q0", action=_Given, type=_number, default=2.0,
                    help="initial Q-value of every (state, action) pair (2: optimistic, so "
                         "untried actions get explored; 0: textbook)")
-    p.add_argument("--memory", choices=("none", "state", "action"), default="none",
+    p.add_argument("--memory", action=_Given, choices=("none", "state", "action"),
+                   default="none",
                    help="a one-step memory in the learner's state, so a gait may pass one "
                         "predicate state twice per cycle with different actions: 'state' "
                         "(the previous DEDS state) or 'action' (the previous action); "
                         "'none' (the paper): the DEDS state alone")
-    p.add_argument("--actions", choices=_ACTION_SETS, default="paper",
+    p.add_argument("--actions", action=_Given, choices=_ACTION_SETS, default="paper",
                    help="the learner's actions: 'paper' (all the spec's) or a subset of the "
                         "quadruped's (sim.action_sets; the supervisor is compiled for it): "
                         "'gait' = the kinds of action the hand walking gait uses")
-    p.add_argument("--weight", action="append", metavar="NAME=VALUE",
+    p.add_argument("--weight", action=_GivenAppend, metavar="NAME=VALUE",
                    help="override a task weight (sim.tasks.TaskWeights), "
                         "e.g. walk_rotation=3; repeatable")
-    p.add_argument("--feature", choices=_FEATURES, default="none",
+    p.add_argument("--feature", action=_Given, choices=_FEATURES, default="none",
                    help="what else the learner's state holds, read after each activation: "
                         "'moved' (whether the body moved), 'feet' (each foot's fore-aft band "
                         "relative to the body, sim.env.FOOT_BANDS), 'feet+moved'; 'none': "
                         "nothing")
-    p.add_argument("--checkpoint-every", type=_positive_int, default=500,
+    p.add_argument("--checkpoint-every", action=_Given, type=_positive_int, default=500,
                    help="write checkpoint.npz every N activations")
-    p.add_argument("--snapshot-every", type=_positive_int, default=100,
+    p.add_argument("--snapshot-every", action=_Given, type=_positive_int, default=100,
                    help="record the greedy policy every N activations (for learning speed)")
     p.add_argument("--world-seed", type=int, default=1234, help=argparse.SUPPRESS)
     p.add_argument("--throttle", type=float, default=0.0, help=argparse.SUPPRESS)
-    p.add_argument("--no-progress", action="store_true",
+    p.add_argument("--no-progress", action=_GivenTrue,
                    help="no progress bar (there is none when stderr is not a terminal); "
                         "may be given with --resume")
     p.set_defaults(func=_lazy("learn", "sim.cli.learn:cmd_learn"))

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sim.cli import progress_bar
+from sim.cli import RESUME_FLAGS, progress_bar
 from sim.env_config import EnvConfig
 from sim.errors import LearnArgsError
 from sim.runs import load_run, make_env, resolve_spec, run_feature, run_task
@@ -23,6 +23,10 @@ STALL_REPORT = 100
 
 def _out(text: str) -> None:
     sys.stdout.write(text if text.endswith("\n") else text + "\n")
+
+
+def _note(message: str) -> None:
+    sys.stderr.write(f"deds: note: {message}\n")
 
 
 def weights_with(pairs: list[str] | None) -> dict[str, float]:
@@ -88,6 +92,11 @@ def config_of(args: argparse.Namespace) -> LearnConfig:
     explore = (args.explore_until if args.explore_until is not None
                else PAPER_EXPLORE_UNTIL[args.task])
     steps = args.steps if args.steps is not None else explore + 5000
+    if steps <= explore:
+        sys.stderr.write(f"deds: warning: --steps {steps} ends before exploration is switched "
+                         f"off (--explore-until {explore}): the run has no greedy phase "
+                         "(its summary's greedy steps: 0); give --explore-until below "
+                         "--steps to see the learned gait\n")
     env_cfg = env_config_of(args)
     if args.feature in ("feet", "feet+moved") and args.env == "abstract":
         raise LearnArgsError(f"--feature {args.feature} needs a robot (--env pybullet or "
@@ -112,6 +121,12 @@ def cmd_learn(args: argparse.Namespace) -> int:
         raise LearnArgsError(f"--out {args.out}: a file is there; --out names a run "
                              "directory (new, or with --resume the run's)")
     if args.resume:
+        extra = sorted(set(getattr(args, "given", set())) - {"resume", *RESUME_FLAGS})
+        if extra:
+            flags = ", ".join("--" + e.replace("_", "-") for e in extra)
+            raise LearnArgsError(f"--resume continues the run in {args.out} with its own "
+                                 f"config.json; {flags} cannot be given with it (only --steps "
+                                 "and --no-progress can)")
         cfg = read_config(out)
         if args.steps is not None:
             cfg = LearnConfig.from_dict({**cfg.to_dict(), "steps": args.steps})
@@ -129,22 +144,35 @@ def cmd_learn(args: argparse.Namespace) -> int:
     env = make_env(env_cfg, spec, sup, cfg.supervised)
     bar: Any = progress_bar(args, cfg.steps, f"{cfg.task}/{cfg.method}")
     progress = None
+    replaying = None
     if bar is not None:
 
+        def replaying(i: int, n: int) -> None:
+            if i == 1:
+                bar.set_description(f"replaying {n} logged activations")
+            bar.update(1)
+            if i == n:
+                bar.set_description(f"{cfg.task}/{cfg.method}")
+
         def progress(t: int, st: dict[str, float]) -> None:
-            if bar.n == 0 and t > 1:
-                bar.update(t - 1)
+            if bar.n < t - 1:  # a resumed run without a replay shown: catch up
+                bar.update(t - 1 - bar.n)
             bar.update(1)
             if t % 10 == 0:
                 bar.set_postfix(reward=f"{st['reward']:.3f}", tau=f"{st['tau']:.3f}",
                                 falls=int(st["falls"]), refresh=False)
     try:
         summary = run_trial(out, cfg, gate, env, task=run_task(cfg), feature=run_feature(cfg),
-                            resume=args.resume, progress=progress)
+                            resume=args.resume, progress=progress, replaying=replaying,
+                            notify=_note)
     finally:
         if bar is not None:
             bar.close()
         env.close()
+    if summary.get("resumed") == "complete":
+        _out(f"run {out} is complete: {summary['steps']} of {cfg.steps} activations; "
+             "nothing to do (give a larger --steps to extend it)")
+        return EXIT_OK
     g = summary["greedy"]
     _out(f"run {out}: {summary['steps']} activations, falls {summary['falls']}, "
          f"unpredicted {summary['unpredicted_transitions']}, "

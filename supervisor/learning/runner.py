@@ -132,8 +132,15 @@ def run_trial(
     feature: Feature = NO_FEATURE,
     resume: bool = False,
     progress: ProgressFn | None = None,
+    replaying: Callable[[int, int], None] | None = None,
+    notify: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) a trial to ``cfg.steps`` activations; returns the summary.
+
+    On resume the logged activations are replayed first (``replaying(i, n)`` after each);
+    a run that already has ``cfg.steps`` activations and a summary is left as it is (the
+    summary is returned with ``"resumed": "complete"``). ``notify`` receives what a user
+    should know (a run killed before its first checkpoint starts again from 0).
 
     ``task`` gives the reward (its name must be ``cfg.task``). ``gate`` gates by DEDS state;
     with ``cfg.memory`` or a ``feature`` (named ``cfg.feature``) the learner sees it through
@@ -156,13 +163,20 @@ def run_trial(
         old = read_config(out)
         if {**old.to_dict(), "steps": 0} != {**cfg.to_dict(), "steps": 0}:
             raise RunError(f"{out}: the configuration differs from the run's config.json")
-        obs, info = env.reset(seed=cfg.seed)
         if ckpt.is_file():
             trial.load_checkpoint(ckpt)
+        elif notify is not None:
+            notify(f"{out}: no checkpoint yet (the run was stopped before its first one, at "
+                   f"{cfg.checkpoint_every} activations): it starts again from activation 0")
+        done = out / "summary.json"
+        if trial.t >= cfg.steps and done.is_file():
+            summary: dict[str, Any] = json.loads(done.read_text())
+            return {**summary, "resumed": "complete"}
+        obs, info = env.reset(seed=cfg.seed)
         rows = read_log(out, trial.t)
         if len(rows) < trial.t:
             raise RunError(f"{out}: the log has {len(rows)} lines, the checkpoint {trial.t}")
-        obs, info = _replay(env, rows, obs, info)
+        obs, info = _replay(env, rows, obs, info, replaying)
         fv = feature.value(info)
         if rows and not rows[-1]["reset"]:
             prev = remembered_of(cfg.memory, int(rows[-1]["s"]), int(rows[-1]["a"]))
@@ -252,10 +266,12 @@ def run_trial(
     return summary
 
 
-def _replay(env: DedsEnvLike, rows: list[dict[str, Any]], obs: Any,
-            info: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+def _replay(env: DedsEnvLike, rows: list[dict[str, Any]], obs: Any, info: dict[str, Any],
+            replaying: Callable[[int, int], None] | None = None) -> tuple[Any, dict[str, Any]]:
     """Replay logged actions; returns the last observation and its info."""
-    for row in rows:
+    for i, row in enumerate(rows):
+        if replaying is not None:
+            replaying(i + 1, len(rows))
         if "error" in row:
             try:
                 env.step(int(row["a"]))
