@@ -23,6 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # (section title, module, extra args for full, extra args for quick, what it measures)
 SECTIONS = [
+    ("Start-up", "benchmarks/bench_startup.py", [], ["--quick"],
+     "cold `deds --version`, `--help`, `check` and `compile`, and what each imports"),
     ("Toolkit on the paper's spec", "benchmarks/bench_core.py", [], ["--quick"],
      "load, compile and verify specs/quadruped.toml in process; cold `deds compile`; "
      "radial family"),
@@ -35,6 +37,8 @@ SECTIONS = [
      "physics steps/s and activations/s on one core"),
     ("Learning efficiency", "benchmarks/bench_learning.py", [], ["--quick"],
      "real activations to 90% of final return, Q vs model-based, turn and walk"),
+    ("Explorer page", "benchmarks/bench_explorer.py", [], ["--quick"],
+     "deds explore: build time, page size, headless-Chromium response times"),
 ]
 
 

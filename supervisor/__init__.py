@@ -20,8 +20,6 @@ from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version
 from typing import TYPE_CHECKING
 
-from supervisor.automaton import Removal, Supervisor
-from supervisor.engine import Engine, get_engine
 from supervisor.errors import (
     DedsError,
     EngineLimitError,
@@ -30,13 +28,36 @@ from supervisor.errors import (
     SpecFileError,
     SpecSyntaxError,
 )
-from supervisor.ir import Action, Binding, Constraint, Predicate, Spec
-from supervisor.spec.loader import dump_spec, load_spec, loads_spec
-from supervisor.spec.syntax import parse_expr, to_text
-from supervisor.spec.validate import validate_spec
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # imported on first use (below), so the CLI starts without sympy
     from supervisor.analysis.verify import VerifyReport
+    from supervisor.automaton import Removal, Supervisor
+    from supervisor.engine import Engine, get_engine
+    from supervisor.ir import Action, Binding, Constraint, Predicate, Spec
+    from supervisor.spec.loader import dump_spec, load_spec, loads_spec
+    from supervisor.spec.syntax import parse_expr, to_text
+
+_LAZY: dict[str, str] = {
+    "Removal": "supervisor.automaton", "Supervisor": "supervisor.automaton",
+    "Engine": "supervisor.engine", "get_engine": "supervisor.engine",
+    "Action": "supervisor.ir", "Binding": "supervisor.ir", "Constraint": "supervisor.ir",
+    "Predicate": "supervisor.ir", "Spec": "supervisor.ir",
+    "dump_spec": "supervisor.spec.loader", "load_spec": "supervisor.spec.loader",
+    "loads_spec": "supervisor.spec.loader",
+    "parse_expr": "supervisor.spec.syntax", "to_text": "supervisor.spec.syntax",
+}
+
+
+def __getattr__(name: str) -> object:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'supervisor' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
 
 try:
     __version__ = _version("deds-supervisor")
@@ -51,6 +72,9 @@ def compile_spec(spec: Spec, engine: str | Engine = "explicit", *,
     A spec built in Python is checked first as :func:`load_spec` checks a file (some legal
     state, no action whose ``during`` or ``effect`` contradicts the domain);
     ``validate=False`` skips that for a spec known to be valid."""
+    from supervisor.engine import get_engine
+    from supervisor.spec.validate import validate_spec
+
     if validate:
         validate_spec(spec)
     eng = get_engine(engine) if isinstance(engine, str) else engine

@@ -11,13 +11,15 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from supervisor import __version__
-from supervisor.automaton import Supervisor
 from supervisor.errors import DedsError, SpecError
 from supervisor.fileio import atomic_write_text, refuse_overwriting_inputs
-from supervisor.ir import Spec
+
+if TYPE_CHECKING:
+    from supervisor.automaton import Supervisor
+    from supervisor.ir import Spec
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
 #: the entry-point group through which other packages add subcommands (the robot's: sim.cli)
@@ -76,7 +78,6 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_compile(args: argparse.Namespace) -> int:
     from supervisor import compile_spec
-    from supervisor.analysis.explain import explain_unrealizable
     from supervisor.export.serialize import dumps, spec_to_dict, supervisor_to_dict
 
     refuse_overwriting_inputs(args.output, args.spec)
@@ -117,6 +118,8 @@ def cmd_compile(args: argparse.Namespace) -> int:
     if not sup.realizable:
         if not sup.initial and not sup.unrealizable:
             sys.stderr.write("deds: no initial state\n")
+        from supervisor.analysis.explain import explain_unrealizable
+
         for exp in explain_unrealizable(sup)[:args.max_explain]:
             sys.stderr.write(f"unrealizable from {exp.label}: {exp.text}\n")
         return EXIT_FAIL
@@ -166,8 +169,14 @@ def cmd_ctl(args: argparse.Namespace) -> int:
     from supervisor.analysis.ctl_syntax import parse_ctl
 
     sup = load_supervisor_arg(args.target, args.engine)
+    formulas = [parse_ctl(f, sup.spec.predicate_names) for f in args.formula]
+    if not sup.states:
+        sys.stderr.write(f"deds: {sup.spec.name}: the supervisor is empty (the spec is "
+                         "unrealizable: no initial state can be supervised), so there is no "
+                         "state to check a formula in; 'deds compile' says why\n")
+        return EXIT_FAIL
     mc = ModelChecker(sup)
-    results = [mc.check(parse_ctl(f, sup.spec.predicate_names)) for f in args.formula]
+    results = [mc.check(f) for f in formulas]
     if args.json:
         _json([r.to_dict(sup) for r in results])
     else:

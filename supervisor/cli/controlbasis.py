@@ -25,11 +25,12 @@ import json
 import sys
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from supervisor.errors import DedsError, SpecError
-from supervisor.ir import Action, Spec
-from supervisor.spec.syntax import to_text
+
+if TYPE_CHECKING:
+    from supervisor.ir import Action, Spec
 
 EXIT_OK = 0
 EXIT_BAD = 2
@@ -75,6 +76,8 @@ def expansion_of(path: str) -> tuple[Spec, Any]:
 
 
 def _action_json(a: Action, exp: Any, order: tuple[str, ...]) -> dict[str, Any]:
+    from supervisor.spec.syntax import to_text
+
     out: dict[str, Any] = {
         "name": a.name, "alias": a.alias, "doc": a.doc, "pre": to_text(a.pre),
         "during": to_text(a.during), "effect": to_text(a.effect),

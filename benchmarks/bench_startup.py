@@ -1,0 +1,90 @@
+"""Start-up time of the ``deds`` command: cold processes, median of N, and what each imports.
+
+Each row runs ``python -m supervisor ARGS`` as a new process (the console script's path)
+and reports the median wall time; ``heaviest imports`` are the three largest cumulative
+entries of ``python -X importtime`` for the same command. Run on an idle machine: the
+load average is printed with the table.
+
+    python -m benchmarks.bench_startup            # 7 runs per row
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from benchmarks.common import table_main
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS_MS = {"--version": 100, "--help": 100, "check": 250, "compile": 300}
+
+
+@dataclass(frozen=True)
+class Row:
+    command: str
+    median_ms: float
+    min_ms: float
+    target_ms: int
+    heaviest_imports: str
+    sympy_imported: bool
+
+
+def _imports(args: list[str]) -> tuple[str, bool]:
+    out = subprocess.run([sys.executable, "-X", "importtime", "-m", "supervisor", *args],
+                         capture_output=True, text=True, cwd=ROOT, check=False)
+    rows = []
+    for line in out.stderr.splitlines():
+        if not line.startswith("import time:") or "|" not in line:
+            continue
+        _, cum, name = (x.strip() for x in line.split("|"))
+        if cum.isdigit():
+            rows.append((int(cum), name))
+    top = [n for n in sorted(rows, reverse=True) if not n[1].startswith(("site", "encodings"))]
+    heavy = ", ".join(f"{name.strip()} {us / 1000:.0f} ms" for us, name in top[:3])
+    return heavy, any(name.strip() == "sympy" for _, name in rows)
+
+
+def _time(args: list[str], repeats: int) -> list[float]:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "supervisor", *args], capture_output=True,
+                       cwd=ROOT, check=False)
+        times.append(1000 * (time.perf_counter() - t0))
+    return times
+
+
+def run(quick: bool) -> list[Row]:
+    repeats = 3 if quick else 7
+    out = Path(tempfile.mkdtemp()) / "q.json"
+    cases = [("--version", ["--version"]), ("--help", ["--help"]),
+             ("check", ["check", "specs/quadruped_small.toml"]),
+             ("compile", ["compile", "specs/quadruped.toml", "-o", str(out)])]
+    rows = []
+    for key, args in cases:
+        times = _time(args, repeats)
+        heavy, sym = _imports(args)
+        rows.append(Row("deds " + " ".join(a if a != str(out) else "x.json" for a in args),
+                        round(statistics.median(times), 1), round(min(times), 1),
+                        TARGETS_MS[key], heavy, sym))
+    return rows
+
+
+def table(rows: list[Row]) -> str:
+    load = os.getloadavg()[0]
+    lines = [f"load average {load:.2f}, {os.cpu_count()} cpus; median of cold processes",
+             "", "| command | median (ms) | min (ms) | target (ms) | sympy | heaviest imports |",
+             "| --- | ---: | ---: | ---: | --- | --- |"]
+    lines += [f"| `{r.command}` | {r.median_ms:.0f} | {r.min_ms:.0f} | < {r.target_ms} | "
+              f"{'yes' if r.sympy_imported else 'no'} | {r.heaviest_imports} |" for r in rows]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    table_main(__doc__ or "", run, table)
