@@ -125,6 +125,9 @@ def did_you_mean(name: str, candidates: list[str] | tuple[str, ...]) -> str:
     import difflib
 
     close = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.6)
+    if not close:  # a longer or shorter spelling: "precondition" for "pre"
+        close = [c for c in candidates if len(c) >= 3 and len(name) >= 3
+                 and (name.startswith(c) or c.startswith(name))][:3]
     if not close:
         return ""
     return " (did you mean " + " or ".join(repr(c) for c in close) + "?)"

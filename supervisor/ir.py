@@ -73,7 +73,7 @@ class Predicate:
         if not is_identifier(self.name):
             raise SpecError(
                 f"predicate name {self.name!r} is not an identifier "
-                "(letters, digits, '_', starting with a letter or '_')"
+                "(ASCII letters, digits and '_', starting with a letter or '_')"
             )
         if self.name in ("true", "false"):
             raise SpecError(f"predicate name {self.name!r} is reserved: 'true' and 'false' "

@@ -27,6 +27,7 @@ A spec may instead (or also) declare a control basis; see :mod:`supervisor.spec.
 from __future__ import annotations
 
 import os
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -87,11 +88,11 @@ def loads_spec(
     """Parse spec TOML ``text``; ``filename`` is used in error messages only."""
     if not isinstance(text, str):
         raise SpecSyntaxError("spec text must be str")
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark some editors write
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        where = f"{filename}: " if filename else ""
-        raise SpecSyntaxError(f"{where}invalid TOML: {exc}") from None
+        raise _toml_error(exc, text, filename) from None
     except RecursionError:
         raise SpecSyntaxError(f"{filename or 'spec'}: TOML nested too deeply") from None
     ctx = SourceContext(text, filename)
@@ -146,6 +147,22 @@ def _build(data: dict[str, Any], ctx: SourceContext, default_name: str) -> Spec:
         if ctx.file and exc.location is None:
             raise SpecError(exc.message, Location(ctx.file)) from None
         raise
+
+
+def _toml_error(exc: tomllib.TOMLDecodeError, text: str, filename: str | None
+                ) -> SpecSyntaxError:
+    """tomllib's message as ``file:line:col: invalid TOML: ...`` with the line and a caret."""
+    msg = str(exc)
+    m = re.search(r"\s*\(at line (\d+), column (\d+)\)$", msg) or re.search(
+        r"\s*\(at end of document\)$", msg)
+    if m is None or not m.groups():
+        where = Location(filename, None, None, None) if filename else None
+        return SpecSyntaxError(f"invalid TOML: {msg[: m.start()] if m else msg}", where)
+    line, col = int(m.group(1)), int(m.group(2))
+    lines = text.splitlines()
+    src = lines[line - 1] if 0 < line <= len(lines) else None
+    return SpecSyntaxError(f"invalid TOML: {msg[: m.start()]}",
+                           Location(filename, None, line, col, src))
 
 
 def _action(ctx: SourceContext, i: int, table: object, names: tuple[str, ...]) -> Action:

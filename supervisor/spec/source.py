@@ -106,7 +106,7 @@ def read_spec_text(path: str | os.PathLike[str]) -> str:
     """The UTF-8 text of a spec file, or a :class:`DedsError` naming what is wrong."""
     p = Path(path)
     try:
-        return p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise SpecFileError(f"spec file not found: {p}") from None
     except IsADirectoryError:

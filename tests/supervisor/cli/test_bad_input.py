@@ -85,3 +85,48 @@ def test_compile_refuses_to_overwrite_its_input(tmp_path: Path) -> None:
 def test_an_empty_projection_is_bad_input() -> None:
     assert_bad_input(deds("dot", SMALL, "--project", ""), "--project")
     assert_bad_input(deds("dot", SMALL, "--project", " , "), "--project")
+
+
+def test_ctl_on_an_empty_supervisor_says_it_is_empty(tmp_path: Path) -> None:
+    spec = tmp_path / "empty.toml"
+    spec.write_text('safety = ["x"]\n[predicates]\nx = "x"\n[[actions]]\nname = "a"\n'
+                    'during = "~x"\n')
+    out = deds("ctl", str(spec), "EF x")
+    assert out.returncode == 1 and "the supervisor is empty" in out.stderr
+    assert "0 of 0" not in out.stdout
+
+
+def test_version_and_help_start_without_the_expression_library() -> None:
+    code = ("import sys\nfrom supervisor.cli import main\n"
+            "for argv in (['--version'], ['--help']):\n"
+            "    assert main(argv) == 0\n"
+            "heavy = [m for m in ('sympy', 'numpy', 'networkx') if m in sys.modules]\n"
+            "assert not heavy, heavy\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=False)
+    assert out.returncode == 0, out.stderr
+
+
+def test_toml_syntax_errors_have_file_line_column_and_a_caret(tmp_path: Path) -> None:
+    spec = tmp_path / "s.toml"
+    spec.write_text('name = "x\n[predicates]\n')
+    out = deds("check", str(spec))
+    assert_bad_input(out, f"{spec}:1:10: invalid TOML", 'name = "x', "^")
+
+
+def test_an_unknown_key_gets_a_hint_for_a_longer_spelling(tmp_path: Path) -> None:
+    spec = tmp_path / "k.toml"
+    spec.write_text('[predicates]\np = "p"\n[[actions]]\nname = "a"\nprecondition = "p"\n')
+    assert_bad_input(deds("check", str(spec)), "did you mean 'pre'")
+
+
+def test_a_byte_order_mark_is_accepted(tmp_path: Path) -> None:
+    spec = tmp_path / "bom.toml"
+    spec.write_bytes(b'\xef\xbb\xbf[predicates]\np = "p"\n[[actions]]\nname = "a"\n')
+    out = deds("check", str(spec))
+    assert out.returncode == 0 and "OK" in out.stdout
+
+
+def test_unknown_predicates_in_flags_get_a_hint() -> None:
+    assert_bad_input(deds("dot", SMALL, "--project", "p1,p22"), "did you mean")
+    assert_bad_input(deds("explain", SMALL, "--state", "p1 p22"), "did you mean")

@@ -96,7 +96,8 @@ def test_duplicate_names() -> None:
 
 def test_malformed_toml_reports_position() -> None:
     err = _error("name = \n")
-    assert isinstance(err, SpecSyntaxError) and "line 1" in str(err) and "bad.toml" in str(err)
+    assert isinstance(err, SpecSyntaxError) and "bad.toml:1:" in str(err)
+    assert err.location is not None and err.location.line == 1
 
 
 @pytest.fixture(params=["truth table", "clauses"])
