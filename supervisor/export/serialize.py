@@ -60,6 +60,16 @@ def _need(data: Any, key: str, kind: type, where: str) -> Any:
 
 def spec_from_dict(data: Any, where: str = "ir") -> Spec:
     """Rebuild a Spec from :func:`spec_to_dict` output (validated like a spec file)."""
+    try:
+        return _spec_from_dict(data, where)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        if isinstance(exc, DedsError):
+            raise
+        raise SpecError(f"{where}: malformed IR ({type(exc).__name__}: {exc}); it is written "
+                        "by deds compile --ir (docs/json-schema.md)") from None
+
+
+def _spec_from_dict(data: Any, where: str) -> Spec:
     if not isinstance(data, dict) or data.get("format") != IR_FORMAT:
         raise SpecError(f"{where}: not a {IR_FORMAT} document (missing \"format\": "
                         f"\"{IR_FORMAT}\")")

@@ -11,7 +11,12 @@ within ``--time-limit`` seconds. Inputs are, by weight:
   :func:`supervisor.testing.strategies.specs`) with 1–8 mutations from
   ``tests/fuzz/mutators.py`` (expressions replaced by malformed, huge or deeply nested
   ones, values of the wrong type, unknown/duplicate keys, spliced or truncated text);
-* ``cli``     — a mutated spec run through ``deds check`` in-process (exit 0 or 2).
+* ``cli``     — a mutated spec run through ``deds check`` in-process (exit 0 or 2);
+* ``ctl``     — CTL formula text (operators, predicates, parentheses, deep nesting, stray
+  characters) parsed and checked on specs/quadruped_small.toml's supervisor;
+* ``json``    — that supervisor's compiled JSON with 1–4 fields tampered (a value replaced
+  by another type, a number out of range, a key deleted, a list entry duplicated or
+  dropped), loaded and verified.
 
 Prints a JSON report (counts per kind and outcome, unexpected exceptions with a
 reproducer, hangs, elapsed time) and exits 1 when anything unexpected happened.
@@ -42,8 +47,13 @@ from supervisor.spec.loader import dump_spec, load_spec, loads_spec
 from tests.fuzz.mutators import TOKENS, mutate
 
 ROOT = Path(__file__).resolve().parents[2]
-KINDS = (("bytes", 15), ("text", 20), ("mutated", 63), ("cli", 2))
+KINDS = (("bytes", 13), ("text", 18), ("mutated", 55), ("cli", 2), ("ctl", 6), ("json", 6))
 CORPUS: list[str] = []
+#: the compiled small example, for the ``ctl`` and ``json`` kinds (built before the workers fork)
+SUPERVISOR: dict[str, Any] = {}
+CTL_TOKENS = ("EX", "AX", "EF", "AF", "EG", "AG", "E", "A", "U", "[", "]", "(", ")", "~", "&",
+              "|", "^", "->", "<->", "true", "false", "p1", "p2", "p5", "p10", "q", " ", "  ")
+ODD_VALUES: tuple[Any, ...] = (None, -1, 0, 99999, 2**70, 1.5, "x", "", [], {}, True, [1, 2])
 
 
 class Hang(BaseException):
@@ -76,8 +86,68 @@ def build_corpus(n: int, seed: int) -> list[str]:
     return out
 
 
+def _tamper(data: Any, rng: random.Random) -> None:
+    """One random change somewhere in a JSON document, in place."""
+    node, path = data, []
+    while isinstance(node, (dict, list)) and node and rng.random() < 0.8:
+        key = rng.choice(list(node)) if isinstance(node, dict) else rng.randrange(len(node))
+        if not isinstance(node[key], (dict, list)) or rng.random() < 0.2:
+            break
+        path.append(key)
+        node = node[key]
+    if isinstance(node, dict) and node:
+        key = rng.choice(list(node))
+        if rng.random() < 0.25:
+            del node[key]
+        else:
+            node[key] = rng.choice(ODD_VALUES)
+    elif isinstance(node, list) and node:
+        i = rng.randrange(len(node))
+        r = rng.random()
+        if r < 0.3:
+            node.append(node[i])
+        elif r < 0.6:
+            del node[i]
+        else:
+            node[i] = rng.choice(ODD_VALUES)
+
+
+def _formula(rng: random.Random, size: int) -> str:
+    """A random well-formed CTL formula over the small example's predicates."""
+    if size <= 1:
+        return rng.choice(("p1", "p2", "p5", "p10", "true", "false"))
+    r = rng.random()
+    if r < 0.4:
+        op = rng.choice(("~", "EX ", "AX ", "EF ", "AF ", "EG ", "AG "))
+        return f"{op}({_formula(rng, size - 1)})"
+    if r < 0.55:
+        q = rng.choice("EA")
+        return f"{q}[{_formula(rng, size // 2)} U {_formula(rng, size // 2)}]"
+    op = rng.choice(("&", "|", "^", "->", "<->"))
+    return f"({_formula(rng, size // 2)} {op} {_formula(rng, size // 2)})"
+
+
 def make_input(rng: random.Random) -> tuple[str, str | bytes]:
     kind = rng.choices([k for k, _ in KINDS], [w for _, w in KINDS])[0]
+    if kind == "ctl":
+        if rng.random() < 0.5:  # a well-formed formula, possibly deep, possibly mistyped
+            text = _formula(rng, rng.choice((2, 4, 8)))
+            depth = rng.choice((0, 0, 0, 20, 200))
+            text = rng.choice(("~", "AG ", "EF ", "EX ")) * depth + text
+            if rng.random() < 0.2:
+                i = rng.randrange(len(text) + 1)
+                text = text[:i] + rng.choice(CTL_TOKENS) + text[i:]
+            return kind, text
+        depth = rng.choice((1, 1, 1, 5, 50, 500))
+        parts = [rng.choice(CTL_TOKENS) for _ in range(rng.randrange(1, 30))]
+        if depth > 1:
+            parts = [rng.choice(("~", "AG ", "EF ", "(")) * depth, *parts]
+        return kind, "".join(parts)
+    if kind == "json":
+        doc = json.loads(json.dumps(SUPERVISOR))
+        for _ in range(rng.randrange(1, 5)):
+            _tamper(doc, rng)
+        return kind, json.dumps(doc)
     if kind == "bytes":
         if rng.random() < 0.5:
             data = bytes(rng.randrange(256) for _ in range(rng.randrange(0, 400)))
@@ -108,6 +178,20 @@ def run_one(kind: str, data: str | bytes, tmp: Path) -> str:
             assert isinstance(data, bytes)
             tmp.write_bytes(data)
             load_spec(tmp)
+        elif kind == "ctl":
+            from supervisor.analysis.ctl import ModelChecker
+            from supervisor.analysis.ctl_syntax import parse_ctl
+            from supervisor.export.serialize import supervisor_from_dict
+
+            assert isinstance(data, str)
+            sup = _small()
+            ModelChecker(sup).check(parse_ctl(data, sup.spec.predicate_names))
+        elif kind == "json":
+            from supervisor.analysis.verify import verify
+            from supervisor.export.serialize import supervisor_from_dict
+
+            assert isinstance(data, str)
+            verify(supervisor_from_dict(json.loads(data), "fuzz.json"))
         elif kind == "cli":
             from supervisor.cli import main
 
@@ -125,6 +209,18 @@ def run_one(kind: str, data: str | bytes, tmp: Path) -> str:
     except DedsError as exc:
         return type(exc).__name__
     return "ok"
+
+
+_SMALL: list[Any] = []
+
+
+def _small() -> Any:
+    """The example's supervisor, loaded once per worker from :data:`SUPERVISOR`."""
+    if not _SMALL:
+        from supervisor.export.serialize import supervisor_from_dict
+
+        _SMALL.append(supervisor_from_dict(SUPERVISOR, "small"))
+    return _SMALL[0]
 
 
 def worker(args: tuple[int, int, int, float]) -> dict[str, Any]:
@@ -185,6 +281,11 @@ def main(argv: list[str] | None = None) -> int:
         apply(os.environ["DEDS_MUTANT"])
     t0 = time.perf_counter()
     CORPUS[:] = build_corpus(args.corpus, args.seed)
+    from supervisor import compile_spec
+    from supervisor.export.serialize import supervisor_to_dict
+
+    SUPERVISOR.update(supervisor_to_dict(
+        compile_spec(load_spec(ROOT / "specs" / "quadruped_small.toml")), successors=True))
     chunks = max(args.jobs * 8, 1)
     step = -(-args.inputs // chunks)
     tasks = [(a, min(a + step, args.inputs), args.seed, args.time_limit)
