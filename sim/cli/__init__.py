@@ -226,7 +226,7 @@ def add_learn(sub: Any) -> None:
     p.add_argument("--feature", action=_Given, choices=_FEATURES, default="none",
                    help="what else the learner's state holds, read after each activation: "
                         "'moved' (whether the body moved), 'feet' (each foot's fore-aft band "
-                        "relative to the body, sim.env.FOOT_BANDS), 'feet+moved'; 'none': "
+                        "relative to the body, sim.observations.FOOT_BANDS), 'feet+moved'; 'none': "
                         "nothing")
     p.add_argument("--checkpoint-every", action=_Given, type=_positive_int, default=500,
                    help="write checkpoint.npz every N activations")

@@ -11,9 +11,10 @@ from gymnasium.utils.env_checker import check_env
 
 from sim.control_params import ControlParams, MotionOptions
 from sim.controllers import CONTACT, POSTURE, Controller, Output
-from sim.env import FOOT_BANDS, QuadrupedDedsEnv, SupervisedEnv
+from sim.env import QuadrupedDedsEnv, SupervisedEnv
 from sim.errors import DisallowedActionError
 from sim.kinematics import Measurement
+from sim.observations import FOOT_BANDS
 from sim.spec import quadruped_spec
 from supervisor import compile_spec
 from supervisor.ir import Action, Predicate, Spec
@@ -329,7 +330,7 @@ def test_motion_options_refuse_bad_values(field: str, value: float) -> None:
 def test_stance_slip_is_the_largest_move_of_a_foot_that_stayed_down() -> None:
     import dataclasses
 
-    from sim.env import stance_slip
+    from sim.observations import stance_slip
 
     env = QuadrupedDedsEnv(backend="kinematic")
     env.reset(seed=0)
