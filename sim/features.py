@@ -4,7 +4,8 @@ The DEDS state says which stances are stable, not where the feet are; a walking 
 be shown that too (``deds learn --feature``). ``feet``: each foot's fore-aft band relative
 to its neutral position in the body frame (``info["foot_bands"]``, 256 values, see
 :func:`sim.observations.foot_bands`); ``feet+moved``: also whether the last activation
-moved the body (512 values). ``none`` and ``moved`` are the generic ones of :mod:`supervisor.learning.memory`.
+moved the body (512 values). ``none`` and ``moved`` are the generic ones of
+:mod:`supervisor.learning.memory`.
 """
 
 from __future__ import annotations
