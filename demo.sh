@@ -38,6 +38,8 @@ if deds learn --help >/dev/null 2>&1; then
   else
     deds gait out/runs/turn-demo -o out/turn-gait.dot
   fi
+  echo "== the supervisor explorer (one self-contained HTML page: open it in a browser)"
+  deds explore specs/quadruped.toml --run out/runs/turn-demo --ctl "EF p4" -o out/explorer.html
 fi
 echo "== done: see out/"
 ls -1 out
