@@ -39,7 +39,18 @@ def load_spec_arg(path: str) -> Spec:
 
 
 def load_supervisor_arg(path: str, engine: str = "explicit") -> Supervisor:
-    """A compiled supervisor from a ``.json`` file, or compiled now from a spec."""
+    """A compiled supervisor from a ``.json`` file, or compiled now from a spec.
+
+    The symbolic engine's supervisor is converted to the explicit value (bounded: a clear
+    size error past the limit); commands with a symbolic path use :func:`load_any`.
+    """
+    from .engine.symbolic_supervisor import as_explicit
+
+    return as_explicit(load_any(path, engine))
+
+
+def load_any(path: str, engine: str = "explicit") -> Any:
+    """Like :func:`load_supervisor_arg`, but a symbolic supervisor stays symbolic."""
     if path.endswith(".json"):
         from .serialize import load_supervisor
 
@@ -47,6 +58,12 @@ def load_supervisor_arg(path: str, engine: str = "explicit") -> Supervisor:
     from . import compile_spec
 
     return compile_spec(load_spec_arg(path), engine)
+
+
+def _is_symbolic(sup: object) -> bool:
+    from .engine.symbolic_supervisor import SymbolicSupervisor
+
+    return isinstance(sup, SymbolicSupervisor)
 
 
 def table(rows: Sequence[tuple[str, object]]) -> str:
@@ -86,12 +103,15 @@ def cmd_compile(args: argparse.Namespace) -> int:
         else:
             _out(text)
         return EXIT_OK
+    from .engine.symbolic_supervisor import as_explicit
+
     t0 = time.perf_counter()
-    sup = compile_spec(spec, args.engine)
+    sup: Any = compile_spec(spec, args.engine)
     elapsed = time.perf_counter() - t0
     summary = {**sup.summary(), "compile_seconds": round(elapsed, 6)}
-    if args.output:
-        atomic_write_text(args.output, dumps(supervisor_to_dict(sup, args.successors),
+    if args.output:  # a symbolic supervisor is enumerated (with a clear size limit)
+        atomic_write_text(args.output, dumps(supervisor_to_dict(as_explicit(sup),
+                                                                args.successors),
                                              compact=args.successors))
     if args.json:
         _json(summary if not args.output else {**summary, "output": args.output})
@@ -103,10 +123,12 @@ def cmd_compile(args: argparse.Namespace) -> int:
             ("legal states", sup.legal_count),
             ("safe states", sup.safe_count),
             ("supervisor states", sup.n_states),
-            ("initial states", len(sup.initial)),
+            ("initial states", summary["initial_states"]),
             ("actions", len(spec.actions)),
             ("allowed pairs", sup.n_allowed),
-            ("removed states", len(sup.removed)),
+            ("removed states", summary["removed_states"]),
+            *((("engine", f"symbolic ({summary['bdd_backend']}, {summary['bdd_nodes']} "
+                          "BDD nodes)"),) if _is_symbolic(sup) else ()),
             ("time", f"{elapsed * 1000:.1f} ms"),
         ]))
         if args.output:
@@ -114,7 +136,11 @@ def cmd_compile(args: argparse.Namespace) -> int:
     if not sup.realizable:
         if not sup.initial and not sup.unrealizable:
             sys.stderr.write("deds: no initial state\n")
-        for exp in explain_unrealizable(sup)[:args.max_explain]:
+        if _is_symbolic(sup) and spec.n > 20:  # explanations enumerate valuations
+            for s in sup.manager.first_states(sup.unrealizable_bdd, args.max_explain):
+                sys.stderr.write(f"unrealizable from {spec.format_state(s)}\n")
+            return EXIT_FAIL
+        for exp in explain_unrealizable(as_explicit(sup))[:args.max_explain]:
             sys.stderr.write(f"unrealizable from {exp.label}: {exp.text}\n")
         return EXIT_FAIL
     return EXIT_OK
@@ -123,8 +149,13 @@ def cmd_compile(args: argparse.Namespace) -> int:
 def cmd_verify(args: argparse.Namespace) -> int:
     from .verify import verify
 
-    sup = load_supervisor_arg(args.target, args.engine)
-    report = verify(sup)
+    sup = load_any(args.target, args.engine)
+    if _is_symbolic(sup):  # an independent method: see supervisor/symbolic_verify.py
+        from .symbolic_verify import verify_symbolic
+
+        report = verify_symbolic(sup)
+    else:
+        report = verify(sup)
     if args.json:
         _json(report.to_dict())
     else:
@@ -161,8 +192,14 @@ def cmd_explain(args: argparse.Namespace) -> int:
 def cmd_ctl(args: argparse.Namespace) -> int:
     from .ctl import ModelChecker, parse_ctl
 
-    sup = load_supervisor_arg(args.target, args.engine)
-    mc = ModelChecker(sup)
+    sup = load_any(args.target, args.engine)
+    mc: Any
+    if _is_symbolic(sup):  # fixpoints over BDDs, used automatically
+        from .symbolic_ctl import SymbolicModelChecker
+
+        mc = SymbolicModelChecker(sup)
+    else:
+        mc = ModelChecker(sup)
     results = [mc.check(parse_ctl(f, sup.spec.predicate_names)) for f in args.formula]
     if args.json:
         _json([r.to_dict(sup) for r in results])
@@ -208,7 +245,9 @@ def cmd_dot(args: argparse.Namespace) -> int:
 
 # -- parser ---------------------------------------------------------------------------------
 def _engine_opt(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--engine", default="explicit", help="synthesis engine (default: explicit)")
+    p.add_argument("--engine", default="explicit", choices=("explicit", "symbolic"),
+                   help="synthesis engine (default: explicit; symbolic: BDDs, needs the "
+                        "'symbolic' extra; see docs/engines.md)")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -29,8 +29,9 @@ class Engine(Protocol):
 def get_engine(name: str = "explicit") -> Engine:
     """The engine registered under ``name``."""
     from .explicit import ExplicitEngine
+    from .symbolic import SymbolicEngine  # imports dd only when it synthesises
 
-    engines: dict[str, type[Engine]] = {"explicit": ExplicitEngine}
+    engines: dict[str, type[Engine]] = {"explicit": ExplicitEngine, "symbolic": SymbolicEngine}
     if name not in engines:
         raise SpecError(f"unknown engine {name!r}" + did_you_mean(name, list(engines))
                         + f"; available: {', '.join(engines)}")

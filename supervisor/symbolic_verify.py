@@ -1,0 +1,269 @@
+"""Verification of a symbolic supervisor, independent of the engine that built it.
+
+Two methods, chosen by size:
+
+* up to :data:`EXPLICIT_LIMIT` predicates the supervisor is enumerated
+  (:meth:`~supervisor.engine.symbolic_supervisor.SymbolicSupervisor.to_explicit`) and
+  handed to the explicit checker :func:`supervisor.verify.verify`, which evaluates the
+  definitions one valuation at a time and shares no code with any engine;
+* past it, :func:`certificate_check` re-derives every condition of docs/semantics.md as
+  BDD identities over the *claims* of the supervisor (its state set, its per-action
+  allowed sets, its removal rounds): it translates the spec's formulas itself, works per
+  action (not per action group), and checks one step of each fixpoint — that the claimed
+  sets satisfy the conditions — instead of iterating the engine's fixpoints. Only the
+  forward (reachability) and backward (nonblocking) closures are recomputed, by plain
+  image iteration from the definitions.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import sympy
+from sympy.logic.boolalg import (
+    ITE,
+    And,
+    Boolean,
+    BooleanFalse,
+    BooleanTrue,
+    Equivalent,
+    Implies,
+    Not,
+    Or,
+    Xor,
+)
+
+from supervisor.engine.symbolic import Node
+from supervisor.engine.symbolic_supervisor import SymbolicSupervisor
+from supervisor.ir import TRUE
+from supervisor.verify import Finding, VerifyReport, verify
+
+#: up to this many predicates, verify through the explicit checker
+EXPLICIT_LIMIT = 20
+
+
+class _Formulas:
+    """The checker's own translation of sympy formulas into the supervisor's manager."""
+
+    def __init__(self, sup: SymbolicSupervisor) -> None:
+        self.bdd = sup.manager.bdd
+        self.memo: dict[Boolean, Node] = {}
+
+    def __call__(self, e: Boolean) -> Node:
+        hit = self.memo.get(e)
+        if hit is not None:
+            return hit
+        b = self.bdd
+        if isinstance(e, BooleanTrue):
+            out = b.true
+        elif isinstance(e, BooleanFalse):
+            out = b.false
+        elif isinstance(e, sympy.Symbol):
+            out = b.var(e.name)
+        else:
+            xs = [self(a) for a in e.args]
+            if isinstance(e, Not):
+                out = ~xs[0]
+            elif isinstance(e, And):
+                out = b.true
+                for x in xs:
+                    out = b.apply("and", out, x)
+            elif isinstance(e, Or):
+                out = b.false
+                for x in xs:
+                    out = b.apply("or", out, x)
+            elif isinstance(e, Xor):
+                out = b.false
+                for x in xs:
+                    out = b.apply("xor", out, x)
+            elif isinstance(e, Implies):
+                out = b.apply("->", xs[0], xs[1])
+            elif isinstance(e, Equivalent):
+                every, none = b.true, b.true
+                for x in xs:
+                    every, none = every & x, none & ~x
+                out = every | none
+            elif isinstance(e, ITE):
+                out = (xs[0] & xs[1]) | (~xs[0] & xs[2])
+            else:
+                raise TypeError(f"not a boolean expression: {e!r}")
+        self.memo[e] = out
+        return out
+
+
+def verify_symbolic(sup: SymbolicSupervisor, *, max_findings: int = 1000,
+                    method: str | None = None) -> VerifyReport:
+    """Verify ``sup``: explicitly for small specs, by :func:`certificate_check` otherwise.
+
+    ``method`` forces ``"explicit"`` or ``"certificate"``.
+    """
+    chosen = method or ("explicit" if sup.spec.n <= EXPLICIT_LIMIT else "certificate")
+    if chosen == "explicit":
+        return verify(sup.to_explicit(), max_findings=max_findings)
+    if chosen != "certificate":
+        raise ValueError(f"unknown verification method {chosen!r}: explicit or certificate")
+    return certificate_check(sup, max_findings=max_findings)
+
+
+def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> VerifyReport:
+    """Check the conditions of docs/semantics.md on the claimed sets, as BDD identities."""
+    spec, m = sup.spec, sup.manager
+    b = m.bdd
+    f = _Formulas(sup)
+    findings: list[Finding] = []
+    counts: dict[str, int] = defaultdict(int)
+    fmt = spec.format_state
+
+    def fail(check: str, bad: Node, action: int | None, what: str) -> None:
+        if len(findings) >= max_findings:
+            return
+        s = m.first_states(bad, 1)[0]
+        name = None if action is None else spec.actions[action].name
+        findings.append(Finding(check, s, name, f"{what} (e.g. at {fmt(s)}; "
+                                                 f"{m.count(bad):,} states)"))
+
+    def frame_of(a: int) -> list[str]:
+        mask = spec.modifies_mask(spec.actions[a])
+        return [n for n in spec.predicate_names if spec.bit(n) & mask]
+
+    def ex(names: list[str], u: Node) -> Node:
+        return b.exist(names, u) if names else u
+
+    domain = b.true
+    for c in spec.domain:
+        domain &= f(c.expr)
+    safe = b.true
+    for c in spec.safety:
+        safe &= f(c.expr)
+    legal = domain & safe
+    r = sup.states_bdd
+    removed_by_round = [(rd.rank, rd.kind, rd.states) for rd in sup.rounds]
+    removed = b.false
+    for _, _, u in removed_by_round:
+        removed |= u
+    x = legal & ~removed  # the claimed safe set X*
+
+    counts["soundness"] = sup.n_states
+    if (bad := r & ~legal) != b.false:
+        fail("soundness", bad, None, "supervised states that are not legal")
+    if (bad := r & removed) != b.false:
+        fail("soundness", bad, None, "supervised states that are also listed as removed")
+    if (bad := removed & ~legal) != b.false:
+        fail("maximality", bad, None, "removed states that are not legal")
+
+    # per action: the claimed allowed set against the definition of *allowed*
+    anyone = b.false
+    claims: list[tuple[int, list[str], Node, Node, Node]] = []
+    seen: set[tuple[int, Boolean, Boolean, Boolean, Node]] = set()
+    for a, action in enumerate(spec.actions):
+        claim = sup.allowed_bdd(a)
+        key = (spec.modifies_mask(action), action.pre, action.during, action.effect, claim)
+        if key in seen:  # the same definition and the same claim: checked already
+            continue
+        seen.add(key)
+        frame = frame_of(a)
+        outcome = domain & f(action.effect)
+        unsafe_t = ex(frame, domain & f(action.during) & ~safe)
+        some = ex(frame, outcome)
+        anyone |= claim
+        claims.append((a, frame, outcome, claim, f(action.pre) & ~unsafe_t & some & legal))
+        if claim == b.false:
+            pass
+        else:
+            if (bad := claim & ~f(action.pre)) != b.false:
+                fail("transients", bad, a, "allowed although its pre is false")
+            if (bad := claim & unsafe_t) != b.false:
+                fail("transients", bad, a, "allowed although a transient is unsafe")
+            if (bad := claim & ~some) != b.false:
+                fail("closure", bad, a, "allowed with no possible outcome")
+            if (bad := claim & ex(frame, outcome & ~r)) != b.false:
+                fail("closure", bad, a, "an outcome of an allowed action is not supervised")
+            if (bad := claim & ~r) != b.false:
+                fail("closure", bad, a, "allowed at a state outside the supervisor")
+        wrt_x = claims[-1][4] & ~ex(frame, outcome & ~x)
+        if (bad := r & wrt_x & ~claim) != b.false:
+            fail("maximality", bad, a, "allowed with respect to the safe set but not listed")
+    counts["transients"] = counts["closure"] = sup.n_allowed
+    counts["maximality"] = sup.n_states * len(spec.actions) + sup.n_removed
+    counts["deadlock"] = sup.n_states
+    if (bad := r & ~anyone) != b.false:
+        fail("deadlock", bad, None, "supervised states with no allowed action")
+
+    # removal rounds: each round's states had nothing allowed w.r.t. what was left before it
+    before = legal
+    for rank, kind, u in removed_by_round:
+        if kind == "deadlock":
+            has = b.false
+            for _, frame, outcome, _, cand in claims:
+                has |= cand & ~ex(frame, outcome & ~before)
+            if (bad := u & has) != b.false:
+                fail("maximality", bad, None,
+                     f"removed in round {rank} although an action was still allowed")
+        else:
+            co = _coreach(claims, before, f(spec.marked) if spec.marked is not None else
+                          b.false, b)
+            if (bad := u & co) != b.false:
+                fail("maximality", bad, None, f"removed as blocking in round {rank} although "
+                                              "a marked state is reachable")
+        before &= ~u
+
+    # initial coverage and reachability
+    init = domain & f(spec.initial if spec.initial is not None else TRUE)
+    if spec.initial is None:
+        init &= safe
+    counts["initial"] = sup.n_initial + sup.n_unrealizable
+    if (bad := sup.initial_bdd ^ (init & r)) != b.false:
+        fail("initial", bad, None, "the initial states differ from domain ∧ initial ∧ supervised")
+    if (bad := init & ~r & ~sup.unrealizable_bdd) != b.false:
+        fail("initial", bad, None, "initial states neither supervised nor reported unrealizable")
+    if (bad := sup.unrealizable_bdd & x) != b.false:
+        fail("initial", bad, None, "reported unrealizable but in the safe set")
+    reach = sup.initial_bdd
+    while True:
+        new = reach
+        for _, frame, outcome, claim, _ in claims:
+            src = ex(frame, new & claim)
+            if src != b.false:
+                new |= outcome & src
+        if new == reach:
+            break
+        reach = new
+    counts["reachability"] = sup.n_states
+    if (bad := r & ~reach) != b.false:
+        fail("reachability", bad, None, "supervised states not reachable from an initial one")
+
+    if spec.marked is not None:
+        co = _coreach([(a, fr, o, c, c) for a, fr, o, c, _ in claims], r, f(spec.marked), b)
+        counts["nonblocking"] = sup.n_states
+        if (bad := r & ~co) != b.false:
+            fail("nonblocking", bad, None, "no marked state is reachable")
+
+    order = ("soundness", "transients", "closure", "deadlock", "maximality", "initial",
+             "reachability", "nonblocking")
+    checks = tuple((k, counts[k]) for k in order if k in counts)
+    return VerifyReport(spec.name, checks, tuple(findings))
+
+
+def _coreach(claims: list[tuple[int, list[str], Node, Node, Node]], alive: Node,
+             marked: Node, b: object) -> Node:
+    """States of ``alive`` that reach ``marked ∧ alive`` through actions allowed w.r.t.
+    ``alive`` (the last element of each claim is the action's candidate set)."""
+    bdd: object = b
+    false = bdd.false  # type: ignore[attr-defined]
+
+    def ex(names: list[str], u: Node) -> Node:
+        return bdd.exist(names, u) if names else u  # type: ignore[attr-defined]
+
+    ok = [(fr, o, c & alive & ~ex(fr, o & ~alive)) for _, fr, o, _, c in claims]
+    co = alive & marked
+    while True:
+        new = co
+        for fr, o, allowed in ok:
+            if allowed != false:
+                new |= allowed & ex(fr, o & new)
+        if new == co:
+            return co
+        co = new
+
+
+__all__ = ["EXPLICIT_LIMIT", "certificate_check", "verify_symbolic"]
