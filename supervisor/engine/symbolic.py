@@ -97,7 +97,12 @@ class Manager:
                  order: Sequence[str] | None = None) -> None:
         self.spec = spec
         self.backend, mod = backend(prefer)
-        self.bdd: Any = mod.BDD()
+        if self.backend == "dd.cudd" and spec.n <= 30:
+            # CUDD sizes its tables from this estimate; the default (1 GiB) costs ~10 ms
+            # per manager, which dominates small specs
+            self.bdd: Any = mod.BDD(memory_estimate=1 << 26)
+        else:
+            self.bdd = mod.BDD()
         self.order = tuple(order) if order is not None else variable_order(spec)
         if sorted(self.order) != sorted(spec.predicate_names):
             raise ValueError("a variable order must list every predicate once")
@@ -141,7 +146,7 @@ class Manager:
         if isinstance(e, Xor):
             out = self.false
             for x in parts:
-                out ^= x
+                out = self.bdd.apply("xor", out, x)
             return out
         if isinstance(e, Implies):
             return ~parts[0] | parts[1]

@@ -41,7 +41,6 @@ from hypothesis.stateful import (
 from supervisor import (
     DedsError,
     Spec,
-    compile_spec,
     dump_spec,
     load_spec,
     loads_spec,
@@ -68,6 +67,7 @@ from supervisor.strategies import (
 
 from ..conftest import requires_dot
 from ..fuzz.mutators import mutate
+from .engines import compile_checked as compile_spec  # both engines, checked to agree
 from .prop_oracles import Brute, safe_set_of, sympy_value, tree_eval
 from .reference import reference
 
