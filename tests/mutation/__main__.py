@@ -1,4 +1,4 @@
-"""Mutation check: ``python -m tests.mutation [--jobs 2] [--only NAME ...]``.
+"""Mutation check: ``python -m tests.mutation [--jobs 2] [--only NAME ...] [--suite FILE]``.
 
 Runs the property suite (tests/supervisor/test_properties.py, ci example counts, no
 shrinking) once per mutant of :mod:`tests.mutation.mutants` and prints which
@@ -24,14 +24,14 @@ ROOT = Path(__file__).resolve().parents[2]
 SUITE = "tests/supervisor/test_properties.py"
 
 
-def run(name: str) -> tuple[str, list[str], float, str]:
+def run(name: str, suite: str = SUITE) -> tuple[str, list[str], float, str]:
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "junit.xml"
         env = {**os.environ, "DEDS_MUTANT": name, "CI": "true", "PYTHONPATH": str(ROOT)}
         env.pop("HYPOTHESIS_PROFILE", None)
         t0 = time.perf_counter()
         proc = subprocess.run(
-            [sys.executable, "-m", "pytest", SUITE, "-q", "-p", "tests.mutation.plugin",
+            [sys.executable, "-m", "pytest", suite, "-q", "-p", "tests.mutation.plugin",
              "-p", "no:cacheprovider", f"--junitxml={xml}", "-W", "ignore"],
             cwd=ROOT, env=env, capture_output=True, text=True, timeout=3600, check=False)
         dt = time.perf_counter() - t0
@@ -57,13 +57,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tests.mutation")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--only", nargs="*", default=None)
+    parser.add_argument("--suite", default=SUITE,
+                        help=f"the test file to run against each mutant (default {SUITE})")
     args = parser.parse_args(argv)
     names = args.only or list(MUTANTS)
     survived = []
     print("| mutant | what it breaks | caught by | failing tests | time |")
     print("|---|---|---|---|---|")
     with ThreadPoolExecutor(args.jobs) as pool:
-        for name, failed, dt, err in pool.map(run, names):
+        for name, failed, dt, err in pool.map(lambda n: run(n, args.suite), names):
             props = sorted({int(m.group(1)) for f in failed
                             if (m := re.match(r"test_p(\d+)_", f))})
             caught = ", ".join(f"P{p}" for p in props) or ("ERROR" if err else "—")

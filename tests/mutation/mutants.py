@@ -44,6 +44,22 @@ def _no_transient() -> None:
     _wrap(_Run, "_action", make)
 
 
+@mutant("symbolic-no-transient-check",
+        "symbolic engine ignores unsafe transients (during): every transient is safe")
+def _symbolic_no_transient() -> None:
+    from supervisor.engine.symbolic import Synthesis
+
+    _wrap(Synthesis, "transients_ok",
+          lambda orig: lambda self, frame, mask, during: self.m.true)
+
+
+@mutant("symbolic-no-deadlock-removal", "the symbolic fixpoint never removes deadlocked states")
+def _symbolic_no_deadlock() -> None:
+    from supervisor.engine.symbolic import Synthesis
+
+    _wrap(Synthesis, "safe_set", lambda orig: lambda self, x, rounds: x)
+
+
 @mutant("no-frame-rule", "every predicate may change (modifies = all), engine and outcomes")
 def _no_frame() -> None:
     from supervisor.ir import Spec

@@ -1,4 +1,4 @@
-"""The explicit engine against the literal reference implementation."""
+"""Both engines against the literal reference implementation (parametrised by engine)."""
 
 from __future__ import annotations
 
@@ -11,13 +11,19 @@ from supervisor.engine.explicit import MAX_PREDICATES
 from supervisor.errors import EngineLimitError
 from supervisor.ir import Action, Predicate, Spec
 
+from .engines import ENGINES, compile_with
 from .reference import reference
 
 SPECS = Path(__file__).resolve().parents[2] / "specs"
 
 
-def assert_matches_reference(spec: Spec) -> None:
-    sup = compile_spec(spec)
+@pytest.fixture(params=ENGINES)
+def engine(request: pytest.FixtureRequest) -> str:
+    return str(request.param)
+
+
+def assert_matches_reference(spec: Spec, engine: str = "explicit") -> None:
+    sup = compile_with(spec, engine)
     ref = reference(spec)
     assert set(sup.states) == ref.states
     assert set(sup.initial) == ref.initial
@@ -31,8 +37,8 @@ def assert_matches_reference(spec: Spec) -> None:
             assert set(sup.successors(s, a)) == ref.successors[s, a]
 
 
-def test_quadruped_small_matches_reference() -> None:
-    assert_matches_reference(load_spec(SPECS / "quadruped_small.toml"))
+def test_quadruped_small_matches_reference(engine: str) -> None:
+    assert_matches_reference(load_spec(SPECS / "quadruped_small.toml"), engine)
 
 
 CHAIN = """
@@ -68,15 +74,15 @@ effect = "~a & ~b"
 """
 
 
-def test_modified_outcomes_nondeterminism_and_transients() -> None:
+def test_modified_outcomes_nondeterminism_and_transients(engine: str) -> None:
     spec = loads_spec(CHAIN)
-    sup = compile_spec(spec)
+    sup = compile_with(spec, engine)
     fmt = spec.format_state
     # set_b may also set `bad` (it modifies it), so it is never allowed: the environment
     # could pick the unsafe outcome. Hence b never becomes true, reset never happens.
     assert {fmt(s) for s in sup.states} == {"{}", "{a}"}
     assert sup.allowed_names(spec.parse_state("a")) == ("set_a",)
-    assert_matches_reference(spec)
+    assert_matches_reference(spec, engine)
 
 
 MARKED = """
@@ -106,17 +112,17 @@ effect = "trap"
 """
 
 
-def test_marked_removes_blocking_states() -> None:
+def test_marked_removes_blocking_states(engine: str) -> None:
     spec = loads_spec(MARKED)
-    sup = compile_spec(spec)
+    sup = compile_with(spec, engine)
     removed = {spec.format_state(r.state): r.kind for r in sup.removed}
     # {goal, trap} is marked itself and can stay; only {trap} can never reach a goal
     assert removed == {"{trap}": "blocking"}
     assert "fall_in" not in sup.allowed_names(spec.parse_state(""))
-    assert_matches_reference(spec)
+    assert_matches_reference(spec, engine)
 
 
-def test_deadlock_removal_ranks_follow_the_fixpoint() -> None:
+def test_deadlock_removal_ranks_follow_the_fixpoint(engine: str) -> None:
     text = """
 safety = ["~dead"]
 initial = "~x & ~y & ~dead"
@@ -142,17 +148,17 @@ pre = "~x & ~y"
 effect = "x"
 """
     spec = loads_spec(text)
-    sup = compile_spec(spec)
+    sup = compile_with(spec, engine)
     ranks = {spec.format_state(r.state): r.rank for r in sup.removed}
     # {x,y} can only die (round 1); {x} can only move to {x,y} (round 2)
     assert ranks == {"{x, y}": 1, "{y}": 1, "{x}": 2}  # {y}: no action at all
     assert sup.allowed_names(spec.parse_state("")) == ("ok",)
-    assert_matches_reference(spec)
+    assert_matches_reference(spec, engine)
 
 
-def test_unrealizable_initial_state_is_reported() -> None:
+def test_unrealizable_initial_state_is_reported(engine: str) -> None:
     text = MARKED.replace('initial = "~goal & ~trap"', 'initial = "trap & ~goal"')
-    sup = compile_spec(loads_spec(text))
+    sup = compile_with(loads_spec(text), engine)
     assert not sup.realizable
     assert len(sup.unrealizable) == 1 and sup.initial == ()
 
