@@ -91,10 +91,10 @@ class SymbolicModelChecker:
             if op == "|":
                 return x | y
             if op == "^":
-                return x ^ y
+                return m.bdd.apply("xor", x, y)
             if op == "->":
                 return (top & ~x) | y
-            return top & ~(x ^ y)
+            return top & ~m.bdd.apply("xor", x, y)
         if op == "EX":
             return self.ex(self.sat(a[0]))
         if op == "AX":

@@ -212,7 +212,7 @@ def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> V
     if spec.initial is None:
         init &= safe
     counts["initial"] = sup.n_initial + sup.n_unrealizable
-    if (bad := sup.initial_bdd ^ (init & r)) != b.false:
+    if (bad := b.apply("xor", sup.initial_bdd, init & r)) != b.false:
         fail("initial", bad, None, "the initial states differ from domain ∧ initial ∧ supervised")
     if (bad := init & ~r & ~sup.unrealizable_bdd) != b.false:
         fail("initial", bad, None, "initial states neither supervised nor reported unrealizable")

@@ -171,7 +171,7 @@ class Manager:
         return self.bdd.exist(names, u) if names else u
 
     def cube(self, state: int, names: Iterable[str] | None = None) -> Node:
-        """The conjunction fixing ``names`` (default: all predicates) to their values in ``state``."""
+        """The cube fixing ``names`` (default: every predicate) to their values in ``state``."""
         spec = self.spec
         chosen = spec.predicate_names if names is None else names
         return self.bdd.cube({n: bool(state & spec.bit(n)) for n in chosen})
@@ -213,7 +213,7 @@ class Manager:
             return 0
         approx = self.bdd.count(u, nvars=n)
         if approx < 2**50:
-            return int(round(approx))
+            return int(approx + 0.5)  # exact below 2**50 (a double)
         return self._exact_count(u, n)
 
     def _exact_count(self, u: Node, n: int) -> int:

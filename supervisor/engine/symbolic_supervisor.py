@@ -111,7 +111,7 @@ class SymbolicSupervisor:
     def realizable(self) -> bool:
         """True when every initial state the domain allows is supervised."""
         m = self.manager
-        return self.unrealizable_bdd == m.false and self.initial_bdd != m.false
+        return bool(self.unrealizable_bdd == m.false and self.initial_bdd != m.false)
 
     # -- per-state queries -----------------------------------------------------------------
     def _own(self, g: Group, pre: Boolean, during: Boolean) -> Node:

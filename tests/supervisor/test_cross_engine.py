@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import given
@@ -32,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[2]
 QUADRUPED = ROOT / "specs" / "quadruped.toml"
 
 
-def both(spec: Spec) -> tuple[Supervisor, object]:
+def both(spec: Spec) -> tuple[Supervisor, Any]:
     from supervisor.engine.symbolic_supervisor import SymbolicSupervisor
 
     exp = compile_spec(spec, "explicit")
@@ -83,8 +84,8 @@ def test_p3_quadruped_identical_supervisor() -> None:
     """specs/quadruped.toml: the same 288-state supervisor from both engines, pair by pair."""
     spec = load_spec(QUADRUPED)
     exp, sym = both(spec)
-    assert_same(exp, sym.to_explicit())  # type: ignore[attr-defined]
-    assert sym.n_allowed == exp.n_allowed  # type: ignore[attr-defined]
+    assert_same(exp, sym.to_explicit())
+    assert sym.n_allowed == exp.n_allowed
 
 
 @given(specs(max_predicates=4, max_actions=4, marked=True, docs=False), st.data())
@@ -96,8 +97,8 @@ def test_p8_symbolic_ctl_equals_explicit(spec: Spec, data: st.DataObject) -> Non
     exp, sym = both(spec)
     tree = data.draw(ctl_trees(spec.predicate_names), label="formula")
     f = parse_ctl(ctl_text(tree), spec.predicate_names)
-    smc = SymbolicModelChecker(sym)  # type: ignore[arg-type]
-    got = set(sym.manager.states(smc.sat(f)))  # type: ignore[attr-defined]
+    smc = SymbolicModelChecker(sym)
+    got = set(sym.manager.states(smc.sat(f)))
     if not exp.states:
         assert got == set()
         return
@@ -117,12 +118,12 @@ def test_p3_symbolic_verifies_by_both_methods(spec: Spec) -> None:
 
     _, sym = both(spec)
     for method in ("explicit", "certificate"):
-        report = verify_symbolic(sym, method=method)  # type: ignore[arg-type]
+        report = verify_symbolic(sym, method=method)
         assert report.ok, (method, report.text())
 
 
-def _tampered(sym: object, **changes: object) -> object:
-    return dataclasses.replace(sym, **changes)  # type: ignore[type-var]
+def _tampered(sym: Any, **changes: Any) -> Any:
+    return dataclasses.replace(sym, **changes)
 
 
 def test_p3_certificate_check_rejects_tampered_supervisors() -> None:
@@ -133,21 +134,21 @@ def test_p3_certificate_check_rejects_tampered_supervisors() -> None:
 
     spec = load_spec(ROOT / "specs" / "quadruped_small.toml")
     _, sym = both(spec)
-    m = sym.manager  # type: ignore[attr-defined]
-    groups = sym.groups  # type: ignore[attr-defined]
+    m = sym.manager
+    groups = sym.groups
     s0 = m.first_states(groups[0][1], 1)[0]  # a state where group 0 has an allowed action
     dropped = ((groups[0][0], groups[0][1] & ~m.cube(s0)), *groups[1:])
-    extra_state = m.first_states(~sym.states_bdd, 1)[0]  # type: ignore[attr-defined]
+    extra_state = m.first_states(~sym.states_bdd, 1)[0]
     from supervisor.engine.symbolic import Round
 
     bad_round = (Round(1, "deadlock", m.cube(s0)),)
     for what, changes in (("dropped pair", {"groups": dropped}),
-                          ("extra state", {"states_bdd": sym.states_bdd  # type: ignore[attr-defined]
+                          ("extra state", {"states_bdd": sym.states_bdd
                                            | m.cube(extra_state)}),
                           ("unforced removal", {"rounds": bad_round})):
         bad = _tampered(sym, **changes)
         for method in ("certificate", "explicit"):
-            report = verify_symbolic(bad, method=method)  # type: ignore[arg-type]
+            report = verify_symbolic(bad, method=method)
             assert not report.ok, (what, method)
 
 
@@ -160,7 +161,7 @@ def test_p3_large_spec_past_the_explicit_limit() -> None:
     preds = tuple(Predicate(f"q{i}") for i in range(n))
     acts = tuple(Action(f"flip{i}", modifies=frozenset({f"q{i}"})) for i in range(n))
     spec = Spec(name="toggles", predicates=preds, actions=acts)
-    sym = compile_spec(spec, "symbolic")
+    sym: Any = compile_spec(spec, "symbolic")
     assert sym.n_states == 1 << n
     assert sym.n_allowed == n << n
     s = (1 << n) - 1 - 5
@@ -177,7 +178,7 @@ def test_symbolic_queries_reject_what_they_cannot_list() -> None:
     preds = tuple(Predicate(f"q{i}") for i in range(n))
     spec = Spec(name="toggles", predicates=preds,
                 actions=(Action("flip", modifies=frozenset({"q0"})),))
-    sym = compile_spec(spec, "symbolic")
+    sym: Any = compile_spec(spec, "symbolic")
     with pytest.raises(SymbolicSizeError, match="1,073,741,824"):
         sym.to_networkx()
     with pytest.raises(SymbolicSizeError, match="allowed pairs"):
@@ -211,7 +212,7 @@ def test_p3_radial6_symbolic_verifies() -> None:
     from supervisor.symbolic_verify import verify_symbolic
 
     spec = load_spec(ROOT / "specs" / "radial" / "radial6.toml")
-    sym = compile_spec(spec, "symbolic")
+    sym: Any = compile_spec(spec, "symbolic")
     assert sym.realizable
     report = verify_symbolic(sym)
     assert report.ok, report.text()
