@@ -154,15 +154,29 @@ class SymbolicModelChecker:
         path: list[Step] = []
         s = start
         for i in range(k, 0, -1):
-            nxt = layers[i - 1]
-            step = next(((a, t) for a in sup.allowed(s) for t in sup.successors(s, a)
-                         if m.holds(nxt, t)), None)
+            step = self._step(s, layers[i - 1])
             if step is None:  # pragma: no cover - the layers guarantee a successor
                 break
             path.append(Step(s, sup.spec.actions[step[0]].name))
             s = step[1]
         path.append(Step(s, None))
         return tuple(path)
+
+    def _step(self, s: int, target: Node) -> tuple[int, int] | None:
+        """An allowed action at ``s`` and one of its outcomes in ``target``: group first
+        (one BDD test per group), then the group's actions."""
+        m, sup, spec = self.m, self.sup, self.sup.spec
+        for g, ok in sup.groups:
+            if not m.holds(ok, s):
+                continue
+            keep = [n for n in m.order if not spec.bit(n) & g.mask]
+            hits = g.outcome & target & m.cube(s, keep)
+            if hits == m.false:
+                continue
+            for part in g.actions:
+                if m.holds(sup.allowed_bdd(part.index), s):
+                    return part.index, m.first_states(hits, 1)[0]
+        return None
 
     def check(self, f: Formula) -> SymbolicCTLResult:
         m, sup = self.m, self.sup

@@ -151,38 +151,57 @@ def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> V
     if (bad := removed & ~legal) != b.false:
         fail("maximality", bad, None, "removed states that are not legal")
 
-    # per action: the claimed allowed set against the definition of *allowed*
+    # per action: the claimed allowed set against the definition of *allowed*. Actions with
+    # the same definition (frame, pre, during, effect) have the same claim (a symbolic
+    # supervisor's allowed set is a function of the definition), so each is checked once;
+    # the quantified sets are memoised per (frame, effect) and (frame, during).
     anyone = b.false
     claims: list[tuple[int, list[str], Node, Node, Node]] = []
-    seen: set[tuple[int, Boolean, Boolean, Boolean, Node]] = set()
+    seen: set[tuple[int, Boolean, Boolean, Boolean]] = set()
+    per_effect: dict[tuple[int, Boolean], tuple[list[str], Node, Node, Node, Node]] = {}
+    per_during: dict[tuple[int, Boolean], Node] = {}
     for a, action in enumerate(spec.actions):
-        claim = sup.allowed_bdd(a)
-        key = (spec.modifies_mask(action), action.pre, action.during, action.effect, claim)
-        if key in seen:  # the same definition and the same claim: checked already
+        mask = spec.modifies_mask(action)
+        key = (mask, action.pre, action.during, action.effect)
+        if key in seen:
             continue
         seen.add(key)
-        frame = frame_of(a)
-        outcome = domain & f(action.effect)
-        unsafe_t = ex(frame, domain & f(action.during) & ~safe)
-        some = ex(frame, outcome)
+        claim = sup.allowed_bdd(a)
+        hit = per_effect.get((mask, action.effect))
+        if hit is None:
+            frame = frame_of(a)
+            outcome = domain & f(action.effect)
+            some = ex(frame, outcome)
+            hit = per_effect[mask, action.effect] = (
+                frame, outcome, some, ex(frame, outcome & ~r),
+                r & some & ~ex(frame, outcome & ~x))  # supervised, every outcome in X*
+        frame, outcome, some, leaves_r, fits_x = hit
+        unsafe_t = per_during.get((mask, action.during))
+        if unsafe_t is None:
+            unsafe_t = per_during[mask, action.during] = ex(
+                frame, domain & f(action.during) & ~safe)
+        pre = f(action.pre)
         anyone |= claim
-        claims.append((a, frame, outcome, claim, f(action.pre) & ~unsafe_t & some & legal))
-        if claim == b.false:
-            pass
-        else:
-            if (bad := claim & ~f(action.pre)) != b.false:
-                fail("transients", bad, a, "allowed although its pre is false")
-            if (bad := claim & unsafe_t) != b.false:
-                fail("transients", bad, a, "allowed although a transient is unsafe")
-            if (bad := claim & ~some) != b.false:
-                fail("closure", bad, a, "allowed with no possible outcome")
-            if (bad := claim & ex(frame, outcome & ~r)) != b.false:
-                fail("closure", bad, a, "an outcome of an allowed action is not supervised")
-            if (bad := claim & ~r) != b.false:
-                fail("closure", bad, a, "allowed at a state outside the supervisor")
-        wrt_x = claims[-1][4] & ~ex(frame, outcome & ~x)
-        if (bad := r & wrt_x & ~claim) != b.false:
-            fail("maximality", bad, a, "allowed with respect to the safe set but not listed")
+        claims.append((a, frame, outcome, claim, pre & ~unsafe_t & some))
+        # inclusions are tested with the BDD order (u <= v: u implies v), without building
+        # the differences; the difference is built only to report a failure
+        if claim != b.false:
+            if not claim <= pre:
+                fail("transients", claim & ~pre, a, "allowed although its pre is false")
+            if not claim <= ~unsafe_t:
+                fail("transients", claim & unsafe_t, a, "allowed although a transient is "
+                                                        "unsafe")
+            if not claim <= some:
+                fail("closure", claim & ~some, a, "allowed with no possible outcome")
+            if not claim <= ~leaves_r:
+                fail("closure", claim & leaves_r, a, "an outcome of an allowed action is "
+                                                     "not supervised")
+            if not claim <= r:
+                fail("closure", claim & ~r, a, "allowed at a state outside the supervisor")
+        wanted = fits_x & pre & ~unsafe_t  # r ⊆ legal is checked above
+        if not wanted <= claim:
+            fail("maximality", wanted & ~claim, a, "allowed with respect to the safe set but "
+                                                   "not listed")
     counts["transients"] = counts["closure"] = sup.n_allowed
     counts["maximality"] = sup.n_states * len(spec.actions) + sup.n_removed
     counts["deadlock"] = sup.n_states
@@ -195,7 +214,7 @@ def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> V
         if kind == "deadlock":
             has = b.false
             for _, frame, outcome, _, cand in claims:
-                has |= cand & ~ex(frame, outcome & ~before)
+                has |= cand & before & ~ex(frame, outcome & ~before)
             if (bad := u & has) != b.false:
                 fail("maximality", bad, None,
                      f"removed in round {rank} although an action was still allowed")
