@@ -166,7 +166,11 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_explain(args: argparse.Namespace) -> int:
     from .explain import explain_action, explain_state
 
-    sup = load_supervisor_arg(args.target, args.engine)
+    sup = load_any(args.target, args.engine)
+    if _is_symbolic(sup):  # the same answers without truth tables over 2**n valuations
+        from .symbolic_explain import explain_action_symbolic, explain_state_symbolic
+
+        explain_action, explain_state = explain_action_symbolic, explain_state_symbolic  # type: ignore[assignment]
     spec = sup.spec
     state = spec.parse_state(args.state)
     if args.action:

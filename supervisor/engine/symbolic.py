@@ -206,6 +206,16 @@ class Manager:
         return sorted(self.to_state(m) for m in
                       itertools.islice(self.bdd.pick_iter(u, care_vars=names), k))
 
+    def min_state(self, u: Node) -> int:
+        """The smallest member of a non-empty ``u`` (as an integer encoding): the highest
+        predicate false whenever possible, then the next."""
+        spec = self.spec
+        for name in reversed(spec.predicate_names):
+            v = self.bdd.var(name)
+            low = u & ~v
+            u = low if low != self.false else u & v
+        return self.to_state(self.bdd.pick(u, care_vars=list(spec.predicate_names)))
+
     def count(self, u: Node, nvars: int | None = None) -> int:
         """Exact number of valuations (of all predicates) in ``u``."""
         n = self.spec.n if nvars is None else nvars

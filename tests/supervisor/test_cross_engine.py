@@ -216,3 +216,21 @@ def test_p3_radial6_symbolic_verifies() -> None:
     assert sym.realizable
     report = verify_symbolic(sym)
     assert report.ok, report.text()
+
+
+@given(specs(max_predicates=4, max_actions=4, marked=True, docs=False))
+def test_p3_symbolic_explanations_equal_explicit(spec: Spec) -> None:
+    """Every state's status and every (state, action) reason, witness and round agree with
+    the truth-table explanations."""
+    from supervisor.explain import explain_state
+    from supervisor.symbolic_explain import explain_state_symbolic
+
+    exp, sym = both(spec)
+    for s in range(1 << spec.n):
+        want, got = explain_state(exp, s), explain_state_symbolic(sym, s)
+        assert (got.status, got.rank, got.kind, got.violated) == (
+            want.status, want.rank, want.kind, want.violated)
+        for g, w in zip(got.actions, want.actions, strict=True):
+            assert (g.code, g.witness, g.witness_rank, g.constraint) == (
+                w.code, w.witness, w.witness_rank, w.constraint)
+            assert g.text == w.text
