@@ -216,13 +216,19 @@ def cmd_ctl(args: argparse.Namespace) -> int:
 def cmd_dot(args: argparse.Namespace) -> int:
     from .dot import supervisor_dot
 
-    sup = load_supervisor_arg(args.target, args.engine)
+    sup = load_any(args.target, args.engine)
     project = None
     if args.project:
         project = [x for x in args.project.replace(",", " ").split() if x]
         sup.spec.mask(project)  # unknown names are bad input, with a suggestion
-    text = supervisor_dot(sup, project=project, max_states=args.max_states,
-                          max_edges=args.max_edges, rankdir=args.rankdir)
+    if _is_symbolic(sup):  # the projection on BDDs, a full picture enumerated (bounded)
+        from .symbolic_dot import symbolic_dot
+
+        text = symbolic_dot(sup, project=project, max_states=args.max_states,
+                            max_edges=args.max_edges, rankdir=args.rankdir)
+    else:
+        text = supervisor_dot(sup, project=project, max_states=args.max_states,
+                              max_edges=args.max_edges, rankdir=args.rankdir)
     if args.render:
         from .render import render_file
 

@@ -60,14 +60,16 @@ def edge_label(names: list[str], max_listed: int) -> str:
     return f"{len(names)} actions"
 
 
-def legend(sup: Supervisor, max_listed: int, project: Sequence[str] | None = None) -> list[str]:
+def legend(sup: Supervisor, max_listed: int, project: Sequence[str] | None = None,
+           removed: int | None = None) -> list[str]:
     node_text = ("true predicates" if project is None else
                  "true predicates among " + ", ".join(project) + " (merged states)")
     rows = [
         f"<TR><TD COLSPAN=\"2\"><B>{html_escape(sup.spec.name)}</B></TD></TR>",
         f"<TR><TD ALIGN=\"LEFT\">states</TD><TD>{sup.n_states}</TD></TR>",
         f"<TR><TD ALIGN=\"LEFT\">allowed pairs</TD><TD>{sup.n_allowed}</TD></TR>",
-        f"<TR><TD ALIGN=\"LEFT\">removed legal states</TD><TD>{len(sup.removed)}</TD></TR>",
+        f"<TR><TD ALIGN=\"LEFT\">removed legal states</TD>"
+        f"<TD>{len(sup.removed) if removed is None else removed}</TD></TR>",
         f"<TR><TD ALIGN=\"LEFT\">node</TD><TD>{html_escape(node_text)}</TD></TR>",
         "<TR><TD ALIGN=\"LEFT\">double border, →</TD><TD>initial state</TD></TR>",
         f"<TR><TD ALIGN=\"LEFT\">edge</TD><TD>allowed actions with that outcome "
@@ -131,12 +133,17 @@ def supervisor_dot(
     max_listed: int = 3,
     rankdir: str = "LR",
     show_legend: bool = True,
+    view: View | None = None,
+    removed: int | None = None,
 ) -> str:
     """DOT text for ``sup`` (or its projection on ``project``).
 
+    ``view`` (with ``removed``, the number of removed states) is a view computed elsewhere,
+    e.g. symbolically by :func:`supervisor.symbolic_dot.projected_view_symbolic`.
     Raises :class:`DotSizeError` above ``max_states`` nodes or ``max_edges`` edges.
     """
-    view = full_view(sup) if project is None else projected_view(sup, project)
+    if view is None:
+        view = full_view(sup) if project is None else projected_view(sup, project)
     hint = ("; draw a projection on fewer predicates with --project p1,p2,... "
             "or raise the limit (the picture will be hard to read)")
     if len(view.nodes) > max_states:
@@ -175,6 +182,6 @@ def supervisor_dot(
             attrs.append(f"tooltip={quote(', '.join(names))}")
         lines.append(f"  {node_id(s)} -> {node_id(t)} [{', '.join(attrs)}];")
     if show_legend:
-        lines += legend(sup, max_listed, project)
+        lines += legend(sup, max_listed, project, removed)
     lines.append("}")
     return "\n".join(lines) + "\n"

@@ -234,3 +234,25 @@ def test_p3_symbolic_explanations_equal_explicit(spec: Spec) -> None:
             assert (g.code, g.witness, g.witness_rank, g.constraint) == (
                 w.code, w.witness, w.witness_rank, w.constraint)
             assert g.text == w.text
+
+
+@given(specs(max_predicates=4, max_actions=4, marked=None, docs=False), st.data())
+def test_p7_symbolic_projection_equals_explicit(spec: Spec, data: st.DataObject) -> None:
+    """The projected DOT view computed on BDDs is the explicit quotient."""
+    from supervisor.dot import projected_view
+    from supervisor.symbolic_dot import projected_view_symbolic
+
+    exp, sym = both(spec)
+    keep = data.draw(st.lists(st.sampled_from(spec.predicate_names), min_size=1,
+                              unique=True), label="keep")
+    assert projected_view_symbolic(sym, keep) == projected_view(exp, keep)
+
+
+def test_symbolic_dot_cli_projection(capsys: pytest.CaptureFixture[str]) -> None:
+    from supervisor.cli import main
+
+    path = str(ROOT / "specs" / "quadruped.toml")
+    assert main(["dot", path, "--project", "p1,p2", "--engine", "explicit"]) == 0
+    want = capsys.readouterr().out
+    assert main(["dot", path, "--project", "p1,p2", "--engine", "symbolic"]) == 0
+    assert capsys.readouterr().out == want
