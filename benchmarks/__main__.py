@@ -29,6 +29,9 @@ SECTIONS = [
      "radial family"),
     ("Engine scaling", "benchmarks/bench_engine.py", [], ["--quick"],
      "generated specs of 10-25 predicates: compile time and peak RSS, and the limit error"),
+    ("Explicit vs symbolic engine", "benchmarks/bench_symbolic.py", [], ["--quick"],
+     "the quadruped, the radial family and generated specs through both engines: compile, "
+     "verify, CTL AG/EF, peak RSS and BDD nodes (see docs/engines.md)"),
     ("Gate and learner overhead", "benchmarks/bench_gate.py", [], ["--quick"],
      "gate lookup per learning step and the learner's own overhead per step"),
     ("Physics", "benchmarks/bench_sim.py", [],
