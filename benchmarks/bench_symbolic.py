@@ -70,6 +70,9 @@ except (EngineLimitError, MemoryError) as exc:
 out["compile"] = time.perf_counter() - t0
 out["states"], out["pairs"] = sup.n_states, sup.n_allowed
 out["groups"] = len(getattr(sup, "groups", ())) or None
+out["bdd_nodes"] = getattr(sup, "bdd_nodes", None)
+out["rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(json.dumps(out), flush=True)  # a partial row, in case verify or CTL time out
 t0 = time.perf_counter()
 if engine == "symbolic":
     from supervisor.symbolic_verify import verify_symbolic
@@ -79,6 +82,7 @@ else:
     report = verify(sup)
 out["verify"] = time.perf_counter() - t0
 out["verified"] = report.ok
+print(json.dumps(out), flush=True)
 safety = And(*(c.expr for c in spec.safety)) if spec.safety else sympy.true
 formulas = [Formula("AG", (ctl_of(safety),)), Formula("EF", (Formula(spec.predicate_names[0]),))]
 if engine == "symbolic":
@@ -90,7 +94,6 @@ mc = MC(sup)
 res = [mc.check(f) for f in formulas]
 out["ctl"] = time.perf_counter() - t0
 out["ag_holds"], out["ef_holds"] = res[0].holds, res[1].holds
-out["bdd_nodes"] = getattr(sup, "bdd_nodes", None)
 out["backend"] = getattr(sup, "backend", None)
 out["rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps(out))
@@ -126,8 +129,19 @@ def measure(problem: str, engine: str, repeats: int, timeout: float) -> Row:
         try:
             proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                   check=False, timeout=timeout, cwd=ROOT)
-        except subprocess.TimeoutExpired:
-            return Row(problem, engine, 0, 0, len(runs), error=f"> {timeout:.0f} s")
+        except subprocess.TimeoutExpired as exc:
+            partial = [ln for ln in (exc.stdout or b"").decode().splitlines() if ln.strip()]
+            if not partial:
+                return Row(problem, engine, 0, 0, len(runs), error=f"> {timeout:.0f} s")
+            data = json.loads(partial[-1])  # compile (and perhaps verify) finished
+            return Row(problem, engine, data["predicates"], data["actions"], 1,
+                       load=data["load"], compile=data["compile"],
+                       compile_min=data["compile"], compile_max=data["compile"],
+                       verify=data.get("verify"), rss_mb=data["rss_mb"],
+                       states=data["states"], pairs=data["pairs"],
+                       bdd_nodes=data["bdd_nodes"], groups=data["groups"],
+                       verified=data.get("verified"),
+                       error=f"{'CTL' if 'verify' in data else 'verify'} > {timeout:.0f} s")
         if proc.returncode != 0:
             return Row(problem, engine, 0, 0, len(runs),
                        error=(proc.stderr.strip().splitlines() or ["failed"])[-1][:60])
@@ -156,6 +170,14 @@ def table(rows: list[Row]) -> str:
     lines = [head, "|" + "---|" * 13]
     for r in rows:
         name = r.problem.replace("specs/", "").replace(".toml", "")
+        if r.error and r.compile is not None:  # compile finished, a later phase timed out
+            verify = _f(r.verify) or r.error
+            ctl = r.error if r.verify is not None else ""
+            lines.append(
+                f"| {name} | {r.predicates} | {r.actions} | {r.engine} | {_f(r.load)} | "
+                f"{_f(r.compile)} (1 run) | {verify} | {ctl} | {_f(r.rss_mb, 0)} | "
+                f"{r.states:,} | {r.pairs:,} | {r.bdd_nodes or ''} | {r.groups or ''} |")
+            continue
         if r.error:
             lines.append(f"| {name} | {r.predicates} | {r.actions} | {r.engine} | "
                          f"{_f(r.load)} | {r.error} | | | | | | | |")

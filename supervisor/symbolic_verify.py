@@ -2,7 +2,8 @@
 
 Two methods, chosen by size:
 
-* up to :data:`EXPLICIT_LIMIT` predicates the supervisor is enumerated
+* up to :data:`EXPLICIT_LIMIT` predicates and :data:`EXPLICIT_PAIRS` allowed pairs the
+  supervisor is enumerated
   (:meth:`~supervisor.engine.symbolic_supervisor.SymbolicSupervisor.to_explicit`) and
   handed to the explicit checker :func:`supervisor.verify.verify`, which evaluates the
   definitions one valuation at a time and shares no code with any engine;
@@ -38,8 +39,10 @@ from supervisor.engine.symbolic_supervisor import SymbolicSupervisor
 from supervisor.ir import TRUE
 from supervisor.verify import Finding, VerifyReport, verify
 
-#: up to this many predicates, verify through the explicit checker
+#: up to this many predicates (and :data:`EXPLICIT_PAIRS` pairs), verify explicitly
 EXPLICIT_LIMIT = 20
+#: up to this many allowed pairs (the explicit checker walks every pair one at a time)
+EXPLICIT_PAIRS = 200_000
 
 
 class _Formulas:
@@ -97,7 +100,8 @@ def verify_symbolic(sup: SymbolicSupervisor, *, max_findings: int = 1000,
 
     ``method`` forces ``"explicit"`` or ``"certificate"``.
     """
-    chosen = method or ("explicit" if sup.spec.n <= EXPLICIT_LIMIT else "certificate")
+    small = sup.spec.n <= EXPLICIT_LIMIT and sup.n_allowed <= EXPLICIT_PAIRS
+    chosen = method or ("explicit" if small else "certificate")
     if chosen == "explicit":
         return verify(sup.to_explicit(), max_findings=max_findings)
     if chosen != "certificate":
@@ -285,4 +289,4 @@ def _coreach(claims: list[tuple[int, list[str], Node, Node, Node]], alive: Node,
         co = new
 
 
-__all__ = ["EXPLICIT_LIMIT", "certificate_check", "verify_symbolic"]
+__all__ = ["EXPLICIT_LIMIT", "EXPLICIT_PAIRS", "certificate_check", "verify_symbolic"]
