@@ -165,8 +165,8 @@ def measure(problem: str, engine: str, repeats: int, timeout: float) -> Row:
 
 def table(rows: list[Row]) -> str:
     head = ("| problem | n | actions | engine | load s | compile s (min-max) | verify s | "
-            "CTL AG+EF s | peak RSS MB | supervisor states | allowed pairs | BDD nodes after compile | "
-            "groups |")
+            "CTL AG+EF s | peak RSS MB | supervisor states | allowed pairs | "
+            "BDD nodes after compile | groups |")
     lines = [head, "|" + "---|" * 13]
     for r in rows:
         name = r.problem.replace("specs/", "").replace(".toml", "")
