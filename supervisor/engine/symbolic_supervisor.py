@@ -230,7 +230,9 @@ class SymbolicSupervisor:
         if self.n_allowed > pair_limit:
             raise SymbolicSizeError(
                 f"{self.spec.name}: the explicit supervisor would list {self.n_allowed:,} "
-                f"allowed pairs over {self.n_states:,} states (limit {pair_limit:,} pairs)")
+                f"allowed pairs over {self.n_states:,} states (limit {pair_limit:,} pairs); "
+                "draw a projection (deds dot --project p1,p2,...) or query the symbolic "
+                "supervisor (compile_spec(spec, 'symbolic')) instead")
         states = self._enumerate(self.states_bdd, "supervisor states", limit)
         masks = dict.fromkeys(states, 0)
         m = self.manager
