@@ -5,7 +5,9 @@ when ``dd`` is absent). :func:`compile_checked` is the property suite's compiler
 compiles with every engine named by ``DEDS_TEST_ENGINE`` (default: both), asserts that
 they agree exactly (:func:`assert_same`: every field but the engine's name) and returns
 the first, so every property holds of both engines' output and the engines are checked
-against each other on every spec the property suite draws.
+against each other on every spec the property suite draws. (``DEDS_TEST_ENGINE=symbolic``
+alone makes P6's cross-process test fail on the recorded engine name: its subprocesses
+compile explicitly.)
 """
 
 from __future__ import annotations

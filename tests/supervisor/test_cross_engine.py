@@ -256,3 +256,29 @@ def test_symbolic_dot_cli_projection(capsys: pytest.CaptureFixture[str]) -> None
     want = capsys.readouterr().out
     assert main(["dot", path, "--project", "p1,p2", "--engine", "symbolic"]) == 0
     assert capsys.readouterr().out == want
+
+
+@pytest.mark.parametrize("backend", ["dd.cudd", "dd.autoref"])
+@given(specs(max_predicates=4, max_actions=4, marked=True, docs=False))
+def test_p3_both_bdd_backends_equal_explicit(backend: str, spec: Spec) -> None:
+    """CUDD and the pure-Python fallback give the explicit engine's supervisor."""
+    import importlib.util
+
+    from supervisor.engine.symbolic import SymbolicEngine
+
+    if importlib.util.find_spec(backend) is None:
+        pytest.skip(f"{backend} is not installed")
+    sym = SymbolicEngine(prefer=backend).synthesize(spec)
+    assert sym.backend == backend
+    exp = compile_spec(spec, "explicit")
+    assert_same(exp, sym.to_explicit())
+    assert sym.n_allowed == exp.n_allowed
+
+
+def test_reorder_option_keeps_the_supervisor() -> None:
+    """Dynamic reordering changes the BDDs' shape, not the supervisor."""
+    from supervisor.engine.symbolic import SymbolicEngine
+
+    spec = load_spec(QUADRUPED)
+    sym = SymbolicEngine(reorder=True).synthesize(spec)
+    assert_same(compile_spec(spec, "explicit"), sym.to_explicit())
