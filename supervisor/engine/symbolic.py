@@ -318,6 +318,7 @@ class Synthesis:
         self.legal = self.domain & self.safe
         self.unsafe_domain = self.domain & ~self.safe
         self._ts: dict[tuple[int, Boolean], Node] = {}
+        self._allowed_at: tuple[Node, list[tuple[Group, Node]]] | None = None
         self.groups = self._groups()
 
     # -- the actions -----------------------------------------------------------------------
@@ -377,18 +378,31 @@ class Synthesis:
         m = self.m
         while True:
             has = m.false
+            oks = []
             for g in self.groups:
-                has |= self.allowed_in(g, x)
+                ok = self.allowed_in(g, x)
+                oks.append((g, ok))
+                has |= ok
             gone = x & ~has
             if gone == m.false:
+                self._allowed_at = (x, [(g, ok) for g, ok in oks if ok != m.false])
                 return x
             rounds.append(Round(len(rounds) + 1, "deadlock", gone))
             x = x & has
 
+    def allowed_groups(self, x: Node) -> list[tuple[Group, Node]]:
+        """Each group with the states where it has an action allowed w.r.t. ``x`` (reusing
+        the last round of :meth:`safe_set` when it was computed for the same set)."""
+        m = self.m
+        last = self._allowed_at
+        if last is not None and last[0] == x:
+            return last[1]
+        return [(g, ok) for g in self.groups if (ok := self.allowed_in(g, x)) != m.false]
+
     def coreachable(self, x: Node, target: Node) -> Node:
         """States of ``x`` from which ``target`` can be reached through allowed actions."""
         m = self.m
-        allowed = [(g, ok) for g in self.groups if (ok := self.allowed_in(g, x)) != m.false]
+        allowed = self.allowed_groups(x)
         reach = x & target
         while True:
             new = reach
@@ -431,7 +445,7 @@ class Synthesis:
         if spec.initial is None:
             init &= self.safe
         start = init & x
-        allowed = [(g, ok) for g in self.groups if (ok := self.allowed_in(g, x)) != m.false]
+        allowed = self.allowed_groups(x)
         reach = self.reachable(start, allowed)
         return SymbolicSupervisor(
             spec=spec, manager=m, states_bdd=reach, initial_bdd=start, safe_bdd=x,
