@@ -81,8 +81,8 @@ def variable_order(spec: Spec) -> tuple[str, ...]:
     (the full stance above its three-leg sub-stances, each leg's posture at the bottom),
     ties in reverse declaration order; specs without control-basis predicates keep the
     declaration order. The state encoding (bit i = predicate i) does not depend on this.
-    Measured on radial6: 0.85 s for the action groups in this order, 1.1 s in reverse
-    declaration order, 2.4 s in declaration order.
+    Of the orders tried on radial6 (declaration, reverse declaration, this one) this one
+    built the action groups fastest (see docs/engines.md).
     """
     if not any(p.inputs for p in spec.predicates):
         return spec.predicate_names
