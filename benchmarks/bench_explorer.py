@@ -13,20 +13,18 @@ frames later (so layout and paint are included).
 from __future__ import annotations
 
 import statistics
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from benchmarks.common import table_main
+from supervisor import compile_spec, load_spec, loads_spec
+from supervisor.automaton import Supervisor
+from supervisor.export.explorer import build_explorer
 
-from benchmarks.common import table_main  # noqa: E402
-from supervisor import compile_spec, load_spec, loads_spec  # noqa: E402
-from supervisor.automaton import Supervisor  # noqa: E402
-from supervisor.export.explorer import build_explorer  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @dataclass(frozen=True)

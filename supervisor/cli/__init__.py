@@ -43,7 +43,18 @@ def load_spec_arg(path: str) -> Spec:
 
 
 def load_supervisor_arg(path: str, engine: str = "explicit") -> Supervisor:
-    """A compiled supervisor from a ``.json`` file, or compiled now from a spec."""
+    """A compiled supervisor from a ``.json`` file, or compiled now from a spec.
+
+    The symbolic engine's supervisor is converted to the explicit value (bounded: a clear
+    size error past the limit); commands with a symbolic path use :func:`load_any`.
+    """
+    from supervisor.engine.symbolic_supervisor import as_explicit
+
+    return as_explicit(load_any(path, engine))
+
+
+def load_any(path: str, engine: str = "explicit") -> Any:
+    """Like :func:`load_supervisor_arg`, but a symbolic supervisor stays symbolic."""
     if path.endswith(".json"):
         from supervisor.export.serialize import load_supervisor
 
@@ -51,6 +62,12 @@ def load_supervisor_arg(path: str, engine: str = "explicit") -> Supervisor:
     from supervisor import compile_spec
 
     return compile_spec(load_spec_arg(path), engine)
+
+
+def _is_symbolic(sup: object) -> bool:
+    from supervisor.engine.symbolic_supervisor import SymbolicSupervisor
+
+    return isinstance(sup, SymbolicSupervisor)
 
 
 def table(rows: Sequence[tuple[str, object]]) -> str:
@@ -90,12 +107,15 @@ def cmd_compile(args: argparse.Namespace) -> int:
         else:
             _out(text)
         return EXIT_OK
+    from supervisor.engine.symbolic_supervisor import as_explicit
+
     t0 = time.perf_counter()
-    sup = compile_spec(spec, args.engine)
+    sup: Any = compile_spec(spec, args.engine)
     elapsed = time.perf_counter() - t0
     summary = {**sup.summary(), "compile_seconds": round(elapsed, 6)}
-    if args.output:
-        atomic_write_text(args.output, dumps(supervisor_to_dict(sup, args.successors),
+    if args.output:  # a symbolic supervisor is enumerated (with a clear size limit)
+        atomic_write_text(args.output, dumps(supervisor_to_dict(as_explicit(sup),
+                                                                args.successors),
                                              compact=args.successors))
     if args.json:
         _json(summary if not args.output else {**summary, "output": args.output})
@@ -107,10 +127,12 @@ def cmd_compile(args: argparse.Namespace) -> int:
             ("legal states", sup.legal_count),
             ("safe states", sup.safe_count),
             ("supervisor states", sup.n_states),
-            ("initial states", len(sup.initial)),
+            ("initial states", summary["initial_states"]),
             ("actions", len(spec.actions)),
             ("allowed pairs", sup.n_allowed),
-            ("removed states", len(sup.removed)),
+            ("removed states", summary["removed_states"]),
+            *((("engine", f"symbolic ({summary['bdd_backend']}, {summary['bdd_nodes']} "
+                          "BDD nodes)"),) if _is_symbolic(sup) else ()),
             ("time", f"{elapsed * 1000:.1f} ms"),
         ]))
         if args.output:
@@ -118,9 +140,13 @@ def cmd_compile(args: argparse.Namespace) -> int:
     if not sup.realizable:
         if not sup.initial and not sup.unrealizable:
             sys.stderr.write("deds: no initial state\n")
+        if _is_symbolic(sup) and spec.n > 20:  # explanations enumerate valuations
+            for s in sup.manager.first_states(sup.unrealizable_bdd, args.max_explain):
+                sys.stderr.write(f"unrealizable from {spec.format_state(s)}\n")
+            return EXIT_FAIL
         from supervisor.analysis.explain import explain_unrealizable
 
-        for exp in explain_unrealizable(sup)[:args.max_explain]:
+        for exp in explain_unrealizable(as_explicit(sup))[:args.max_explain]:
             sys.stderr.write(f"unrealizable from {exp.label}: {exp.text}\n")
         return EXIT_FAIL
     return EXIT_OK
@@ -129,8 +155,13 @@ def cmd_compile(args: argparse.Namespace) -> int:
 def cmd_verify(args: argparse.Namespace) -> int:
     from supervisor.analysis.verify import verify
 
-    sup = load_supervisor_arg(args.target, args.engine)
-    report = verify(sup)
+    sup = load_any(args.target, args.engine)
+    if _is_symbolic(sup):  # an independent method: see supervisor/symbolic_verify.py
+        from supervisor.analysis.verify_symbolic import verify_symbolic
+
+        report = verify_symbolic(sup)
+    else:
+        report = verify(sup)
     if args.json:
         _json(report.to_dict())
     else:
@@ -141,7 +172,14 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_explain(args: argparse.Namespace) -> int:
     from supervisor.analysis.explain import explain_action, explain_state
 
-    sup = load_supervisor_arg(args.target, args.engine)
+    sup = load_any(args.target, args.engine)
+    if _is_symbolic(sup):  # the same answers without truth tables over 2**n valuations
+        from supervisor.analysis.explain_symbolic import (
+            explain_action_symbolic,
+            explain_state_symbolic,
+        )
+
+        explain_action, explain_state = explain_action_symbolic, explain_state_symbolic  # type: ignore[assignment]
     spec = sup.spec
     state = spec.parse_state(args.state)
     if args.action:
@@ -168,14 +206,20 @@ def cmd_ctl(args: argparse.Namespace) -> int:
     from supervisor.analysis.ctl import ModelChecker
     from supervisor.analysis.ctl_syntax import parse_ctl
 
-    sup = load_supervisor_arg(args.target, args.engine)
+    sup = load_any(args.target, args.engine)
     formulas = [parse_ctl(f, sup.spec.predicate_names) for f in args.formula]
-    if not sup.states:
+    if not sup.n_states:
         sys.stderr.write(f"deds: {sup.spec.name}: the supervisor is empty (the spec is "
                          "unrealizable: no initial state can be supervised), so there is no "
                          "state to check a formula in; 'deds compile' says why\n")
         return EXIT_FAIL
-    mc = ModelChecker(sup)
+    mc: Any
+    if _is_symbolic(sup):  # fixpoints over BDDs, used automatically
+        from supervisor.analysis.ctl_symbolic import SymbolicModelChecker
+
+        mc = SymbolicModelChecker(sup)
+    else:
+        mc = ModelChecker(sup)
     results = [mc.check(f) for f in formulas]
     if args.json:
         _json([r.to_dict(sup) for r in results])
@@ -193,13 +237,19 @@ def cmd_dot(args: argparse.Namespace) -> int:
         refuse_overwriting_inputs(Path(args.output).with_suffix("." + args.render), args.target)
     if args.project is not None and not args.project.replace(",", " ").split():
         raise DedsError("--project needs at least one predicate (e.g. --project p1,p2)")
-    sup = load_supervisor_arg(args.target, args.engine)
+    sup = load_any(args.target, args.engine)
     project = None
     if args.project:
         project = [x for x in args.project.replace(",", " ").split() if x]
         sup.spec.mask(project)  # unknown names are bad input, with a suggestion
-    text = supervisor_dot(sup, project=project, max_states=args.max_states,
-                          max_edges=args.max_edges, rankdir=args.rankdir)
+    if _is_symbolic(sup):  # the projection on BDDs, a full picture enumerated (bounded)
+        from supervisor.export.dot_symbolic import symbolic_dot
+
+        text = symbolic_dot(sup, project=project, max_states=args.max_states,
+                            max_edges=args.max_edges, rankdir=args.rankdir)
+    else:
+        text = supervisor_dot(sup, project=project, max_states=args.max_states,
+                              max_edges=args.max_edges, rankdir=args.rankdir)
     if args.render:
         from supervisor.export.render import render_file
 
@@ -226,7 +276,9 @@ def cmd_dot(args: argparse.Namespace) -> int:
 
 # -- parser ---------------------------------------------------------------------------------
 def _engine_opt(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--engine", default="explicit", help="synthesis engine (default: explicit)")
+    p.add_argument("--engine", default="explicit", choices=("explicit", "symbolic"),
+                   help="synthesis engine (default: explicit; symbolic: BDDs, needs the "
+                        "'symbolic' extra; see docs/engines.md)")
 
 
 def build_parser() -> argparse.ArgumentParser:

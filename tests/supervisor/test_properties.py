@@ -42,7 +42,6 @@ from hypothesis.stateful import (
 from supervisor import (
     DedsError,
     Spec,
-    compile_spec,
     dump_spec,
     load_spec,
     loads_spec,
@@ -69,6 +68,7 @@ from supervisor.testing.strategies import (
 )
 from tests.conftest import requires_dot
 from tests.fuzz.mutators import mutate
+from tests.supervisor.engines import compile_checked as compile_spec  # both engines agree
 from tests.supervisor.prop_oracles import Brute, safe_set_of, sympy_value, tree_eval
 from tests.supervisor.reference import reference
 

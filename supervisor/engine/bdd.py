@@ -1,0 +1,272 @@
+"""Predicate valuations as BDDs over ``dd`` (CUDD through ``dd.cudd`` where the wheel has it,
+the pure-Python ``dd.autoref`` otherwise): the :class:`Manager`, the variable order derived
+from the control basis, and the values the symbolic engine and its supervisor share
+(action groups, fixpoint rounds).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import sympy
+from sympy.logic.boolalg import (
+    ITE,
+    And,
+    Boolean,
+    BooleanFalse,
+    BooleanTrue,
+    Equivalent,
+    Implies,
+    Not,
+    Or,
+    Xor,
+)
+
+from supervisor.automaton import RemovalKind
+from supervisor.errors import MissingDependencyError
+from supervisor.ir import Spec
+
+#: a BDD node of the chosen ``dd`` backend (``dd`` ships no type information)
+Node = Any
+
+
+BACKENDS = ("dd.cudd", "dd.autoref")
+
+
+def backend(prefer: str | None = None) -> tuple[str, Any]:
+    """The ``dd`` module to use and its name: ``dd.cudd`` when importable, else ``dd.autoref``.
+
+    ``prefer`` forces one of :data:`BACKENDS`.
+    """
+    import importlib
+
+    names = BACKENDS if prefer is None else (prefer,)
+    if prefer is not None and prefer not in BACKENDS:
+        raise MissingDependencyError(f"unknown BDD backend {prefer!r}; "
+                                     f"available: {', '.join(BACKENDS)}")
+    for name in names:
+        try:
+            return name, importlib.import_module(name)
+        except ImportError:
+            continue
+    raise MissingDependencyError(
+        "the symbolic engine needs the optional package 'dd'; install it with: "
+        "pip install 'deds-supervisor[symbolic]'")
+
+
+def variable_order(spec: Spec) -> tuple[str, ...]:
+    """The BDD variable order derived from the control basis.
+
+    A predicate about more resources comes above the predicates about subsets of them
+    (the full stance above its three-leg sub-stances, each leg's posture at the bottom),
+    ties in reverse declaration order; specs without control-basis predicates keep the
+    declaration order. The state encoding (bit i = predicate i) does not depend on this.
+    Of the orders tried on radial6 (declaration, reverse declaration, this one) this one
+    built the action groups fastest (see docs/engines.md).
+    """
+    if not any(p.inputs for p in spec.predicates):
+        return spec.predicate_names
+    ranked = sorted(enumerate(spec.predicates), key=lambda ip: (-len(ip[1].inputs), -ip[0]))
+    return tuple(p.name for _, p in ranked)
+
+
+class Manager:
+    """A BDD manager over a spec's predicates and the translation of formulas into it."""
+
+    def __init__(self, spec: Spec, *, prefer: str | None = None, reorder: bool = False,
+                 order: Sequence[str] | None = None) -> None:
+        self.spec = spec
+        self.backend, mod = backend(prefer)
+        if self.backend == "dd.cudd" and spec.n <= 30:
+            # CUDD sizes its tables from this estimate; the default (1 GiB) costs ~10 ms
+            # per manager, which dominates small specs
+            self.bdd: Any = mod.BDD(memory_estimate=1 << 26)
+        else:
+            self.bdd = mod.BDD()
+        self.order = tuple(order) if order is not None else variable_order(spec)
+        if sorted(self.order) != sorted(spec.predicate_names):
+            raise ValueError("a variable order must list every predicate once")
+        self.bdd.declare(*self.order)
+        if self.backend == "dd.cudd":
+            self.bdd.configure(reordering=reorder)
+        elif reorder:
+            self.bdd.configure(reordering=True)
+        self.true: Node = self.bdd.true
+        self.false: Node = self.bdd.false
+        self._expr: dict[Boolean, Node] = {}
+
+    # -- formulas --------------------------------------------------------------------------
+    def expr(self, e: Boolean) -> Node:
+        """The BDD of a sympy boolean formula (memoised by formula)."""
+        hit = self._expr.get(e)
+        if hit is None:
+            hit = self._expr[e] = self._build(e)
+        return hit
+
+    def _build(self, e: Boolean) -> Node:
+        if isinstance(e, BooleanTrue):
+            return self.true
+        if isinstance(e, BooleanFalse):
+            return self.false
+        if isinstance(e, sympy.Symbol):
+            return self.bdd.var(e.name)
+        parts = [self.expr(a) for a in e.args]
+        if isinstance(e, Not):
+            return ~parts[0]
+        if isinstance(e, And):
+            out = self.true
+            for x in parts:
+                out &= x
+            return out
+        if isinstance(e, Or):
+            out = self.false
+            for x in parts:
+                out |= x
+            return out
+        if isinstance(e, Xor):
+            out = self.false
+            for x in parts:
+                out = self.bdd.apply("xor", out, x)
+            return out
+        if isinstance(e, Implies):
+            return ~parts[0] | parts[1]
+        if isinstance(e, Equivalent):
+            every, none = self.true, self.true
+            for x in parts:
+                every &= x
+                none &= ~x
+            return every | none
+        if isinstance(e, ITE):
+            return self.bdd.ite(*parts)
+        raise TypeError(f"not a boolean expression: {e!r}")
+
+    def all_of(self, exprs: Iterable[Boolean]) -> Node:
+        out = self.true
+        for e in exprs:
+            out &= self.expr(e)
+        return out
+
+    # -- states ----------------------------------------------------------------------------
+    def exist(self, names: Sequence[str], u: Node) -> Node:
+        return self.bdd.exist(names, u) if names else u
+
+    def cube(self, state: int, names: Iterable[str] | None = None) -> Node:
+        """The cube fixing ``names`` (default: every predicate) to their values in ``state``."""
+        spec = self.spec
+        chosen = spec.predicate_names if names is None else names
+        return self.bdd.cube({n: bool(state & spec.bit(n)) for n in chosen})
+
+    def assignment(self, state: int) -> dict[str, bool]:
+        return {n: bool(state >> i & 1) for i, n in enumerate(self.spec.predicate_names)}
+
+    def holds(self, u: Node, state: int) -> bool:
+        """Whether ``state`` is in the set ``u``."""
+        if u == self.true:
+            return True
+        if u == self.false:
+            return False
+        return bool(self.bdd.let(self.assignment(state), u) == self.true)
+
+    def to_state(self, model: dict[str, bool]) -> int:
+        spec = self.spec
+        out = 0
+        for name, value in model.items():
+            if value:
+                out |= spec.bit(name)
+        return out
+
+    def states(self, u: Node, care: Sequence[str] | None = None) -> list[int]:
+        """The members of ``u`` (over ``care``, default every predicate), ascending."""
+        names = list(self.spec.predicate_names if care is None else care)
+        return sorted(self.to_state(m) for m in self.bdd.pick_iter(u, care_vars=names))
+
+    def first_states(self, u: Node, k: int) -> list[int]:
+        """Up to ``k`` members of ``u`` (not enumerating the rest)."""
+        names = list(self.spec.predicate_names)
+        return sorted(self.to_state(m) for m in
+                      itertools.islice(self.bdd.pick_iter(u, care_vars=names), k))
+
+    def min_state(self, u: Node) -> int:
+        """The smallest member of a non-empty ``u`` (as an integer encoding): the highest
+        predicate false whenever possible, then the next."""
+        spec = self.spec
+        for name in reversed(spec.predicate_names):
+            v = self.bdd.var(name)
+            low = u & ~v
+            u = low if low != self.false else u & v
+        return self.to_state(self.bdd.pick(u, care_vars=list(spec.predicate_names)))
+
+    def count(self, u: Node, nvars: int | None = None) -> int:
+        """Exact number of valuations (of all predicates) in ``u``."""
+        n = self.spec.n if nvars is None else nvars
+        if u == self.false:
+            return 0
+        approx = self.bdd.count(u, nvars=n)
+        if approx < 2**50:
+            return int(approx + 0.5)  # exact below 2**50 (a double)
+        return self._exact_count(u, n)
+
+    def _exact_count(self, u: Node, n: int) -> int:
+        """Model count with Python integers (CUDD's count is a double)."""
+        memo: dict[int, int] = {}
+        bdd = self.bdd
+        true, false = self.true, self.false
+
+        def level(x: Node) -> int:
+            return n if x in (true, false) else int(bdd.level_of_var(x.var))
+
+        def rec(x: Node) -> int:
+            if x == true:
+                return 1
+            if x == false:
+                return 0
+            key = int(x)
+            hit = memo.get(key)
+            if hit is None:
+                lv = level(x)
+                lo, hi = x.low, x.high
+                hit = (rec(lo) << (level(lo) - lv - 1)) + (rec(hi) << (level(hi) - lv - 1))
+                memo[key] = hit
+            return hit
+
+        return rec(u) << level(u)
+
+    def node_count(self) -> int:
+        """Live nodes in the manager."""
+        return len(self.bdd)
+
+
+@dataclass(frozen=True)
+class ActionPart:
+    """One action of a group: its index and the keys of its shared per-action BDDs."""
+
+    index: int
+    pre: Boolean
+    during: Boolean
+
+
+@dataclass(frozen=True)
+class Group:
+    """Actions with the same frame and effect: one outcome relation, one candidate set.
+
+    ``outcome`` = D ∧ effect; ``candidate`` = Legal ∧ (∃F. outcome) ∧ ⋁ (pre ∧ transients
+    safe) over the group's actions (only actions that are candidates somewhere are kept).
+    """
+
+    frame: tuple[str, ...]
+    mask: int
+    outcome: Node
+    candidate: Node
+    actions: tuple[ActionPart, ...]
+
+
+@dataclass(frozen=True)
+class Round:
+    """The states one fixpoint round removed (a BDD) and why."""
+
+    rank: int
+    kind: RemovalKind
+    states: Node
