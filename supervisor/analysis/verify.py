@@ -229,8 +229,19 @@ def verify(sup: Supervisor, *, max_findings: int = 1000) -> VerifyReport:
             if not co >> s & 1:
                 fail("nonblocking", s, None, f"no marked state is reachable from {fmt(s)}")
 
+    # the counts the supervisor reports: legal states, and the greatest safe set (legal
+    # states less the removed ones)
+    counts["counts"] += 2
+    legal_n = sem.legal_bits.bit_count()
+    if sup.legal_count != legal_n:
+        fail("counts", None, None, f"{sup.legal_count} legal states are reported; the "
+             f"constraints admit {legal_n}")
+    if sup.safe_count != legal_n - len(sup.removed):
+        fail("counts", None, None, f"{sup.safe_count} safe states are reported; the legal "
+             f"states less the removed ones are {legal_n - len(sup.removed)}")
+
     order = ("soundness", "transients", "closure", "deadlock", "maximality", "initial",
-             "reachability", "nonblocking")
+             "reachability", "nonblocking", "counts")
     checks = tuple((k, counts[k]) for k in order if k in counts)
     return VerifyReport(spec.name, checks, tuple(findings))
 

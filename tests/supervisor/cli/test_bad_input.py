@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -130,3 +131,13 @@ def test_a_byte_order_mark_is_accepted(tmp_path: Path) -> None:
 def test_unknown_predicates_in_flags_get_a_hint() -> None:
     assert_bad_input(deds("dot", SMALL, "--project", "p1,p22"), "did you mean")
     assert_bad_input(deds("explain", SMALL, "--state", "p1 p22"), "did you mean")
+
+
+@pytest.mark.parametrize("field", ["legal", "safe"])
+def test_verify_fails_on_wrong_counts(compiled: Path, tmp_path: Path, field: str) -> None:
+    def edit(d: dict[str, Any]) -> None:
+        d["counts"][field] += 7
+        d["summary"][f"{field}_states"] += 7  # consistent with itself, wrong about the spec
+
+    out = deds("verify", str(_tampered(compiled, tmp_path, edit)))
+    assert out.returncode == 1 and "counts" in out.stdout + out.stderr, out.stdout + out.stderr
