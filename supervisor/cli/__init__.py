@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from supervisor import __version__
+from supervisor.engine import ENGINE_NAMES
 from supervisor.errors import DedsError, SpecError
 from supervisor.fileio import atomic_write_text, refuse_overwriting_inputs
 
@@ -85,11 +86,19 @@ def cmd_check(args: argparse.Namespace) -> int:
         "initial": "every legal state" if spec.initial is None else "formula",
         "marked": spec.marked is not None,
     }
+    from supervisor.engine import engines_for
+
+    engines = engines_for(spec)
     if args.json:
-        _json({"ok": True, **info})
+        _json({"ok": True, **info, "engines": {n: {"can_compile": ok, "note": why}
+                                               for n, ok, why in engines}})
     else:
         _out(f"{args.spec}: OK")
-        _out(table([(k.replace("_", " "), v) for k, v in info.items() if k != "file"]))
+        _out(table([(k.replace("_", " "), v) for k, v in info.items() if k != "file"]
+                   + [(f"engine {n}", ("can compile it" if ok else "cannot") + f" ({why})")
+                      for n, ok, why in engines]))
+        if not any(ok for _, ok, _ in engines):
+            _out("no engine can compile this spec")
     return EXIT_OK
 
 
@@ -276,7 +285,7 @@ def cmd_dot(args: argparse.Namespace) -> int:
 
 # -- parser ---------------------------------------------------------------------------------
 def _engine_opt(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--engine", default="explicit", choices=("explicit", "symbolic"),
+    p.add_argument("--engine", default="explicit", choices=ENGINE_NAMES,
                    help="synthesis engine (default: explicit; symbolic: BDDs, needs the "
                         "'symbolic' extra; see docs/engines.md)")
 

@@ -1,17 +1,19 @@
 """Synthesis engines: a spec in, a :class:`~supervisor.automaton.Supervisor` out.
 
-Every engine implements the same fixpoint semantics (see docs/semantics.md); the
-explicit engine enumerates valuations with numpy, a symbolic (BDD) engine can be
-registered beside it without changing any caller.
+Every engine implements the same fixpoint semantics (see docs/semantics.md): the
+explicit engine enumerates valuations with numpy, the symbolic engine works on BDDs
+(docs/engines.md). Importing this package loads neither.
 """
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-from supervisor.automaton import Supervisor
 from supervisor.errors import SpecError, did_you_mean
-from supervisor.ir import Spec
+
+if TYPE_CHECKING:
+    from supervisor.automaton import Supervisor
+    from supervisor.ir import Spec
 
 
 @runtime_checkable
@@ -26,16 +28,42 @@ class Engine(Protocol):
         ...
 
 
-def get_engine(name: str = "explicit") -> Engine:
-    """The engine registered under ``name``."""
+#: the registered engines, in the order ``deds check`` lists them
+ENGINE_NAMES = ("explicit", "symbolic")
+
+
+def _engines() -> dict[str, type[Engine]]:
     from supervisor.engine.explicit import ExplicitEngine
     from supervisor.engine.symbolic import SymbolicEngine  # imports dd only when it synthesises
 
-    engines: dict[str, type[Engine]] = {"explicit": ExplicitEngine, "symbolic": SymbolicEngine}
+    return {"explicit": ExplicitEngine, "symbolic": SymbolicEngine}
+
+
+def engines_for(spec: Spec) -> list[tuple[str, bool, str]]:
+    """For each engine: whether it can compile ``spec``, and why not (its predicate limit,
+    or a missing extra)."""
+    import importlib.util
+
+    out = []
+    for name, cls in _engines().items():
+        if name == "symbolic" and importlib.util.find_spec("dd") is None:
+            out.append((name, False, "needs the 'symbolic' extra: pip install "
+                                     "'deds-supervisor[symbolic]'"))
+        elif spec.n > cls.max_predicates:
+            out.append((name, False, f"{spec.n} predicates, past its limit of "
+                                     f"{cls.max_predicates}"))
+        else:
+            out.append((name, True, f"up to {cls.max_predicates:,} predicates"))
+    return out
+
+
+def get_engine(name: str = "explicit") -> Engine:
+    """The engine registered under ``name``."""
+    engines = _engines()
     if name not in engines:
         raise SpecError(f"unknown engine {name!r}" + did_you_mean(name, list(engines))
                         + f"; available: {', '.join(engines)}")
     return engines[name]()
 
 
-__all__ = ["Engine", "get_engine"]
+__all__ = ["ENGINE_NAMES", "Engine", "engines_for", "get_engine"]

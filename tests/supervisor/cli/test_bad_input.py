@@ -141,3 +141,15 @@ def test_verify_fails_on_wrong_counts(compiled: Path, tmp_path: Path, field: str
 
     out = deds("verify", str(_tampered(compiled, tmp_path, edit)))
     assert out.returncode == 1 and "counts" in out.stdout + out.stderr, out.stdout + out.stderr
+
+
+def test_check_says_which_engines_can_compile_a_spec(tmp_path: Path) -> None:
+    spec = tmp_path / "wide.toml"
+    spec.write_text("[predicates]\n" + "".join(f'q{i} = "q{i}"\n' for i in range(30))
+                    + '[[actions]]\nname = "a"\n')
+    out = deds("check", str(spec), "--json")
+    assert out.returncode == 0, out.stderr
+    engines = json.loads(out.stdout)["engines"]
+    assert not engines["explicit"]["can_compile"]
+    assert "30 predicates" in engines["explicit"]["note"]
+    assert "symbolic" in engines
