@@ -60,13 +60,25 @@ def _time(args: list[str], repeats: int) -> list[float]:
     return times
 
 
+def _baseline(repeats: int) -> Row:
+    """The interpreter alone (``python -c pass``, with this environment's site packages):
+    the part of every row that is not deds'."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "pass"], capture_output=True, check=False)
+        times.append(1000 * (time.perf_counter() - t0))
+    return Row("python -c pass (the interpreter alone)", round(statistics.median(times), 1),
+               round(min(times), 1), 0, "", False)
+
+
 def run(quick: bool) -> list[Row]:
     repeats = 3 if quick else 7
     out = Path(tempfile.mkdtemp()) / "q.json"
     cases = [("--version", ["--version"]), ("--help", ["--help"]),
              ("check", ["check", "specs/quadruped_small.toml"]),
              ("compile", ["compile", "specs/quadruped.toml", "-o", str(out)])]
-    rows = []
+    rows = [_baseline(repeats)]
     for key, args in cases:
         times = _time(args, repeats)
         heavy, sym = _imports(args)
@@ -81,8 +93,10 @@ def table(rows: list[Row]) -> str:
     lines = [f"load average {load:.2f}, {os.cpu_count()} cpus; median of cold processes",
              "", "| command | median (ms) | min (ms) | target (ms) | sympy | heaviest imports |",
              "| --- | ---: | ---: | ---: | --- | --- |"]
-    lines += [f"| `{r.command}` | {r.median_ms:.0f} | {r.min_ms:.0f} | < {r.target_ms} | "
-              f"{'yes' if r.sympy_imported else 'no'} | {r.heaviest_imports} |" for r in rows]
+    lines += [f"| `{r.command}` | {r.median_ms:.0f} | {r.min_ms:.0f} | "
+              f"{f'< {r.target_ms}' if r.target_ms else '—'} | "
+              f"{'yes' if r.sympy_imported else 'no'} | {r.heaviest_imports or '—'} |"
+              for r in rows]
     return "\n".join(lines)
 
 

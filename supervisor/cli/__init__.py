@@ -392,6 +392,9 @@ def _add_broken(sub: Any, name: str, target: str, exc: BaseException) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    if list(sys.argv[1:] if argv is None else argv) == ["--version"]:
+        _out(f"deds {__version__}")  # without building every subcommand's parser
+        return EXIT_OK
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
