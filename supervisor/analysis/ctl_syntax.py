@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from supervisor.errors import CTLSyntaxError, did_you_mean
@@ -44,7 +45,11 @@ def _paren(f: Formula, parent: str = "") -> str:
 _OPS = ("<->", "->", "~", "&", "|", "^", "(", ")", "[", "]")
 
 
-def _tokens(text: str) -> list[tuple[str, int]]:
+def scan(text: str, ops: tuple[str, ...],
+         bad: Callable[[int, str], Exception]) -> list[tuple[str, int]]:
+    """Tokens of a formula language: ASCII identifiers and the operators ``ops`` (longest
+    first), each with its offset, then ``("", len(text))``; ``bad(offset, char)`` is raised
+    at any other character. Shared by CTL and the LTL of the Promela export."""
     out: list[tuple[str, int]] = []
     i = 0
     while i < len(text):
@@ -59,15 +64,20 @@ def _tokens(text: str) -> list[tuple[str, int]]:
             out.append((text[i:j], i))
             i = j
             continue
-        for op in _OPS:
+        for op in ops:
             if text.startswith(op, i):
                 out.append((op, i))
                 i += len(op)
                 break
         else:
-            raise CTLSyntaxError(_at(text, i, f"unexpected character {c!r}"))
+            raise bad(i, c)
     out.append(("", len(text)))
     return out
+
+
+def _tokens(text: str) -> list[tuple[str, int]]:
+    return scan(text, _OPS, lambda i, c: CTLSyntaxError(_at(text, i,
+                                                            f"unexpected character {c!r}")))
 
 
 def _at(text: str, offset: int, message: str, width: int = 72) -> str:

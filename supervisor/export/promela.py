@@ -36,6 +36,7 @@ from sympy.logic.boolalg import (
     Xor,
 )
 
+from supervisor.analysis.ctl_syntax import scan
 from supervisor.automaton import Supervisor
 from supervisor.errors import DedsError, did_you_mean
 from supervisor.ir import Spec
@@ -106,30 +107,9 @@ LTL_KEYWORDS = ("true", "false", "G", "F", "X", "U", "W", "R", "V")
 
 
 def _ltl_tokens(text: str) -> list[tuple[str, int]]:
-    out: list[tuple[str, int]] = []
-    i = 0
-    while i < len(text):
-        c = text[i]
-        if c.isspace():
-            i += 1
-            continue
-        if c.isascii() and (c.isalpha() or c == "_"):
-            j = i
-            while j < len(text) and text[j].isascii() and (text[j].isalnum() or text[j] == "_"):
-                j += 1
-            out.append((text[i:j], i))
-            i = j
-            continue
-        for op in _LTL_OPS:
-            if text.startswith(op, i):
-                out.append((op, i))
-                i += len(op)
-                break
-        else:
-            raise LTLSyntaxError(_at(text, i, f"unexpected character {c!r} (operators: "
-                                              "[] G <> F U W R V ! ~ && & || | -> <->)"))
-    out.append(("", len(text)))
-    return out
+    return scan(text, _LTL_OPS, lambda i, c: LTLSyntaxError(_at(
+        text, i, f"unexpected character {c!r} (operators: [] G <> F U W R V ! ~ && & || | "
+                 "-> <->)")))
 
 
 def _at(text: str, offset: int, message: str) -> str:
