@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import copy
 import io
 import json
 import multiprocessing as mp
@@ -100,16 +101,16 @@ def _tamper(data: Any, rng: random.Random) -> None:
         if rng.random() < 0.25:
             del node[key]
         else:
-            node[key] = rng.choice(ODD_VALUES)
+            node[key] = copy.deepcopy(rng.choice(ODD_VALUES))
     elif isinstance(node, list) and node:
         i = rng.randrange(len(node))
         r = rng.random()
         if r < 0.3:
-            node.append(node[i])
+            node.append(copy.deepcopy(node[i]))
         elif r < 0.6:
             del node[i]
         else:
-            node[i] = rng.choice(ODD_VALUES)
+            node[i] = copy.deepcopy(rng.choice(ODD_VALUES))
 
 
 def _formula(rng: random.Random, size: int) -> str:
