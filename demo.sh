@@ -25,9 +25,9 @@ echo "== model checking"
 deds ctl out/supervisor.json "AG (p1 | p2 | p3 | p4 | p5)" "EF p4" "AG EF p5"
 echo "== drawing"
 if command -v dot >/dev/null 2>&1; then
-  deds dot out/supervisor.json --project p1,p2,p3,p4,p5 --render svg -o out/supervisor.export.dot
+  deds dot out/supervisor.json --project p1,p2,p3,p4,p5 --render svg -o out/supervisor.dot
 else
-  deds dot out/supervisor.json --project p1,p2,p3,p4,p5 -o out/supervisor.export.dot
+  deds dot out/supervisor.json --project p1,p2,p3,p4,p5 -o out/supervisor.dot
 fi
 if deds learn --help >/dev/null 2>&1; then
   echo "== short supervised learning run on the PyBullet quadruped"
