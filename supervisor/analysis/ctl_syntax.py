@@ -104,16 +104,14 @@ def depth(f: Formula) -> int:
     return best
 
 
-class _Parser:
-    def __init__(self, text: str, names: tuple[str, ...]) -> None:
-        self.text, self.names = text, names
-        self.toks = _tokens(text)
-        self.i = 0
-        self.nesting = 0
+class TokenCursor:
+    """A position in the tokens of :func:`scan`, for the recursive-descent parsers of CTL and
+    of the Promela export's LTL; ``error(offset, message)`` builds their syntax error."""
 
-    def too_deep(self) -> CTLSyntaxError:
-        return CTLSyntaxError(_at(self.text, self.toks[self.i][1],
-                                  f"formula nested too deeply (more than {MAX_DEPTH} levels)"))
+    def __init__(self, text: str, toks: list[tuple[str, int]],
+                 error: Callable[[int, str], Exception]) -> None:
+        self.text, self.toks, self.error = text, toks, error
+        self.i = 0
 
     def peek(self) -> str:
         return self.toks[self.i][0]
@@ -121,10 +119,21 @@ class _Parser:
     def take(self, expected: str | None = None) -> str:
         tok, off = self.toks[self.i]
         if expected is not None and tok != expected:
-            raise CTLSyntaxError(_at(self.text, off, f"expected {expected!r}, found "
-                                                     f"{tok or 'end of formula'!r}"))
+            raise self.error(off, f"expected {expected!r}, found {tok or 'end of formula'!r}")
         self.i += 1
         return tok
+
+
+class _Parser(TokenCursor):
+    def __init__(self, text: str, names: tuple[str, ...]) -> None:
+        super().__init__(text, _tokens(text),
+                         lambda off, msg: CTLSyntaxError(_at(text, off, msg)))
+        self.names = names
+        self.nesting = 0
+
+    def too_deep(self) -> CTLSyntaxError:
+        return CTLSyntaxError(_at(self.text, self.toks[self.i][1],
+                                  f"formula nested too deeply (more than {MAX_DEPTH} levels)"))
 
     def parse(self) -> Formula:
         f = self.iff()

@@ -36,7 +36,7 @@ from sympy.logic.boolalg import (
     Xor,
 )
 
-from supervisor.analysis.ctl_syntax import scan
+from supervisor.analysis.ctl_syntax import TokenCursor, scan
 from supervisor.automaton import Supervisor
 from supervisor.errors import DedsError, did_you_mean
 from supervisor.ir import Spec
@@ -116,24 +116,13 @@ def _at(text: str, offset: int, message: str) -> str:
     return f"LTL column {offset + 1}: {message}\n    {text}\n    {' ' * offset}^"
 
 
-class _LTLParser:
+class _LTLParser(TokenCursor):
     """Loosest first: ``<->``, ``->`` (right), ``||``, ``&&``, ``U W R V`` (right), unary."""
 
     def __init__(self, text: str, names: tuple[str, ...]) -> None:
-        self.text, self.names = text, names
-        self.toks = _ltl_tokens(text)
-        self.i = 0
-
-    def peek(self) -> str:
-        return self.toks[self.i][0]
-
-    def take(self, expected: str | None = None) -> str:
-        tok, off = self.toks[self.i]
-        if expected is not None and tok != expected:
-            raise LTLSyntaxError(_at(self.text, off, f"expected {expected!r}, found "
-                                                     f"{tok or 'end of formula'!r}"))
-        self.i += 1
-        return tok
+        super().__init__(text, _ltl_tokens(text),
+                         lambda off, msg: LTLSyntaxError(_at(text, off, msg)))
+        self.names = names
 
     def is_pred(self, tok: str) -> bool:
         return tok in self.names
