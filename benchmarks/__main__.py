@@ -39,7 +39,7 @@ SECTIONS = [
      ["--activations", "100", "--cycles", "2", "--repeats", "2"],
      "physics steps/s and activations/s on one core"),
     ("Learning efficiency", "benchmarks/bench_learning.py", [], ["--quick"],
-     "real activations to 90% of final return, Q vs model-based, turn and walk"),
+     "a shipped recipe's sweep (deds sweep), scored by executing the greedy policy"),
     ("Explorer page", "benchmarks/bench_explorer.py", [], ["--quick"],
      "deds explore: build time, page size, headless-Chromium response times"),
 ]

@@ -393,6 +393,17 @@ class SupervisedEnv(gym.Wrapper[Obs, int, Obs, int]):
     def allowed(self) -> tuple[int, ...]:
         return tuple(self.supervisor.allowed(self.deds.state))
 
+    def save_state(self) -> EnvState:
+        """The wrapped environment's :meth:`QuadrupedDedsEnv.save_state` (the supervisor
+        keeps no state of its own)."""
+        return self.deds.save_state()
+
+    def restore_state(self, saved: EnvState) -> None:
+        self.deds.restore_state(saved)
+
+    def discard_state(self, saved: EnvState) -> None:
+        self.deds.discard_state(saved)
+
     def action_masks(self) -> np.ndarray:
         mask = np.zeros(self.deds.n_actions, dtype=bool)
         for a in self.allowed():

@@ -116,6 +116,14 @@ class LearnConfigError(DedsError, ValueError):
     """A learning run's configuration with an unknown key or a value out of range."""
 
 
+class RecipeError(DedsError, ValueError):
+    """A sweep recipe file with a bad key or value."""
+
+
+class SweepError(DedsError, RuntimeError):
+    """A sweep's runs failed, or its output directory belongs to another recipe."""
+
+
 class ExplorerError(DedsError, ValueError):
     """The explorer cannot be built from this input."""
 

@@ -232,6 +232,12 @@ def add_learn(sub: Any) -> None:
                    help="write checkpoint.npz every N activations")
     p.add_argument("--snapshot-every", action=_Given, type=_positive_int, default=100,
                    help="record the greedy policy every N activations (for learning speed)")
+    p.add_argument("--eval-every", action=_Given, type=_nonnegative_int, default=0,
+                   help="score the run by execution: every N activations fork the simulator, "
+                        "execute the greedy policy for --eval-steps activations, restore "
+                        "(evals.jsonl; the trial itself is unchanged); 0: never")
+    p.add_argument("--eval-steps", action=_Given, type=_positive_int, default=100,
+                   help="activations each evaluation executes")
     p.add_argument("--world-seed", type=int, default=1234, help=argparse.SUPPRESS)
     p.add_argument("--throttle", type=float, default=0.0, help=argparse.SUPPRESS)
     p.add_argument("--no-progress", action=_GivenTrue,

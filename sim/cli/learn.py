@@ -108,6 +108,7 @@ def config_of(args: argparse.Namespace) -> LearnConfig:
             gamma=args.gamma, sweeps=args.sweeps, tau0=args.tau0, tau_min=args.tau_min,
             q0=args.q0, memory=args.memory, feature=args.feature,
             checkpoint_every=args.checkpoint_every, snapshot_every=args.snapshot_every,
+            eval_every=args.eval_every, eval_steps=args.eval_steps,
             env=env_cfg.to_dict(), weights=weights_with(args.weight))
         _ = cfg.schedule, cfg.params
     except ValueError as exc:

@@ -119,6 +119,8 @@ def cmd_learn_speed(args: argparse.Namespace) -> int:
     if args.json:
         _out(json.dumps([r.to_dict() for r in res], indent=2))
         return EXIT_OK
+    _out("model estimate on the runs' pooled learned model (scored by execution: "
+         "deds sweep-report)")
     for r in res:
         _out(f"{r.run}: method {r.method} seed {r.seed} final score {r.final:.4f} "
              f"reward/step, activations to 90% of own final {r.activations_to_90}, "

@@ -92,5 +92,13 @@ class AbstractDedsEnv:
                 "fall": fall}
         return {"state": s2}, 0.0, fall, False, info
 
+    def save_state(self) -> tuple[int, Any]:
+        """The current state and the noise stream's position (to fork the env)."""
+        return self._state, self._rng.bit_generator.state
+
+    def restore_state(self, saved: tuple[int, Any]) -> None:
+        self._state = saved[0]
+        self._rng.bit_generator.state = saved[1]
+
     def close(self) -> None:
         return None

@@ -95,6 +95,14 @@ class QLearner:
     def greedy(self, s: int) -> int:
         return self.select(s, 0.0, 0.0)
 
+    def peek_greedy(self, s: int, allowed: np.ndarray) -> int:
+        """The greedy choice among ``allowed`` without touching the table (a state not seen
+        yet gets no row: every action still has ``q0``, so the first is the argmax)."""
+        r = self.rows.get(s)
+        if r is None:
+            return int(allowed[0])
+        return int(allowed[int(np.argmax(self.q[r, allowed]))])
+
     def value(self, s2: int) -> float:
         if s2 == FALL:
             return 0.0

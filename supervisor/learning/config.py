@@ -41,6 +41,8 @@ class LearnConfig:
     feature: str = "none"  # "moved" / "feet" / "feet+moved": what the env reports (.memory)
     checkpoint_every: int = 500
     snapshot_every: int = 100
+    eval_every: int = 0  # execute the greedy policy every N activations (0: never)
+    eval_steps: int = 100  # activations per evaluation (supervisor.learning.evaluation)
     env: dict[str, Any] = field(default_factory=dict)  # how to rebuild the env (CLI-defined)
     weights: dict[str, float] = field(default_factory=dict)  # the task's (empty: its defaults)
 
@@ -53,13 +55,14 @@ class LearnConfig:
             raise LearnConfigError(f"memory {self.memory!r}"
                                    f"{did_you_mean(self.memory, get_args(Memory))}; "
                                    f"the memories are {', '.join(get_args(Memory))}")
-        for name in ("steps", "checkpoint_every", "snapshot_every", "sweeps"):
+        for name in ("steps", "checkpoint_every", "snapshot_every", "sweeps", "eval_steps"):
             v = getattr(self, name)
             if not (isinstance(v, int) and v > 0):
                 raise LearnConfigError(f"{name} must be a whole number > 0, not {v!r}")
-        if not (isinstance(self.explore_until, int) and self.explore_until >= 0):
-            raise LearnConfigError(f"explore_until must be a whole number >= 0, "
-                                   f"not {self.explore_until!r}")
+        for name in ("explore_until", "eval_every"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
+                raise LearnConfigError(f"{name} must be a whole number >= 0, not {v!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -6,6 +6,7 @@ Run directory layout (``runs/NAME``)::
     log.jsonl        one line per activation (see ``LOG_FIELDS``)
     checkpoint.npz   Q-table, model counts, greedy-policy snapshots, RNG state, counters
     summary.json     written at the end (means before / after exploration, falls, violations)
+    evals.jsonl      with ``eval_every``: the executed policy's scores (:mod:`.evaluation`)
 
 The environment state is not serialised: the env is deterministic given its seed and the
 actions, so ``resume`` resets it with the run's seed and *replays* the logged actions (and
@@ -32,6 +33,13 @@ from supervisor.errors import RunError
 from supervisor.fileio import atomic_write_bytes, atomic_write_text
 from supervisor.learning.agent import QLearner
 from supervisor.learning.config import LearnConfig
+from supervisor.learning.evaluation import (
+    EVALS_FILE,
+    Evaluation,
+    execute,
+    random_chooser,
+    read_evaluations,
+)
 from supervisor.learning.gate import Gate
 from supervisor.learning.memory import (
     NO_FEATURE,
@@ -159,6 +167,10 @@ def run_trial(
     fv = 0  # the feature of the current configuration
     ckpt = out / "checkpoint.npz"
     log_path = out / "log.jsonl"
+    evals_path = out / EVALS_FILE
+    if cfg.eval_every and not (hasattr(env, "save_state") and hasattr(env, "restore_state")):
+        raise RunError(f"evaluations (eval_every {cfg.eval_every}) fork the environment, and "
+                       f"{type(env).__name__} has no save_state/restore_state")
     if resume:
         old = read_config(out)
         if {**old.to_dict(), "steps": 0} != {**cfg.to_dict(), "steps": 0}:
@@ -181,6 +193,8 @@ def run_trial(
         if rows and not rows[-1]["reset"]:
             prev = remembered_of(cfg.memory, int(rows[-1]["s"]), int(rows[-1]["a"]))
         atomic_write_text(log_path, "".join(json.dumps(r) + "\n" for r in rows))
+        kept = [e for e in read_evaluations(out) if e.t < trial.t]
+        atomic_write_text(evals_path, "".join(json.dumps(e.to_dict()) + "\n" for e in kept))
     else:
         out.mkdir(parents=True, exist_ok=True)
         if ckpt.exists() or log_path.exists():
@@ -196,11 +210,29 @@ def run_trial(
     recent: list[float] = []
     t0 = time.perf_counter()
     t_start = trial.t
-    with log_path.open("a") as log:
+
+    def evaluate(t: int, key: int) -> None:
+        if not cfg.eval_every or (t % cfg.eval_every and t != cfg.steps):
+            return
+        policies: list[tuple[str, Callable[[int, Any], int]]] = []
+        if t == 0:
+            policies.append(("random", random_chooser(cfg.seed)))
+        policies.append(("greedy", random_chooser(cfg.seed + 1) if cfg.method == "random"
+                         else trial.learner.peek_greedy))
+        for name, choose in policies:
+            e = execute(env, t=t, policy=name, choose=choose, key=key,  # type: ignore[arg-type]
+                        gate=lgate, base_gate=base_gate, task=task, feature=feature,
+                        memory=mem, steps=cfg.eval_steps)
+            evals.write(json.dumps(e.to_dict()) + "\n")
+            last_eval[0] = e
+
+    last_eval: list[Evaluation | None] = [None]
+    with log_path.open("a") as log, evals_path.open("a") as evals:
         while trial.t < cfg.steps:
             t = trial.t
             if t % cfg.snapshot_every == 0:
                 trial.snapshot()
+            evaluate(t, s)
             if not lgate.allowed(s):
                 raise RunError(f"state {deds_state(s)} allows no action right after a reset")
             tau = sched(t)
@@ -255,13 +287,17 @@ def run_trial(
                 progress(trial.t, {"reward": float(np.mean(recent[-100:])), "tau": tau,
                                    "falls": trial.c.falls})
             if trial.t % cfg.checkpoint_every == 0 or trial.t == cfg.steps:
-                log.flush()
-                os.fsync(log.fileno())
+                for fh in (log, evals):
+                    fh.flush()
+                    os.fsync(fh.fileno())
                 atomic_write_bytes(ckpt, trial.checkpoint_bytes())
+        evaluate(trial.t, s)  # the final score (at cfg.steps)
     trial.snapshot()
     atomic_write_bytes(ckpt, trial.checkpoint_bytes())
     wall = time.perf_counter() - t0
     summary = summarize(out, cfg, task, trial.t, trial.c, trial.learner, wall, trial.t - t_start)
+    if last_eval[0] is not None:
+        summary["last_evaluation"] = last_eval[0].to_dict()
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
