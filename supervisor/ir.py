@@ -115,6 +115,8 @@ class Action:
         if not self.name:
             raise SpecError("an action needs a non-empty name")
         for what, text in (("name", self.name), ("alias", self.alias or "")):
+            if text.isprintable():  # no character of category C (nor a line break)
+                continue
             for k, c in enumerate(text):
                 if unicodedata.category(c) in ("Cc", "Cf"):
                     raise SpecError(

@@ -4,6 +4,7 @@ TOML keys of the layer (documented in docs/control-basis.md).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -117,10 +118,19 @@ class Basis:
     predicates: tuple[Predicate, ...]
     bound: Mapping[tuple[str, Resources], str]
 
+    @functools.cached_property
+    def _by_name(self) -> dict[str, Controller]:
+        return {c.name: c for c in self.controllers}
+
+    @functools.cached_property
+    def _bound(self) -> tuple[tuple[Predicate, Controller], ...]:
+        return tuple((p, self.controller(p.controller)) for p in self.predicates
+                     if p.controller is not None)
+
     def controller(self, name: str) -> Controller:
-        for c in self.controllers:
-            if c.name == name:
-                return c
+        c = self._by_name.get(name)
+        if c is not None:
+            return c
         raise SpecError(f"unknown controller {name!r}"
                         + did_you_mean(name, [c.name for c in self.controllers]))
 
@@ -129,10 +139,9 @@ class Basis:
         wanted = set(names)
         return tuple(r for r in self.resources if r in wanted)
 
-    def bound_predicates(self) -> Iterable[tuple[Predicate, Controller]]:
-        for p in self.predicates:
-            if p.controller is not None:
-                yield p, self.controller(p.controller)
+    def bound_predicates(self) -> tuple[tuple[Predicate, Controller], ...]:
+        """The predicates bound to a controller, with it (in declaration order)."""
+        return self._bound
 
     def binding(self, prim: Primitive) -> Binding:
         c = self.controller(prim.controller)

@@ -123,16 +123,25 @@ def compatible(basis: Basis, combo: Sequence[Primitive]) -> bool:
 
 def composites(basis: Basis, prims: Sequence[Primitive]) -> list[tuple[Primitive, ...]]:
     """Every action's bindings, dominant first: lone primitives, then pairs, triples…"""
+    if basis.max_concurrent < 1:
+        return []
     out: list[tuple[Primitive, ...]] = [(p,) for p in prims]
-    layer: list[tuple[Primitive, ...]] = list(out)
+    # the rule is pairwise: a combo extended by p is compatible iff p is compatible with
+    # each member (bit j of with_[i]: prims i and j may run together)
+    n = len(prims)
+    with_ = [sum(1 << j for j in range(n) if j != i and compatible(basis, (prims[i], prims[j])))
+             for i in range(n)]
+    layer: list[tuple[tuple[int, ...], int]] = [((i,), with_[i]) for i in range(n)]
     for _ in range(2, basis.max_concurrent + 1):
-        nxt: list[tuple[Primitive, ...]] = []
-        for combo in layer:
-            for p in prims:
-                cand = (*combo, p)
-                if compatible(basis, cand):
-                    nxt.append(cand)
-        out.extend(nxt)
+        nxt: list[tuple[tuple[int, ...], int]] = []
+        for combo, mask in layer:
+            m = mask
+            while m:
+                low = m & -m
+                j = low.bit_length() - 1
+                m ^= low
+                nxt.append(((*combo, j), mask & with_[j]))
+        out.extend(tuple(prims[i] for i in combo) for combo, _ in nxt)
         layer = nxt
     return out
 
@@ -153,10 +162,6 @@ class Logic:
     def sat(self, *exprs: Boolean) -> bool:
         return self._sat.sat(exprs)
 
-    def clauses(self, expr: Boolean) -> list[frozenset[int]]:
-        """CNF clauses of ``expr`` as sets of signed variable numbers (cached)."""
-        return self._sat.clauses(expr)
-
 
 def _logic_of(data: Mapping[str, Any], basis: Basis, ctx: SourceContext) -> Logic:
     names = tuple(p.name for p in basis.predicates)
@@ -173,8 +178,14 @@ def _and(*parts: Boolean) -> Boolean:
     return And(*parts)
 
 
+@functools.cache
 def _sym(name: str) -> sympy.Symbol:
     return sympy.Symbol(name)
+
+
+@functools.cache
+def _not(name: str) -> Boolean:
+    return Not(sympy.Symbol(name))
 
 
 def moved_by(basis: Basis, combo: Sequence[Primitive]) -> Resources:
@@ -182,12 +193,14 @@ def moved_by(basis: Basis, combo: Sequence[Primitive]) -> Resources:
     return basis.canonical(r for p in combo for r in p.outputs)
 
 
+@functools.lru_cache(maxsize=1 << 16)
 def modified_by(basis: Basis, moved: Resources) -> tuple[str, ...]:
     """Rule *modifies*: every bound predicate whose objective depends on a moved resource."""
     m = set(moved)
     return tuple(p.name for p, c in basis.bound_predicates() if c.depends(p.inputs) & m)
 
 
+@functools.lru_cache(maxsize=1 << 16)
 def falsified_by(basis: Basis, moved: Resources) -> tuple[str, ...]:
     """Rule *lift*: predicates that need a moved, lifted resource are false during."""
     m = set(moved)
@@ -195,6 +208,7 @@ def falsified_by(basis: Basis, moved: Resources) -> tuple[str, ...]:
                  if set(p.inputs) & m & c.falsified_by_moving)
 
 
+@functools.lru_cache(maxsize=1 << 16)
 def preserved_by(basis: Basis, dominant: Primitive) -> tuple[str, ...]:
     """Rule *keep*: what the dominant keeps true if true at the start."""
     c = basis.controller(dominant.controller)
@@ -247,12 +261,12 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
     fset = set(falsified)
     kept = tuple(k for k in preserved_by(basis, dom) if k in modified and k not in fset)
     pre = _and(*(basis.controller(p.controller).pre for p in combo))
-    base = [Not(_sym(f)) for f in falsified]
+    base = [_not(f) for f in falsified]
     forced = tuple(k for k in kept if not logic.sat(logic.domain, logic.safety, pre,
-                                                   Not(_sym(k))))
+                                                   _not(k)))
     reaches = basis.controller(dom.controller).reaches(dom.inputs, dom.outputs)
     automatic = tuple(k for k in kept if reaches and (
-        k == d or not logic.sat(logic.domain, _sym(d), Not(_sym(k)))))
+        k == d or not logic.sat(logic.domain, _sym(d), _not(k))))
     base_names = set(falsified) | set(forced)
     safe_anyway = not logic.sat(logic.domain, *base, *(_sym(k) for k in forced),
                                 Not(logic.safety))
@@ -274,7 +288,7 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
     actions: list[Action] = []
     framed: set[str] = set()
     for values in itertools.product((True, False), repeat=len(cond)):
-        guard = [_sym(k) if v else Not(_sym(k)) for k, v in zip(cond, values, strict=True)]
+        guard = [_sym(k) if v else _not(k) for k, v in zip(cond, values, strict=True)]
         if cond and not logic.sat(logic.domain, logic.safety, pre, *guard):
             continue
         true_kept = [*forced, *(k for k, v in zip(cond, values, strict=True) if v)]

@@ -598,8 +598,8 @@ def test_sat_by_dpll_gives_the_same_ir(monkeypatch: pytest.MonkeyPatch) -> None:
     assert got == want
 
 
-def test_dpll_against_enumeration() -> None:
-    from supervisor.spec.controlbasis import Logic
+def test_sat_solver_against_enumeration() -> None:
+    from supervisor.logic.sat import Satisfiability
 
     names = tuple(f"v{i}" for i in range(6))
     syms = [sympy.Symbol(n) for n in names]
@@ -615,9 +615,9 @@ def test_dpll_against_enumeration() -> None:
 
     for _ in range(200):
         exprs = [rnd(3) for _ in range(int(rng.integers(1, 4)))]
-        enum, dp = Logic(names, [], []), Logic(names, [], [])
-        dp._vals = None
-        assert enum.sat(*exprs) == dp.sat(*exprs), exprs
+        enum, solver = Satisfiability(names), Satisfiability(names, truth_table_limit=0)
+        assert enum._vals is not None and solver._vals is None
+        assert enum.sat(exprs) == solver.sat(exprs), exprs
 
 
 def test_max_split_approximates_soundly() -> None:
