@@ -354,12 +354,13 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_opt(p)
     p.set_defaults(func=cmd_dot)
 
-    from supervisor.cli import controlbasis, explore, export, sweep
+    from supervisor.cli import controlbasis, explore, export, markov, sweep
 
     controlbasis.add_parsers(sub)
     explore.add_parsers(sub)
     export.add_parsers(sub)
     sweep.add_parsers(sub)
+    markov.add_parsers(sub)
     add_plugin_commands(sub)
     return parser
 

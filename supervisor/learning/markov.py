@@ -1,0 +1,160 @@
+"""Is a learner's state Markov? A test of whether the outcome of (state, action) depends on
+what came before, from the activations of learning runs.
+
+A learner on the DEDS state assumes that the outcome of an action depends on the state
+and the action only. The test takes every logged activation that follows another one (not
+across a reset), groups them by (state, action), and asks whether the outcome depends on
+the *context*, the previous action or the previous state, within the groups:
+
+* the statistic is the likelihood-ratio (G) statistic of independence of outcome and
+  context, summed over the groups, and its plug-in conditional mutual information
+  ``I(outcome; context | state, action) = G / (2 N ln 2)`` bits;
+* the null distribution comes from permutations: the outcomes are shuffled among the
+  activations of each group, which keeps every group's outcome and context counts and
+  destroys any dependence between them. ``p`` is the fraction of permutations with a
+  statistic at least the observed one (with the usual +1 correction), and ``excess`` the
+  observed information minus its mean under the permutations (the plug-in estimate's
+  bias: small samples look dependent by chance).
+
+The outcome is the successor state (``"state"``), the activation's reward binned into
+terciles over the runs (``"reward"``: whether the step went well, poorly or in between),
+or both.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from supervisor.learning.rundir import read_log
+
+Context = Literal["action", "state"]
+Outcome = Literal["state", "reward", "both"]
+CONTEXTS: tuple[Context, ...] = ("action", "state")
+OUTCOMES: tuple[Outcome, ...] = ("state", "reward", "both")
+
+
+@dataclass(frozen=True)
+class MarkovTest:
+    """The result of :func:`markov_test` (JSON-able with :meth:`to_dict`)."""
+
+    context: str
+    outcome: str
+    samples: int
+    groups: int
+    tested_groups: int
+    g: float
+    bits: float
+    null_bits: float
+    excess_bits: float
+    p_value: float
+    permutations: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @property
+    def markov(self) -> bool:
+        """Whether the test does not reject independence at the 1 % level."""
+        return self.p_value >= 0.01
+
+
+def transitions(rows: Sequence[dict[str, Any]], context: Context = "action"
+                ) -> np.ndarray:
+    """(state, action, context, successor, reward) of every activation that follows
+    another in the same episode, as a float array of shape (n, 5)."""
+    out: list[tuple[float, float, float, float, float]] = []
+    prev: dict[str, Any] | None = None
+    for row in rows:
+        if prev is not None and not prev["reset"] and "error" not in row:
+            c = prev["a"] if context == "action" else prev["s"]
+            out.append((row["s"], row["a"], c, row["s2"], row["r"]))
+        prev = None if "error" in row else row
+    return np.array(out, dtype=np.float64).reshape(-1, 5)
+
+
+def _codes(*cols: np.ndarray) -> np.ndarray:
+    """One integer code per distinct row of the columns."""
+    stacked = np.stack(cols, axis=1)
+    _, inv = np.unique(stacked, axis=0, return_inverse=True)
+    return np.asarray(inv, dtype=np.int64).reshape(-1)
+
+
+def g_statistic(group: np.ndarray, ctx: np.ndarray, out: np.ndarray) -> float:
+    """Σ over groups of 2 Σ n_co ln(n_co n / (n_c n_o)): the G statistic of independence of
+    ``out`` and ``ctx`` within each ``group`` (codes, one per sample)."""
+    if group.size == 0:
+        return 0.0
+    gco = _codes(group, ctx, out)
+    n_gco = np.bincount(gco)
+    # the group, context and outcome of each distinct (g, c, o)
+    first = np.zeros(n_gco.size, dtype=np.int64)
+    first[gco] = np.arange(gco.size)
+    n_g = np.bincount(group)
+    gc = _codes(group, ctx)
+    go = _codes(group, out)
+    n_gc = np.bincount(gc)
+    n_go = np.bincount(go)
+    terms = n_gco * np.log(n_gco * n_g[group[first]] / (n_gc[gc[first]] * n_go[go[first]]))
+    return float(2.0 * terms.sum())
+
+
+def markov_test(runs: Sequence[str], *, context: Context = "action",
+                outcome: Outcome = "state", permutations: int = 200,
+                min_samples: int = 10, seed: int = 0) -> MarkovTest:
+    """Test the runs' logs for dependence of the outcome on the context (module doc)."""
+    if context not in CONTEXTS:
+        raise ValueError(f"context must be one of {', '.join(CONTEXTS)}, not {context!r}")
+    if outcome not in OUTCOMES:
+        raise ValueError(f"outcome must be one of {', '.join(OUTCOMES)}, not {outcome!r}")
+    parts = [transitions(read_log(r), context) for r in runs]
+    data = np.concatenate(parts) if parts else np.zeros((0, 5))
+    # pooled: the same (state, action) asks the same question in every run
+    n_all = data.shape[0]
+    group_all = _codes(data[:, 0], data[:, 1]) if n_all else np.zeros(0, dtype=np.int64)
+    if outcome == "state":
+        out_all = data[:, 3]
+    else:
+        cuts = np.quantile(data[:, 4], [1 / 3, 2 / 3]) if n_all else np.zeros(2)
+        rbin = np.searchsorted(cuts, data[:, 4], side="right").astype(np.float64)
+        out_all = rbin if outcome == "reward" else _codes(data[:, 3], rbin).astype(np.float64)
+    ctx_all = data[:, 2]
+    # keep the groups with enough samples, two contexts and two outcomes: only they can
+    # show a dependence
+    keep = np.zeros(n_all, dtype=bool)
+    groups = int(group_all.max() + 1) if n_all else 0
+    tested = 0
+    for g in range(groups):
+        idx = group_all == g
+        if idx.sum() >= min_samples and np.unique(ctx_all[idx]).size > 1 \
+                and np.unique(out_all[idx]).size > 1:
+            keep |= idx
+            tested += 1
+    group = _codes(group_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
+    ctx = _codes(ctx_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
+    out = _codes(out_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
+    n = int(keep.sum())
+    g_obs = g_statistic(group, ctx, out)
+    rng = np.random.default_rng(seed)
+    null: list[float] = []
+    order = np.argsort(group, kind="stable")
+    sorted_group = group[order]
+    for _ in range(permutations):
+        # shuffle the outcomes among each group's samples: sort by (group, random key)
+        key = rng.random(n)
+        perm = np.lexsort((key, sorted_group))
+        shuffled = np.empty_like(out)
+        shuffled[order] = out[order][perm]
+        null.append(g_statistic(group, ctx, shuffled))
+    scale = 2.0 * n * math.log(2.0) if n else 1.0
+    null_arr = np.array(null)
+    p = float((1 + np.sum(null_arr >= g_obs - 1e-9)) / (1 + permutations)) if n else 1.0
+    bits = g_obs / scale
+    null_bits = float(null_arr.mean() / scale) if null else 0.0
+    return MarkovTest(context, outcome, n, groups, tested, round(g_obs, 4), round(bits, 6),
+                      round(null_bits, 6), round(bits - null_bits, 6), round(p, 6),
+                      permutations)

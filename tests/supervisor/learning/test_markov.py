@@ -1,0 +1,120 @@
+"""The Markov test against independent oracles: scipy's G-test, a Markov environment, and
+logs whose outcomes depend on the previous action by construction."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from supervisor.learning.markov import g_statistic, markov_test
+
+
+def _write(run: Path, rows: list[dict[str, Any]]) -> Path:
+    run.mkdir(parents=True)
+    (run / "log.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    return run
+
+
+def _log(n: int, seed: int, depends: bool) -> list[dict[str, Any]]:
+    """Two states, two actions; the successor of (s, a) is a coin flip, or (``depends``)
+    the previous action with probability 0.9."""
+    rng = np.random.default_rng(seed)
+    rows: list[dict[str, Any]] = []
+    s, prev_a = 0, 0
+    for t in range(n):
+        a = int(rng.integers(2))
+        s2 = (prev_a if rng.random() < 0.9 else 1 - prev_a) if depends \
+            else int(rng.integers(2))
+        rows.append({"t": t, "s": s, "a": a, "s2": s2, "r": float(s2), "reset": False})
+        s, prev_a = s2, a
+    return rows
+
+
+def test_g_statistic_is_scipys_log_likelihood_test() -> None:
+    stats = pytest.importorskip("scipy.stats")
+    rng = np.random.default_rng(3)
+    group = rng.integers(0, 3, 400)
+    ctx = rng.integers(0, 3, 400)
+    out = (ctx + rng.integers(0, 2, 400)) % 3
+    want = 0.0
+    for g in range(3):
+        sel = group == g
+        table = np.zeros((3, 3))
+        np.add.at(table, (ctx[sel], out[sel]), 1)
+        table = table[table.sum(1) > 0][:, table.sum(0) > 0]
+        want += stats.chi2_contingency(table, correction=False,
+                                       lambda_="log-likelihood")[0]
+    assert g_statistic(group, ctx, out) == pytest.approx(want, rel=1e-9)
+
+
+def test_dependence_on_the_previous_action_is_found(tmp_path: Path) -> None:
+    run = _write(tmp_path / "dep", _log(3000, 1, depends=True))
+    res = markov_test([str(run)], context="action", permutations=100)
+    assert res.p_value < 0.02 and res.excess_bits > 0.3
+    assert not res.markov
+
+
+def test_a_markov_log_is_not_rejected(tmp_path: Path) -> None:
+    ps = []
+    for seed in range(5):
+        run = _write(tmp_path / f"m{seed}", _log(2000, seed, depends=False))
+        res = markov_test([str(run)], context="action", permutations=100, seed=seed)
+        assert abs(res.excess_bits) < 0.01
+        ps.append(res.p_value)
+    assert min(ps) > 0.01  # five independent tests at 1 %: all pass with prob. 0.95
+
+
+def test_resets_break_the_history(tmp_path: Path) -> None:
+    rows = _log(50, 0, depends=False)
+    for r in rows:
+        r["reset"] = True
+    res = markov_test([str(_write(tmp_path / "r", rows))], permutations=5)
+    assert res.samples == 0 and res.p_value == 1.0
+
+
+def test_a_run_on_the_abstract_env_is_markov(tmp_path: Path) -> None:
+    """The abstract env draws each outcome from (state, action) alone."""
+    from sim.features import feature
+    from sim.tasks import task
+    from supervisor import compile_spec, load_spec
+    from supervisor.learning import LearnConfig, run_trial
+    from supervisor.learning.abstract_env import AbstractDedsEnv
+    from supervisor.learning.gate import Gate
+    from tests.paths import ROOT
+
+    spec = ROOT / "specs" / "quadruped_small.toml"
+    sup = compile_spec(load_spec(spec))
+    n = len(sup.spec.actions)
+    cfg = LearnConfig(task="turn", steps=4000, explore_until=4000, method="random", seed=2,
+                      env={"kind": "abstract", "spec": str(spec)})
+    run_trial(tmp_path / "run", cfg, Gate(sup, n), AbstractDedsEnv(sup, n, sup.initial[0]),
+              task=task("turn"), feature=feature("none"))
+    for outcome in ("state", "reward"):
+        res = markov_test([str(tmp_path / "run")], outcome=outcome,  # type: ignore[arg-type]
+                          permutations=100)
+        assert res.tested_groups > 0 and res.markov, res
+
+
+def test_cli(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    from tests.paths import ROOT
+
+    run = _write(tmp_path / "dep", _log(1500, 4, depends=True))
+
+    def deds(*a: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "supervisor", "markov-test", *a],
+                              capture_output=True, text=True, cwd=ROOT, check=False)
+
+    res = deds(str(run), "--json")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["p_value"] < 0.01
+    bad = deds(str(run), "--permutations", "10")
+    assert bad.returncode == 2 and "at least 99" in bad.stderr
+    missing = deds(str(tmp_path / "nope"))
+    assert missing.returncode == 2 and "not a run directory" in missing.stderr
