@@ -4,10 +4,10 @@ Each measurement runs in a fresh subprocess (peak RSS is that of one run) with a
 limit; the table shows medians over the repeats (min-max beside compile). Problems: the
 quadruped, the radial family in specs/radial/ and generated specs
 (:func:`benchmarks.synthetic.synthetic_spec`). ``load`` is the spec loading (control-basis
-derivation), not part of compile.
+derivation), not part of compile, nor is importing the engine (`dd`, CUDD).
 
-    nice -n 10 python benchmarks/bench_symbolic.py            # all problems, 3 repeats
-    nice -n 10 python benchmarks/bench_symbolic.py --quick    # small problems, 1 repeat
+    nice -n 10 python -m benchmarks.bench_symbolic            # all problems, 3 repeats
+    nice -n 10 python -m benchmarks.bench_symbolic --quick    # small problems, 1 repeat
 """
 
 from __future__ import annotations
@@ -60,6 +60,13 @@ else:
 out["load"] = time.perf_counter() - t0
 out["predicates"], out["actions"] = spec.n, len(spec.actions)
 t0 = time.perf_counter()
+from supervisor.engine import get_engine
+get_engine(engine)  # imported before the clock: a module's import is not synthesis
+if engine == "symbolic":
+    from supervisor.engine.bdd import backend
+    backend()
+out["import"] = time.perf_counter() - t0
+t0 = time.perf_counter()
 try:
     sup = compile_spec(spec, engine)
 except (EngineLimitError, MemoryError) as exc:
@@ -73,7 +80,7 @@ out["rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps(out), flush=True)  # a partial row, in case verify or CTL time out
 t0 = time.perf_counter()
 if engine == "symbolic":
-    from supervisor.symbolic_verify import verify_symbolic
+    from supervisor.analysis.verify_symbolic import verify_symbolic
     report = verify_symbolic(sup)
 else:
     from supervisor.analysis.verify import verify
@@ -84,7 +91,7 @@ print(json.dumps(out), flush=True)
 safety = And(*(c.expr for c in spec.safety)) if spec.safety else sympy.true
 formulas = [Formula("AG", (ctl_of(safety),)), Formula("EF", (Formula(spec.predicate_names[0]),))]
 if engine == "symbolic":
-    from supervisor.symbolic_ctl import SymbolicModelChecker as MC
+    from supervisor.analysis.ctl_symbolic import SymbolicModelChecker as MC
 else:
     from supervisor.analysis.ctl import ModelChecker as MC
 t0 = time.perf_counter()
@@ -220,6 +227,15 @@ def main() -> None:
     print(table(rows))
     if args.json:
         Path(args.json).write_text(json.dumps([asdict(r) for r in rows], indent=1))
+    broken = [r for r in rows if r.error and not r.error.startswith(EXPECTED)]
+    if broken:  # a limit or a timeout is a result; anything else is a broken benchmark
+        for r in broken:
+            print(f"error: {r.problem} {r.engine}: {r.error}", file=sys.stderr)
+        raise SystemExit(1)
+
+
+#: the errors that are results (an engine's limit, a timeout), not a broken benchmark
+EXPECTED = ("EngineLimitError", "> ", "CTL > ", "verify > ")
 
 
 if __name__ == "__main__":

@@ -1,11 +1,11 @@
 """CTL over a symbolic supervisor: the fixpoint characterisations, computed on BDDs.
 
-Same language and closed loop as :mod:`supervisor.ctl` (states of the supervisor,
+Same language and closed loop as :mod:`supervisor.analysis.ctl` (states of the supervisor,
 s → t when some allowed action at s can end in t), but sets of states are BDDs:
 
 * ``EX y`` = pre-image of y; ``AX y`` = ¬EX ¬y (the loop is deadlock-free)
 * ``E[x U y]`` = μZ. y ∨ (x ∧ EX Z);  ``EG x`` = νZ. x ∧ EX Z
-* ``AF``, ``AG``, ``A[x U y]`` by their duals, as in :mod:`supervisor.ctl`.
+* ``AF``, ``AG``, ``A[x U y]`` by their duals, as in :mod:`supervisor.analysis.ctl`.
 
 Witnesses and counterexamples for ``EF``/``E[U]``/``AG`` are shortest paths built from
 the backward layers of the fixpoint: one concrete state is picked per layer.

@@ -138,7 +138,7 @@ def supervisor_dot(
     """DOT text for ``sup`` (or its projection on ``project``).
 
     ``view`` (with ``removed``, the number of removed states) is a view computed elsewhere,
-    e.g. symbolically by :func:`supervisor.symbolic_dot.projected_view_symbolic`.
+    e.g. symbolically by :func:`supervisor.export.dot_symbolic.projected_view_symbolic`.
     Raises :class:`DotSizeError` above ``max_states`` nodes or ``max_edges`` edges.
     """
     if view is None:
