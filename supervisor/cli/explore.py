@@ -87,5 +87,8 @@ def add_parsers(sub: Any) -> None:
                         "probability (as deds gait; default 0.05)")
     p.add_argument("--cycles", type=int, default=10,
                    help="with --run: cycles to list (as deds gait --limit; default 10)")
-    p.add_argument("--engine", default="explicit", help="synthesis engine (default: explicit)")
+    from supervisor.engine import ENGINE_NAMES
+
+    p.add_argument("--engine", default="explicit", choices=ENGINE_NAMES,
+                   help="synthesis engine for a spec file (default: explicit)")
     p.set_defaults(func=cmd_explore)

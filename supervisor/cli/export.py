@@ -29,7 +29,10 @@ def add_parsers(subparsers: Any) -> None:
     pr.add_argument("-o", "--output", help="write the model here (atomically) instead of stdout")
     pr.add_argument("--ltl", metavar="FORMULA",
                     help='an LTL claim over the predicates, e.g. "[] <> p4" (no X)')
-    pr.add_argument("--engine", default="explicit", help="synthesis engine for a spec file")
+    from supervisor.engine import ENGINE_NAMES
+
+    pr.add_argument("--engine", default="explicit", choices=ENGINE_NAMES,
+                    help="synthesis engine for a spec file (default: explicit)")
     pr.set_defaults(func=cmd_export_promela)
 
 
