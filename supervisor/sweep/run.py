@@ -249,7 +249,15 @@ class _Ray:
                 kw["address"] = address
             elif jobs:
                 kw["num_cpus"] = jobs
-            ray.init(**kw)
+            if address and address != "auto":
+                _reachable(address)
+            try:
+                ray.init(**kw)
+            except (ConnectionError, RuntimeError, ValueError) as exc:
+                where = f"the Ray cluster at {address!r}" if address else "a local Ray instance"
+                raise SweepError(f"cannot start or join {where}: {exc} (start one with "
+                                 "'ray start --head', or leave out --address for a local "
+                                 "instance)") from None
         # a worker process that dies is retried by Ray once; a run that fails is ours
         self.remote = ray.remote(num_cpus=1, max_retries=1)(execute)
         self.pending: dict[Any, Job] = {}
@@ -276,6 +284,22 @@ class _Ray:
 
     def close(self) -> None:
         self.ray.shutdown()
+
+
+def _reachable(address: str, timeout: float = 5.0) -> None:
+    """Refuse a cluster address nothing listens on (Ray would retry for minutes)."""
+    import socket
+
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    try:
+        with socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout):
+            pass
+    except ValueError:
+        raise SweepError(f"--address {address!r}: expected auto or HOST:PORT") from None
+    except OSError as exc:
+        raise SweepError(f"--address {address!r}: nothing answers there ({exc.strerror or exc}); "
+                         "start the cluster with 'ray start --head' and give the address it "
+                         "prints, or --address auto on its head node") from None
 
 
 def run_sweep(jobs: Sequence[Job], *, backend: str = "process", n_jobs: int | None = None,

@@ -224,3 +224,13 @@ def test_a_changed_recipe_is_not_mixed_into_an_old_sweep(pool_sweep: Path,
                        .replace("steps = 10", "steps = 11"))
     res = deds("sweep", str(changed), "--out", str(pool_sweep))
     assert res.returncode == 2 and "holds a sweep of a different tiny recipe" in res.stderr
+
+
+@pytest.mark.ray
+def test_a_ray_address_nothing_answers_at_is_refused(tmp_path: Path) -> None:
+    pytest.importorskip("ray", reason="the Ray backend needs pip install "
+                                      "'deds-supervisor[ray]'")
+    res = deds("sweep", str(_recipe(tmp_path)), "--out", str(tmp_path / "o"), "--backend",
+               "ray", "--address", "127.0.0.1:9", timeout=60)
+    assert res.returncode == 2 and "nothing answers there" in res.stderr
+    assert "Traceback" not in res.stderr
