@@ -59,7 +59,7 @@ def _wall(run: Path, summary: dict[str, Any]) -> float:
     if job.is_file():
         attempts = json.loads(job.read_text()).get("attempts", [])
         if attempts:
-            return float(sum(a["wall_seconds"] for a in attempts))
+            return float(sum(a.get("wall_seconds") or 0.0 for a in attempts))
     return float(summary.get("wall_seconds", 0.0))
 
 

@@ -161,6 +161,7 @@ def execute(job: Job, python: str = sys.executable) -> Attempt:
         if state == "started":  # --resume takes only --out and --no-progress: the rest is
             # the run's config.json
             argv = [job.argv[0], "--out", job.run_dir, "--no-progress", "--resume"]
+        _record_start(job)
         t0 = time.perf_counter()
         proc = subprocess.run([python, "-m", "supervisor", *argv], stdin=subprocess.DEVNULL,
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
@@ -172,15 +173,47 @@ def execute(job: Job, python: str = sys.executable) -> Attempt:
     return Attempt(proc.returncode, wall, state == "started", tail)
 
 
-def record(job: Job, attempt: Attempt) -> None:
-    """Append an attempt to the run's ``job.json`` (written atomically)."""
+def _job_doc(job: Job) -> dict[str, Any]:
     path = Path(job.run_dir) / JOB_FILE
-    old: dict[str, Any] = {"recipe": job.recipe, "seed": job.seed, "attempts": []}
     if path.is_file():
-        old = json.loads(path.read_text())
-    old["attempts"].append(attempt.to_dict())
+        doc: dict[str, Any] = json.loads(path.read_text())
+        return doc
+    return {"recipe": job.recipe, "seed": job.seed, "attempts": []}
+
+
+def _write_job_doc(job: Job, doc: dict[str, Any]) -> None:
+    path = Path(job.run_dir) / JOB_FILE
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, json.dumps(old, indent=2) + "\n")
+    atomic_write_text(path, json.dumps(doc, indent=2) + "\n")
+
+
+def _record_start(job: Job) -> None:
+    """The worker notes an attempt's start, so one whose worker died stays on record."""
+    import socket
+
+    doc = _job_doc(job)
+    doc["attempts"].append({"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                            "host": socket.gethostname(), "worker_pid": os.getpid(),
+                            "returncode": None})
+    _write_job_doc(job, doc)
+
+
+def record(job: Job, attempt: Attempt) -> int:
+    """Record how an attempt ended in the run's ``job.json`` (written atomically); returns
+    how many earlier attempts never ended and were not reported yet (their worker died and
+    Ray ran the task again, or the sweep itself was killed)."""
+    doc = _job_doc(job)
+    attempts = doc["attempts"]
+    open_ = [i for i, a in enumerate(attempts) if a.get("returncode") is None]
+    if open_:
+        attempts[open_[-1]].update(attempt.to_dict())
+    else:
+        attempts.append(attempt.to_dict())
+    lost = [i for i in open_[:-1] if not attempts[i].get("reported")]
+    for i in lost:
+        attempts[i]["reported"] = True
+    _write_job_doc(job, doc)
+    return len(lost)
 
 
 def steps_done(run_dir: str | os.PathLike[str]) -> tuple[int, int | None]:
@@ -328,7 +361,11 @@ def run_sweep(jobs: Sequence[Job], *, backend: str = "process", n_jobs: int | No
         while True:
             finished = be.poll(1.0)
             for job, att in finished:
-                record(job, att)
+                lost = record(job, att)
+                if lost and notify is not None:
+                    notify(f"{job.key}: {lost} earlier attempt(s) never ended (the worker or "
+                           "the sweep was killed); the run went on from its checkpoint "
+                           "(job.json)")
                 tries = result.attempts[job.key]
                 tries.append(att)
                 if att.crashed and len(tries) == 1:

@@ -180,7 +180,7 @@ def test_kill_9_of_the_sweep_then_again_equals_an_uninterrupted_sweep(tmp_path: 
     assert "already complete" in again.stdout
     jobs = [out / "tiny" / f"seed-{s}" / "job.json" for s in range(4)]
     resumed = [json.loads(j.read_text()) for j in jobs if j.is_file()]
-    assert any(a["resumed"] for j in resumed for a in j["attempts"])
+    assert any(a.get("resumed") for j in resumed for a in j["attempts"])
     for s in range(4):
         assert _files(out / "tiny" / f"seed-{s}") == _files(ref / "tiny" / f"seed-{s}")
     assert _report(out) == _report(ref)
@@ -202,6 +202,7 @@ def test_a_killed_run_is_retried_once_and_reported(tmp_path: Path) -> None:
     assert "seed-0: the run's process ended with -9" in stderr and "retrying it once" in stderr
     job = json.loads((victim / "job.json").read_text())
     assert [a["returncode"] for a in job["attempts"]] == [-9, 0]
+    assert all(a["host"] and a["started"] for a in job["attempts"])
     assert job["attempts"][1]["resumed"] is True
 
 
@@ -234,3 +235,31 @@ def test_a_ray_address_nothing_answers_at_is_refused(tmp_path: Path) -> None:
                "ray", "--address", "127.0.0.1:9", timeout=60)
     assert res.returncode == 2 and "nothing answers there" in res.stderr
     assert "Traceback" not in res.stderr
+
+
+@pytest.mark.ray
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses /proc")
+def test_a_killed_ray_worker_is_run_again_and_reported(tmp_path: Path) -> None:
+    pytest.importorskip("ray", reason="the Ray backend needs pip install "
+                                      "'deds-supervisor[ray]'")
+    recipe = _recipe(tmp_path, env="abstract", steps=400, explore=300, extra="throttle = 0.004")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "supervisor", "sweep", str(recipe), "--out",
+                             str(out), "--jobs", "2", "--backend", "ray"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    victim = out / "tiny" / "seed-0"
+    _wait(lambda: _lines(victim / "log.jsonl") > 60, timeout=300)
+    workers = set()
+    for pid in _pids_of(str(victim)):
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        workers.add(int(stat.rsplit(")", 1)[1].split()[1]))  # the Ray worker: its parent
+    assert workers
+    for w in workers:
+        os.kill(w, signal.SIGKILL)
+    _, stderr = proc.communicate(timeout=600)
+    assert proc.returncode == 0, stderr
+    assert "seed-0: 1 earlier attempt(s) never ended" in stderr
+    job = json.loads((victim / "job.json").read_text())
+    assert [a["returncode"] for a in job["attempts"]] == [None, 0]
+    assert job["attempts"][1]["resumed"] is True
+    assert (victim / "summary.json").is_file()
