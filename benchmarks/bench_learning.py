@@ -63,8 +63,9 @@ def main(argv: list[str] | None = None) -> int:
         if rc != 0:
             return rc
         rep = recipe_report(out / load_recipe(recipe).name)
-        print(f"\nrecipe {recipe.relative_to(ROOT) if recipe.is_relative_to(ROOT) else recipe}"
-              f" ({rep['command']})\n")
+        src = args.recipe.resolve()
+        shown = src.relative_to(ROOT) if src.is_relative_to(ROOT) else src
+        print(f"\nrecipe {shown}{' with --quick' if args.quick else ''}: {rep['command']}\n")
         sys.stdout.write(markdown([rep]))
         if args.json:
             args.json.write_text(json.dumps(rep, indent=1) + "\n")
