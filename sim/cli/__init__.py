@@ -16,6 +16,11 @@ from collections.abc import Callable
 from typing import Any
 
 from sim.env_config import ENV_KINDS
+from supervisor.cli.argtypes import nonnegative_int as _nonnegative_int
+from supervisor.cli.argtypes import number as _number
+from supervisor.cli.argtypes import positive as _positive
+from supervisor.cli.argtypes import positive_int as _positive_int
+from supervisor.cli.argtypes import unit as _unit
 from supervisor.errors import MissingDependencyError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -73,52 +78,6 @@ def progress_bar(args: argparse.Namespace, total: int, desc: str) -> Any:
     from tqdm import tqdm
 
     return tqdm(total=total, unit="act", desc=desc, dynamic_ncols=True)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-    return v
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-    return v
-
-
-def _number(text: str) -> float:
-    import math
-
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return v
-
-
-def _unit(text: str) -> float:
-    v = _number(text)
-    if not 0.0 <= v <= 1.0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be in [0, 1]")
-    return v
-
-
-def _positive(text: str) -> float:
-    v = _number(text)
-    if v <= 0.0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-    return v
 
 
 class _Given(argparse._StoreAction):

@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from supervisor.cli.argtypes import positive_int as _positive_int
 from supervisor.errors import Location, RecipeError
 from supervisor.fileio import atomic_write_text
 
@@ -203,13 +204,3 @@ def add_parsers(sub: Any) -> None:
     r.add_argument("--no-plot", action="store_true", help="no plots (no matplotlib needed)")
     r.add_argument("--json", action="store_true", help="print the reports as JSON instead")
     r.set_defaults(func=cmd_sweep_report)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-    return v
