@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from supervisor.cli.argtypes import positive_int as _positive_int
-from supervisor.errors import Location, RecipeError
+from supervisor.errors import RecipeError
 from supervisor.fileio import atomic_write_text
 
 EXIT_OK, EXIT_FAIL = 0, 1
@@ -31,6 +31,7 @@ def check_recipe_options(recipe: Any) -> None:
     """Parse a recipe's command line with ``deds``'s own parser: a bad option or value is a
     :class:`RecipeError` at the recipe's key, before any run starts."""
     from supervisor.cli import build_parser
+    from supervisor.sweep.recipe import KeyLocator
 
     argv = [*recipe.argv(0), "--out", os.devnull]
     err = io.StringIO()
@@ -45,26 +46,9 @@ def check_recipe_options(recipe: Any) -> None:
             text = re.sub(r"^[^:]*: error: ", "", text)
             m = re.search(r"argument (--[A-Za-z0-9-]+)", text)
             key = m.group(1)[2:] if m else None
-            where = _locate(recipe, key)
+            where = KeyLocator(recipe.source, recipe.path or "<recipe>")("learn", key)
             raise RecipeError(f"[learn]: deds {recipe.command} rejects it: {text}",
                               where) from None
-
-
-def _locate(recipe: Any, key: str | None) -> Location:
-    file = recipe.path or None
-    lines = recipe.source.splitlines()
-    section = None
-    for i, raw in enumerate(lines, 1):
-        s = raw.strip()
-        hm = re.match(r"^\[\s*([^\]\s]+)\s*\]", s)
-        if hm:
-            section = hm.group(1)
-            continue
-        km = re.match(r'^\s*"?([A-Za-z0-9_-]+)"?\s*=', raw)
-        if section == "learn" and km and key is not None and \
-                km.group(1).replace("_", "-") == key.replace("_", "-"):
-            return Location(file, f"learn.{km.group(1)}", i, km.start(1) + 1, raw)
-    return Location(file, "learn")
 
 
 class _Progress:

@@ -30,6 +30,7 @@ import numpy as np
 from supervisor.errors import RunError
 from supervisor.learning.gate import Gate
 from supervisor.learning.memory import Feature, MemoryGate, deds_state, step_key
+from supervisor.learning.summary import body_path
 from supervisor.learning.tasks import Task, measures
 
 #: the fields of one line of ``evals.jsonl``
@@ -97,7 +98,7 @@ def execute(env: SavesState, *, t: int, policy: str, choose: Chooser, key: int,
     err: list[float] = []
     falls = 0
     stopped = ""
-    x = y = yaw = 0.0
+    path: list[dict[str, float]] = []
     try:
         s = key
         for _ in range(steps):
@@ -111,10 +112,7 @@ def execute(env: SavesState, *, t: int, policy: str, choose: Chooser, key: int,
             p, e = task.progress_and_error(m)
             prog.append(p)
             err.append(e)
-            c, sn = math.cos(yaw), math.sin(yaw)
-            x += c * m.forward - sn * m.lateral
-            y += sn * m.forward + c * m.lateral
-            yaw += m.rotation
+            path.append({"rot": m.rotation, "fwd": m.forward, "lat": m.lateral})
             d2 = int(obs["state"]) if isinstance(obs, dict) else int(obs)
             if m.fall:
                 falls += 1
@@ -133,9 +131,9 @@ def execute(env: SavesState, *, t: int, policy: str, choose: Chooser, key: int,
         if discard is not None:
             discard(saved)
     n = len(prog)
+    yaw, dist = body_path(path)
     return Evaluation(t, policy, n, float(np.mean(prog)) if n else 0.0,
-                      float(np.mean(err)) if n else 0.0, falls, stopped, yaw,
-                      math.hypot(x, y))
+                      float(np.mean(err)) if n else 0.0, falls, stopped, yaw, dist)
 
 
 def random_chooser(seed: int) -> Chooser:

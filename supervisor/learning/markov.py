@@ -125,15 +125,20 @@ def markov_test(runs: Sequence[str], *, context: Context = "action",
     ctx_all = data[:, 2]
     # keep the groups with enough samples, two contexts and two outcomes: only they can
     # show a dependence
-    keep = np.zeros(n_all, dtype=bool)
     groups = int(group_all.max() + 1) if n_all else 0
-    tested = 0
-    for g in range(groups):
-        idx = group_all == g
-        if idx.sum() >= min_samples and np.unique(ctx_all[idx]).size > 1 \
-                and np.unique(out_all[idx]).size > 1:
-            keep |= idx
-            tested += 1
+
+    def distinct(col: np.ndarray) -> np.ndarray:
+        """How many distinct values of ``col`` each group has."""
+        pairs = np.unique(np.stack([group_all, _codes(col)], axis=1), axis=0)
+        return np.bincount(pairs[:, 0], minlength=groups)
+
+    if n_all:
+        ok = ((np.bincount(group_all, minlength=groups) >= min_samples)
+              & (distinct(ctx_all) > 1) & (distinct(out_all) > 1))
+    else:
+        ok = np.zeros(0, dtype=bool)
+    keep = ok[group_all] if n_all else np.zeros(0, dtype=bool)
+    tested = int(ok.sum())
     group = _codes(group_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
     ctx = _codes(ctx_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
     out = _codes(out_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)

@@ -106,8 +106,9 @@ class Recipe:
                 "criterion": self.criterion.to_dict()}
 
 
-class _Where:
-    """Line and column of a key in the recipe text (tomllib gives values, not positions)."""
+class KeyLocator:
+    """Line and column of a key in the recipe text (tomllib gives values, not positions);
+    ``-`` and ``_`` in key names are the same (``swing-speed``, ``swing_speed``)."""
 
     def __init__(self, text: str, file: str) -> None:
         self.lines = text.splitlines()
@@ -126,16 +127,16 @@ class _Where:
                 continue
             if key is not None and current == section:
                 km = re.match(r'^\s*"?([A-Za-z0-9_-]+)"?\s*=', raw)
-                if km and km.group(1) == key:
+                if km and km.group(1).replace("_", "-") == key.replace("_", "-"):
                     return Location(self.file, path, i, km.start(1) + 1, raw)
         return Location(self.file, path or None)
 
 
-def _fail(where: _Where, section: str | None, key: str | None, message: str) -> RecipeError:
+def _fail(where: KeyLocator, section: str | None, key: str | None, message: str) -> RecipeError:
     return RecipeError(message, where(section, key))
 
 
-def _check_keys(where: _Where, section: str | None, table: dict[str, Any],
+def _check_keys(where: KeyLocator, section: str | None, table: dict[str, Any],
                 allowed: tuple[str, ...]) -> None:
     for k in table:
         if k not in allowed:
@@ -143,14 +144,14 @@ def _check_keys(where: _Where, section: str | None, table: dict[str, Any],
                         f"allowed: {', '.join(allowed)}")
 
 
-def _int(where: _Where, section: str, key: str, v: object, low: int) -> int:
+def _int(where: KeyLocator, section: str, key: str, v: object, low: int) -> int:
     if not isinstance(v, int) or isinstance(v, bool) or v < low:
         raise _fail(where, section, key, f"{section}.{key} must be a whole number >= {low}, "
                     f"not {v!r}")
     return v
 
 
-def _seeds(where: _Where, key: str, v: object) -> tuple[int, ...]:
+def _seeds(where: KeyLocator, key: str, v: object) -> tuple[int, ...]:
     if isinstance(v, dict):
         _check_keys(where, "seeds", v, ("first", "count"))
         first = _int(where, "seeds", key, v.get("first", 0), 0)
@@ -165,7 +166,7 @@ def _seeds(where: _Where, key: str, v: object) -> tuple[int, ...]:
     return tuple(_int(where, "seeds", key, s, 0) for s in v)
 
 
-def _learn(where: _Where, table: object) -> tuple[tuple[str, Option], ...]:
+def _learn(where: KeyLocator, table: object) -> tuple[tuple[str, Option], ...]:
     if not isinstance(table, dict):
         raise _fail(where, None, "learn", "learn must be a table of deds learn's options")
     out: list[tuple[str, Option]] = []
@@ -194,7 +195,7 @@ def _learn(where: _Where, table: object) -> tuple[tuple[str, Option], ...]:
 
 def parse_recipe(text: str, file: str = "<recipe>", name: str | None = None) -> Recipe:
     """A recipe from its TOML text (``name``: the file's stem unless given)."""
-    where = _Where(text, file)
+    where = KeyLocator(text, file)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
