@@ -16,8 +16,6 @@ and :mod:`supervisor.cli`. Nothing here imports the robot (:mod:`sim`).
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _version
 from typing import TYPE_CHECKING
 
 from supervisor.errors import (
@@ -30,6 +28,7 @@ from supervisor.errors import (
 )
 
 if TYPE_CHECKING:  # imported on first use (below), so the CLI starts without sympy
+    __version__: str
     from supervisor.analysis.verify import VerifyReport
     from supervisor.automaton import Removal, Supervisor
     from supervisor.engine import Engine, get_engine
@@ -48,7 +47,19 @@ _LAZY: dict[str, str] = {
 }
 
 
+def _package_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("deds-supervisor")
+    except PackageNotFoundError:  # pragma: no cover - a source tree, not installed
+        return "0+unknown"
+
+
 def __getattr__(name: str) -> object:
+    if name == "__version__":  # importlib.metadata costs a third of ``deds --help``
+        globals()[name] = v = _package_version()
+        return v
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'supervisor' has no attribute {name!r}")
@@ -57,12 +68,6 @@ def __getattr__(name: str) -> object:
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value
     return value
-
-
-try:
-    __version__ = _version("deds-supervisor")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree, not installed
-    __version__ = "0+unknown"
 
 
 def compile_spec(spec: Spec, engine: str | Engine = "explicit", *,

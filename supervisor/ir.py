@@ -165,8 +165,8 @@ class Spec:
                 action_names.add(n)
             for what, expr in (("pre", a.pre), ("during", a.during), ("effect", a.effect)):
                 _check_names(expr, known, f"action {a.name!r} {what}")
-            for m in a.modifies:
-                if m not in known:
+            if not a.modifies <= known:
+                for m in sorted(a.modifies - known):
                     raise SpecError(
                         f"action {a.name!r} modifies unknown predicate {m!r}"
                         + did_you_mean(m, names)
@@ -270,7 +270,10 @@ class Spec:
 
 
 def _check_names(expr: Boolean, known: frozenset[str], where: str) -> None:
-    for s in symbols_of(expr):
+    names = symbols_of(expr)
+    if names <= known:
+        return
+    for s in sorted(names):
         if s not in known:
             raise SpecError(
                 f"{where} names unknown predicate {s!r}" + did_you_mean(s, sorted(known))

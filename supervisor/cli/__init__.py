@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from supervisor import __version__
+import supervisor
 from supervisor.engine import ENGINE_NAMES
 from supervisor.errors import DedsError, SpecError
 from supervisor.fileio import atomic_write_text, refuse_overwriting_inputs
@@ -290,6 +290,16 @@ def _engine_opt(p: argparse.ArgumentParser) -> None:
                         "'symbolic' extra; see docs/engines.md)")
 
 
+class _Version(argparse.Action):
+    """``--version``, looked up only when asked for (``importlib.metadata`` is slow to
+    import, and every other command would pay for it)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        _out(f"deds {supervisor.__version__}")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="deds",
@@ -297,7 +307,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="exit status: 0 success, 1 a check failed or the spec is unrealizable, "
                "2 bad input",
     )
-    parser.add_argument("--version", action="version", version=f"deds {__version__}")
+    parser.add_argument("--version", action=_Version, nargs=0,
+                        help="show the program's version number and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     p = sub.add_parser("check", help="parse and validate a spec, print a summary")
@@ -395,7 +406,7 @@ def _add_broken(sub: Any, name: str, target: str, exc: BaseException) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     if list(sys.argv[1:] if argv is None else argv) == ["--version"]:
-        _out(f"deds {__version__}")  # without building every subcommand's parser
+        _out(f"deds {supervisor.__version__}")  # without every subcommand's parser
         return EXIT_OK
     parser = build_parser()
     try:

@@ -151,10 +151,20 @@ class Basis:
     def show(self, resources: Resources, ascii: bool = False) -> str:
         return "".join(r if ascii else self.display.get(r, r) for r in resources)
 
+    @functools.cached_property
+    def _names(self) -> dict[tuple[Primitive, bool], str]:
+        return {}
+
     def binding_name(self, prim: Primitive, ascii: bool = False) -> str:
-        c = self.controller(prim.controller)
-        sym = c.ascii if ascii else c.symbol
-        return f"{sym}[{self.show(prim.outputs, ascii)}|{self.show(prim.inputs, ascii)}]"
+        """``Φ1[0|012]`` (memoised: a primitive is a part of hundreds of composites)."""
+        key = (prim, ascii)
+        hit = self._names.get(key)
+        if hit is None:
+            c = self.controller(prim.controller)
+            sym = c.ascii if ascii else c.symbol
+            hit = self._names[key] = (
+                f"{sym}[{self.show(prim.outputs, ascii)}|{self.show(prim.inputs, ascii)}]")
+        return hit
 
     def action_name(self, combo: Sequence[Primitive], ascii: bool = False) -> str:
         """``Φ2[φ|0123] ◁ Φ1[0|012]`` (subordinate ◁ dominant) for ``combo`` dominant first."""

@@ -14,9 +14,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import sympy
+from sympy.core.operations import AssocOp
+from sympy.core.sorting import _nodes, default_sort_key
 from sympy.logic.boolalg import And, Boolean, Not
 
-from supervisor.ir import Action, Predicate, symbols_of
+from supervisor.ir import TRUE, Action, Predicate, symbols_of
 from supervisor.logic.sat import Satisfiability
 from supervisor.spec.controlbasis.basis import (
     VARIANT_ASCII,
@@ -129,8 +131,7 @@ def composites(basis: Basis, prims: Sequence[Primitive]) -> list[tuple[Primitive
     # the rule is pairwise: a combo extended by p is compatible iff p is compatible with
     # each member (bit j of with_[i]: prims i and j may run together)
     n = len(prims)
-    with_ = [sum(1 << j for j in range(n) if j != i and compatible(basis, (prims[i], prims[j])))
-             for i in range(n)]
+    with_ = _pairwise(basis, prims)
     layer: list[tuple[tuple[int, ...], int]] = [((i,), with_[i]) for i in range(n)]
     for _ in range(2, basis.max_concurrent + 1):
         nxt: list[tuple[tuple[int, ...], int]] = []
@@ -146,6 +147,34 @@ def composites(basis: Basis, prims: Sequence[Primitive]) -> list[tuple[Primitive
     return out
 
 
+def _pairwise(basis: Basis, prims: Sequence[Primitive]) -> list[int]:
+    """Bit j of entry i: ``compatible(basis, (prims[i], prims[j]))`` for i ≠ j, from one
+    bitmask per controller and per output resource (linear in the primitives, where asking
+    :func:`compatible` for every pair is quadratic: radial8 has about 1,000 primitives)."""
+    n = len(prims)
+    if basis.max_concurrent < 2:
+        return [0] * n
+    every = (1 << n) - 1
+    by_controller: dict[str, int] = {}
+    by_output: dict[str, int] = {}
+    by_value: dict[Primitive, int] = {}  # equal primitives never run together
+    for j, p in enumerate(prims):
+        by_controller[p.controller] = by_controller.get(p.controller, 0) | 1 << j
+        by_value[p] = by_value.get(p, 0) | 1 << j
+        for r in p.outputs:
+            by_output[r] = by_output.get(r, 0) | 1 << j
+    out: list[int] = []
+    for p in prims:
+        mask = every & ~by_value[p]
+        if not basis.same_controller:
+            mask &= ~by_controller[p.controller]
+        if basis.output_rule == "disjoint":
+            for r in p.outputs:
+                mask &= ~by_output[r]
+        out.append(mask)
+    return out
+
+
 # -- satisfiability over the spec's predicates ------------------------------------------------
 class Logic:
     """Satisfiability of conjunctions over the spec's predicates, with the constraints
@@ -158,9 +187,25 @@ class Logic:
         self.safety: Boolean = And(*safety)
         self.mentioned = frozenset().union(*(symbols_of(e) for e in (*domain, *safety)))
         self._sat = Satisfiability(names)
+        self._memo: dict[tuple[object, ...], bool] = {}
 
     def sat(self, *exprs: Boolean) -> bool:
         return self._sat.sat(exprs)
+
+    def consistent(self, true: tuple[str, ...] = (), false: tuple[str, ...] = (), *,
+                   pre: Boolean = TRUE, safety: bool | None = None) -> bool:
+        """Whether ``domain ∧ pre ∧ ⋀true ∧ ⋀¬false`` (∧ safety, or ∧ ¬safety when
+        ``safety`` is False) has a model, memoised on the names: the composites ask the
+        same few questions thousands of times, and building and hashing the formulas for
+        each was most of the derivation's time."""
+        key = (true, false, pre, safety)  # names in the callers' (fixed) orders
+        hit = self._memo.get(key)
+        if hit is None:
+            parts = [self.domain, pre, *(_sym(k) for k in true), *(_not(k) for k in false)]
+            if safety is not None:
+                parts.append(self.safety if safety else Not(self.safety))
+            hit = self._memo[key] = self.sat(*parts)
+        return hit
 
 
 def _logic_of(data: Mapping[str, Any], basis: Basis, ctx: SourceContext) -> Logic:
@@ -176,6 +221,39 @@ def _and(*parts: Boolean) -> Boolean:
     """``And(*parts)``, memoised: the composites share most of their conjunctions, and
     sympy's canonical argument ordering is the expensive part of building them."""
     return And(*parts)
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _conj(true: tuple[str, ...], false: tuple[str, ...]) -> Boolean:
+    """``And(*true, *(Not(f) for f in false))`` for distinct names, built without sympy's
+    argument filter: that sorts the arguments twice with computed keys, which was a third
+    of radial8's derivation. The result is sympy's own (its arguments in sympy's canonical
+    order, from keys computed once per literal); a test compares it with ``And``."""
+    if set(true) & set(false):
+        return _and(*(_sym(k) for k in true), *(_not(k) for k in false))
+    lits = sorted({*((k, False) for k in true), *((k, True) for k in false)},
+                  key=_literal_key)
+    if not lits:
+        return TRUE
+    if len(lits) == 1:
+        k, neg = lits[0]
+        return _not(k) if neg else _sym(k)
+    args = [_not(k) if neg else _sym(k) for k, neg in lits]
+    obj = super(AssocOp, And).__new__(And, *args)
+    obj._argset = frozenset(args)
+    return obj
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _literal_key(lit: tuple[str, bool]) -> tuple[Any, ...]:
+    """The keys ``sympy.ordered`` sorts a literal by (node count, ``default_sort_key``)."""
+    e = _not(lit[0]) if lit[1] else _sym(lit[0])
+    return (_nodes(e), default_sort_key(e))
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _frozen(names: tuple[str, ...]) -> frozenset[str]:
+    return frozenset(names)
 
 
 @functools.cache
@@ -259,24 +337,24 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
     modified = modified_by(basis, moved)
     falsified = falsified_by(basis, moved)
     fset = set(falsified)
-    kept = tuple(k for k in preserved_by(basis, dom) if k in modified and k not in fset)
+    mset = _frozen(modified)
+    kept = tuple(k for k in preserved_by(basis, dom) if k in mset and k not in fset)
     pre = _and(*(basis.controller(p.controller).pre for p in combo))
-    base = [_not(f) for f in falsified]
-    forced = tuple(k for k in kept if not logic.sat(logic.domain, logic.safety, pre,
-                                                   _not(k)))
+    forced = tuple(k for k in kept
+                   if not logic.consistent(false=(k,), pre=pre, safety=True))
     reaches = basis.controller(dom.controller).reaches(dom.inputs, dom.outputs)
     automatic = tuple(k for k in kept if reaches and (
-        k == d or not logic.sat(logic.domain, _sym(d), _not(k))))
-    base_names = set(falsified) | set(forced)
-    safe_anyway = not logic.sat(logic.domain, *base, *(_sym(k) for k in forced),
-                                Not(logic.safety))
+        k == d or not logic.consistent((d,), (k,))))
+    base_names = fset | set(forced)
+    forced_set, automatic_set = set(forced), set(automatic)
+    safe_anyway = not logic.consistent(forced, falsified, safety=False)
     dropped: list[tuple[str, str]] = []
     cond: list[str] = []
     for k in kept:
-        if k in forced:
+        if k in forced_set:
             continue
         independent = k not in logic.mentioned and k not in base_names
-        if k in automatic and (independent or safe_anyway):
+        if k in automatic_set and (independent or safe_anyway):
             dropped.append((k, "independent" if independent else "safe"))
         else:
             cond.append(k)
@@ -288,42 +366,49 @@ def derive(basis: Basis, combo: Sequence[Primitive], logic: Logic) -> Derivation
     actions: list[Action] = []
     framed: set[str] = set()
     for values in itertools.product((True, False), repeat=len(cond)):
-        guard = [_sym(k) if v else _not(k) for k, v in zip(cond, values, strict=True)]
-        if cond and not logic.sat(logic.domain, logic.safety, pre, *guard):
+        on = tuple(k for k, v in zip(cond, values, strict=True) if v)
+        off = tuple(k for k, v in zip(cond, values, strict=True) if not v)
+        if cond and not logic.consistent(on, off, pre=pre, safety=True):
             continue
-        true_kept = [*forced, *(k for k, v in zip(cond, values, strict=True) if v)]
-        during_parts = [*base, *(_sym(k) for k in true_kept)]
-        effect_parts = [*([_sym(d)] if reaches else []),
-                        *(_sym(k) for k in true_kept if k not in automatic)]
-        mods = list(modified)
-        if true_kept and not logic.sat(logic.domain, *during_parts):
-            during_parts = list(base)
-            mods = [m for m in modified if m not in true_kept]
-            effect_parts = [e for e in effect_parts if str(e) not in true_kept]
+        true_kept = (*forced, *on)
+        during_true: tuple[str, ...] = true_kept
+        effect_true = (*((d,) if reaches else ()),
+                       *(k for k in true_kept if k not in automatic_set))
+        mods: Sequence[str] = modified
+        if true_kept and not logic.consistent(true_kept, falsified):
+            during_true = ()
+            tk = set(true_kept)
+            mods = [m for m in modified if m not in tk]
+            effect_true = tuple(e for e in effect_true if e not in tk)
             framed.update(true_kept)
-        if not logic.sat(logic.domain, *effect_parts):
+        if not logic.consistent(effect_true):
             continue
-        suffix_text = to_text(_and(*guard)) if guard else ""
-        a_name = name + (VARIANT_SYMBOL + suffix_text if guard else "")
-        a_alias = alias + (VARIANT_ASCII + suffix_text.replace(" ", "") if guard else "")
-        a_doc = doc + (f" [variant for starts with {suffix_text}]" if guard else "")
+        guard = _conj(on, off) if cond else TRUE
+        suffix_text = to_text(guard) if cond else ""
+        a_name = name + (VARIANT_SYMBOL + suffix_text if cond else "")
+        a_alias = alias + (VARIANT_ASCII + suffix_text.replace(" ", "") if cond else "")
+        a_doc = doc + (f" [variant for starts with {suffix_text}]" if cond else "")
         actions.append(Action(name=a_name, alias=None if a_alias == a_name else a_alias,
-                              doc=a_doc,
-                              pre=_and(pre, *guard), during=_and(*during_parts),
-                              effect=_and(*effect_parts), modifies=frozenset(mods),
+                              doc=a_doc, pre=(guard if pre is TRUE else _and(pre, guard))
+                              if cond else pre,
+                              during=_conj(during_true, falsified),
+                              effect=_conj(effect_true, ()),
+                              modifies=mset if mods is modified else frozenset(mods),
                               bindings=bindings))
     return Derivation(combo=combo, name=name, alias=alias, reaches=reaches,
                       moved=moved, modified=modified,
                       falsified=falsified, kept=kept, forced=forced, automatic=automatic,
                       dropped=tuple(dropped), split=tuple(cond),
-                      framed=tuple(m for m in modified if m in framed),
+                      framed=tuple(m for m in modified if m in framed) if framed else (),
                       actions=tuple(actions))
 
 
 def _doc(basis: Basis, combo: Sequence[Primitive]) -> str:
-    parts = []
-    for i, p in enumerate(combo):
-        role = "dominant" if i == 0 else "subject to the above"
-        parts.append(f"{p.controller} on {{{','.join(p.inputs)}}} ({p.predicate}) moving "
-                     f"{basis.show(p.outputs)} [{role}]")
-    return "; ".join(parts)
+    return "; ".join(_doc_part(basis, p, i == 0) for i, p in enumerate(combo))
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _doc_part(basis: Basis, p: Primitive, dominant: bool) -> str:
+    role = "dominant" if dominant else "subject to the above"
+    return (f"{p.controller} on {{{','.join(p.inputs)}}} ({p.predicate}) moving "
+            f"{basis.show(p.outputs)} [{role}]")

@@ -18,12 +18,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy
+from hypothesis import given
+from hypothesis import strategies as st
 
 from supervisor import load_spec, loads_spec
 from supervisor.errors import SpecError, SpecSyntaxError
 from supervisor.ir import Action, Binding, Spec
 from supervisor.logic.valuations import Valuations
 from supervisor.spec.controlbasis import TOP_LEVEL_KEYS, parse_action_name
+from supervisor.spec.controlbasis.derive import _conj
 from supervisor.spec.syntax import parse_expr
 from tests.paths import SPECS
 
@@ -631,3 +634,23 @@ def test_max_split_approximates_soundly() -> None:
               modifies="c0 c1 c01")
     with pytest.raises(SpecError, match="max_split"):
         loads_spec(text.replace("max_split = 1", "max_split = -1"))
+
+
+_NAMES = st.sampled_from(["p1", "p2", "p9", "p10", "p11", "p100", "a", "B", "x_2", "z10", "z9"])
+
+
+@given(st.lists(_NAMES, unique=True, max_size=11), st.data())
+def test_literal_conjunction_is_sympys_and(names: list[str], data: st.DataObject) -> None:
+    # the derivation builds its conjunctions of literals without sympy's constructor;
+    # the oracle is the constructor: equal, same argument order, hash and printed form
+    cut = data.draw(st.integers(0, len(names)))
+    true, false = tuple(names[:cut]), tuple(names[cut:])
+    if data.draw(st.booleans()) and true:  # a complementary pair takes sympy's path
+        false = (*false, true[0])
+    got = _conj(true, false)
+    want = sympy.And(*map(sympy.Symbol, true), *(sympy.Not(sympy.Symbol(f)) for f in false))
+    assert got == want
+    assert type(got) is type(want)
+    assert got.args == want.args
+    assert hash(got) == hash(want)
+    assert str(got) == str(want)
