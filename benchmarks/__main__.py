@@ -33,6 +33,9 @@ SECTIONS = [
     ("Explicit vs symbolic engine", "benchmarks/bench_symbolic.py", [], ["--quick"],
      "the quadruped, the radial family and generated specs through both engines: compile, "
      "verify, CTL AG/EF, peak RSS and BDD nodes (see docs/engines.md)"),
+    ("Domain BDDs of the radial family", "benchmarks/bench_domain.py", [], ["--quick"],
+     "the radial robots' domain BDD in the derived order and with dynamic reordering: "
+     "nodes, build time, peak RSS (see docs/engines.md, \"radial8\")"),
     ("Gate and learner overhead", "benchmarks/bench_gate.py", [], ["--quick"],
      "gate lookup per learning step and the learner's own overhead per step"),
     ("Physics", "benchmarks/bench_sim.py", [],

@@ -15,3 +15,25 @@ def test_engine_comparison_runs_on_a_small_spec() -> None:
     assert res.returncode == 0, res.stderr
     rows = [ln for ln in res.stdout.splitlines() if ln.startswith("| quadruped_small")]
     assert len(rows) == 2 and all("Error" not in r for r in rows), res.stdout
+
+
+def test_domain_benchmark_counts_what_brute_force_counts() -> None:
+    """Both orders' BDDs of radial5's domain have as many models as the valuations that
+    numpy evaluation of the constraints accepts (all 2**17 of them)."""
+    import json
+
+    import numpy as np
+
+    from supervisor import load_spec
+    from supervisor.logic.valuations import Valuations
+
+    spec = load_spec(ROOT / "specs" / "radial" / "radial5.toml")
+    vals = Valuations(spec.predicate_names)
+    expected = int(np.logical_and.reduce([vals(c.expr) for c in spec.domain]).sum())
+    res = subprocess.run([sys.executable, "-m", "benchmarks.bench_domain", "--legs", "5",
+                          "--json", "/dev/stdout"], capture_output=True, text=True, cwd=ROOT,
+                         check=False, timeout=300)
+    assert res.returncode == 0, res.stderr
+    rows = json.loads(res.stdout[res.stdout.index("["):])
+    assert [r["order"] for r in rows] == ["derived", "dynamic reordering"]
+    assert all(r["valuations"] == expected and r["nodes"] > 0 for r in rows), rows

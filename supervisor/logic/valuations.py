@@ -101,7 +101,6 @@ class Valuations:
         args = [sub(a) for a in expr.args]
         if isinstance(expr, Not):
             return ~args[0]
-        out: BoolArray
         if isinstance(expr, And):
             out = np.logical_and.reduce(args)
         elif isinstance(expr, Or):
@@ -110,11 +109,12 @@ class Valuations:
             out = np.logical_xor.reduce(args)
         else:
             return self._eval_other(expr, args)
-        return out
+        return np.asarray(out, dtype=np.bool_)
 
     def _eval_other(self, expr: Boolean, args: list[BoolArray]) -> BoolArray:
         if isinstance(expr, Implies):
-            return ~args[0] | args[1]
+            implied: BoolArray = ~args[0] | args[1]
+            return implied
         if isinstance(expr, Equivalent):
             all_true: BoolArray = np.logical_and.reduce(args)
             any_true: BoolArray = np.logical_or.reduce(args)
