@@ -22,7 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
-import json, resource, sys, time
+import json, resource, time
 from supervisor.spec.loader import loads_spec
 from supervisor.spec.radial import radial_toml
 from supervisor.engine.bdd import Manager

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+from pathlib import Path
 
+import numpy as np
+
+from supervisor import load_spec
+from supervisor.logic.valuations import Valuations
 from tests.paths import ROOT
 
 
@@ -17,23 +23,17 @@ def test_engine_comparison_runs_on_a_small_spec() -> None:
     assert len(rows) == 2 and all("Error" not in r for r in rows), res.stdout
 
 
-def test_domain_benchmark_counts_what_brute_force_counts() -> None:
+def test_domain_benchmark_counts_what_brute_force_counts(tmp_path: Path) -> None:
     """Both orders' BDDs of radial5's domain have as many models as the valuations that
     numpy evaluation of the constraints accepts (all 2**17 of them)."""
-    import json
-
-    import numpy as np
-
-    from supervisor import load_spec
-    from supervisor.logic.valuations import Valuations
-
     spec = load_spec(ROOT / "specs" / "radial" / "radial5.toml")
     vals = Valuations(spec.predicate_names)
     expected = int(np.logical_and.reduce([vals(c.expr) for c in spec.domain]).sum())
+    out = tmp_path / "rows.json"
     res = subprocess.run([sys.executable, "-m", "benchmarks.bench_domain", "--legs", "5",
-                          "--json", "/dev/stdout"], capture_output=True, text=True, cwd=ROOT,
+                          "--json", str(out)], capture_output=True, text=True, cwd=ROOT,
                          check=False, timeout=300)
     assert res.returncode == 0, res.stderr
-    rows = json.loads(res.stdout[res.stdout.index("["):])
+    rows = json.loads(out.read_text())
     assert [r["order"] for r in rows] == ["derived", "dynamic reordering"]
     assert all(r["valuations"] == expected and r["nodes"] > 0 for r in rows), rows
