@@ -25,12 +25,18 @@ from sim.urdf import ACTUATED_JOINTS, FOOT_LINKS, urdf
 @dataclass(frozen=True)
 class PhysicsParams:
     """Simulation settings. The defaults were chosen for speed at quasi-static honesty:
-    feet do not creep at rest (friction anchors), bodies settle within a few ticks."""
+    feet do not creep at rest (friction anchors), bodies settle within a few ticks, and the
+    stance feet do not slip while a leg swings at full speed.
+
+    ``position_gain`` is the joint servos' stiffness (PyBullet's position-control gain). At
+    0.3 a swing's reaction through the stiff stance legs drags the stance feet (23 mm per
+    turning activation at 0.9 m/s, 1.6 mm only at 0.3 m/s); at 0.15 they stay within 2 mm at
+    full swing speed (docs/sim.md, "Quasi-static motion")."""
 
     time_step: float = 1.0 / 240.0
     substeps: int = 6  # physics steps per control tick (control at 40 Hz)
     solver_iterations: int = 10
-    position_gain: float = 0.3
+    position_gain: float = 0.15
     velocity_gain: float = 1.0
     gravity: float = 9.81
     settle_time: float = 0.3  # s of holding the start pose after a reset

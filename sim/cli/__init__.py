@@ -133,9 +133,9 @@ def add_learn(sub: Any) -> None:
                    help="activations in the trial (default: --explore-until + 5000)")
     p.add_argument("--explore-until", action=_Given, type=_nonnegative_int,
                    help="switch exploration off at this step (default: 20000 turn, 40000 walk)")
-    p.add_argument("--method", action=_Given, choices=("q", "dyna", "random"), default="dyna",
-                   help="q: plain Q-learning; dyna: + value iteration on the learned model; "
-                        "random: uniform allowed actions (baseline)")
+    p.add_argument("--method", action=_Given, choices=("q", "dyna", "random"), default="q",
+                   help="q: plain Q-learning (the paper's learner); dyna: + value iteration "
+                        "on the learned model; random: uniform allowed actions (baseline)")
     p.add_argument("--no-supervisor", action=_GivenTrue,
                    help="ablation: every action allowed; reset after a fall")
     p.add_argument("--no-lift-guard", action=_GivenTrue,

@@ -14,6 +14,7 @@ from sim.control_params import ControlParams, MotionOptions
 from sim.env import QuadrupedDedsEnv
 from sim.gaits import STRAIGHT_WALK_GAIT, TURN_GAIT, WALK_GAIT, Gait, GaitReport, run_gait
 from sim.gif import render_gif
+from sim.physics import PhysicsParams
 from supervisor import compile_spec, load_spec
 
 SPEC = Path(__file__).resolve().parents[2] / "specs" / "quadruped.toml"
@@ -115,10 +116,12 @@ def test_gaits_command_reports_both_gaits(capsys: pytest.CaptureFixture[str]) ->
 
 
 def _gait_per_activation(gait: Gait, backend: str, foot_speed: float = ControlParams.foot_speed,
-                         yaw_servo_gain: float = 0.0) -> GaitReport:
+                         yaw_servo_gain: float = 0.0,
+                         physics: PhysicsParams | None = None) -> GaitReport:
     control = ControlParams(foot_speed=foot_speed,
                             options=MotionOptions(yaw_servo_gain=yaw_servo_gain))
-    env = QuadrupedDedsEnv(backend=backend, control=control)  # type: ignore[arg-type]
+    env = QuadrupedDedsEnv(backend=backend, control=control,  # type: ignore[arg-type]
+                           physics=physics)
     try:
         rep = run_gait(gait, 3, env=env)
     finally:
@@ -127,26 +130,35 @@ def _gait_per_activation(gait: Gait, backend: str, foot_speed: float = ControlPa
     return dataclasses.replace(rep, cycles=rep.cycles[1:])
 
 
-def test_slow_swings_and_the_yaw_servo_bring_the_physics_closer_to_the_ideal_robot() -> None:
-    # PyBullet's stance feet slip while a fast swing turns the body (the ideal robot's feet
-    # cannot), and its compliant stance rocks the body's yaw as the load moves; quasi-static
-    # swings (--swing-speed 0.3) keep the feet anchored, so the turning gait's translation
-    # per activation comes closer to the ideal robot's, and the yaw servo (--hold-yaw) keeps
-    # the straight gait's rotation per activation near the ideal robot's 0
-    ideal = _gait_per_activation(TURN_GAIT, "kinematic", foot_speed=0.3)
-    fast = _gait_per_activation(TURN_GAIT, "pybullet", foot_speed=0.9)
-    slow = _gait_per_activation(TURN_GAIT, "pybullet", foot_speed=0.3)
+def test_the_default_servos_keep_the_stance_feet_where_the_ideal_robot_keeps_them() -> None:
+    # a fast swing's reaction through stiff joint servos drags PyBullet's stance feet (the
+    # ideal robot's cannot move); the default servo stiffness keeps them anchored at full
+    # swing speed, so the turning gait's translation per activation is near the ideal
+    # robot's, as quasi-static swings (--swing-speed 0.3) bring the stiff servos near it
+    ideal = _gait_per_activation(TURN_GAIT, "kinematic")
+    stiff = PhysicsParams(position_gain=0.3)
+    dragged = _gait_per_activation(TURN_GAIT, "pybullet", physics=stiff)
+    default = _gait_per_activation(TURN_GAIT, "pybullet")
+    slow = _gait_per_activation(TURN_GAIT, "pybullet", foot_speed=0.3, physics=stiff)
     ideal_tr = ideal.abs_translation_per_activation
-    assert abs(slow.abs_translation_per_activation - ideal_tr) < 0.5 * abs(
-        fast.abs_translation_per_activation - ideal_tr)
+    for anchored in (default, slow):
+        assert abs(anchored.abs_translation_per_activation - ideal_tr) < 0.5 * abs(
+            dragged.abs_translation_per_activation - ideal_tr)
+        assert anchored.max_stance_slip < 0.5 * dragged.max_stance_slip
     assert ideal.max_stance_slip < 1e-12  # the ideal robot's stance feet never move
-    assert slow.max_stance_slip < 0.5 * fast.max_stance_slip
-    straight = _gait_per_activation(STRAIGHT_WALK_GAIT, "kinematic", foot_speed=0.3)
+    # the default keeps the fast swings: no more physics per activation than the stiff
+    # servos at the same swing speed, far less than the quasi-static swings
+    assert default.physics_steps <= 1.1 * dragged.physics_steps < slow.physics_steps
+
+
+def test_the_yaw_servo_holds_the_straight_gait_near_the_ideal_robots_zero_rotation() -> None:
+    # the compliant stance rocks the body's yaw as the load moves; the yaw servo (--hold-yaw)
+    # keeps the straight gait's rotation per activation near the ideal robot's 0
+    straight = _gait_per_activation(STRAIGHT_WALK_GAIT, "kinematic")
     assert straight.abs_rotation_per_activation < 1e-12 and straight.max_stance_slip < 1e-12
-    rocking = _gait_per_activation(STRAIGHT_WALK_GAIT, "pybullet", foot_speed=0.3)
-    held = _gait_per_activation(STRAIGHT_WALK_GAIT, "pybullet", foot_speed=0.3,
-                                yaw_servo_gain=0.5)
-    assert held.abs_rotation_per_activation < 0.25 * rocking.abs_rotation_per_activation
+    rocking = _gait_per_activation(STRAIGHT_WALK_GAIT, "pybullet")
+    held = _gait_per_activation(STRAIGHT_WALK_GAIT, "pybullet", yaw_servo_gain=0.5)
+    assert held.abs_rotation_per_activation < 0.5 * rocking.abs_rotation_per_activation
     assert held.mean_forward > 0.05  # and it still walks
 
 
