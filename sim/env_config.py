@@ -18,6 +18,7 @@ from supervisor.errors import did_you_mean
 
 if TYPE_CHECKING:
     from sim.control_params import ControlParams
+    from sim.physics import PhysicsParams
 
 EnvKind = Literal["pybullet", "kinematic", "abstract"]
 ENV_KINDS: tuple[EnvKind, ...] = get_args(EnvKind)
@@ -36,7 +37,9 @@ class EnvConfig:
     ``yaw_servo_gain`` (``MotionOptions.yaw_servo_gain``), and the ablations
     ``lift_guard`` (false: the swing controllers lift a foot whatever the support),
     ``placement_reach`` (r_max of the region a swing may place a foot in) and
-    ``viable_margin``. ``world_seed`` and ``delay``: the abstract env's.
+    ``viable_margin``. ``servo_gain`` (PyBullet only): the joint servos' stiffness
+    (``PhysicsParams.position_gain``; 0.3 reproduces runs made before the servos were
+    softened). ``world_seed`` and ``delay``: the abstract env's.
     """
 
     spec: str
@@ -48,6 +51,7 @@ class EnvConfig:
     yaw_servo_gain: float | None = None
     placement_reach: float | None = None
     viable_margin: float | None = None
+    servo_gain: float | None = None
     world_seed: int = 1234
     delay: float = 0.0
 
@@ -67,6 +71,14 @@ class EnvConfig:
             v = motion[k]
             if v is not None and not (math.isfinite(v) and v > 0):
                 raise EnvConfigError(f"{k} must be a number > 0, not {v!r}")
+        if self.servo_gain is not None:
+            if self.kind != "pybullet":
+                raise EnvConfigError("servo_gain is the PyBullet joint servos' stiffness: it "
+                                     f"needs env kind pybullet, not {self.kind}")
+            g = self.servo_gain
+            if isinstance(g, bool) or not (isinstance(g, (int, float)) and math.isfinite(g)
+                                           and 0.0 < g <= 1.0):
+                raise EnvConfigError(f"servo_gain must be a number in (0, 1], not {g!r}")
         if not (math.isfinite(self.delay) and self.delay >= 0):
             raise EnvConfigError(f"delay must be >= 0 (s), not {self.delay!r}")
         if self.kind != "abstract":
@@ -90,7 +102,7 @@ class EnvConfig:
         """The set fields, in the order the CLI has always written them."""
         out: dict[str, Any] = {"kind": self.kind, "spec": self.spec}
         for k in ("lift_guard", "swing_speed", "yaw_servo_gain", "placement_reach",
-                  "viable_margin"):
+                  "viable_margin", "servo_gain"):
             v = getattr(self, k)
             if v is not None:
                 out[k] = v
@@ -129,3 +141,11 @@ class EnvConfig:
             return ControlParams(options=MotionOptions(**opts), **kw)
         except ValueError as exc:
             raise EnvConfigError(str(exc)) from None
+
+    def physics_params(self) -> PhysicsParams | None:
+        """The ``PhysicsParams`` these options ask for (None: the defaults)."""
+        if self.servo_gain is None:
+            return None
+        from sim.physics import PhysicsParams
+
+        return PhysicsParams(position_gain=float(self.servo_gain))

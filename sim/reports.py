@@ -153,7 +153,8 @@ def greedy_actions(run: str, steps: int) -> tuple[LearnConfig, Spec, list[int]]:
 
     cfg, spec, _, policy = load_gait(run, 0.0)
     feat = feature(cfg.feature)
-    env = QuadrupedDedsEnv(spec=spec, control=control_params(env_config(cfg)))
+    ecfg = env_config(cfg)
+    env = QuadrupedDedsEnv(spec=spec, control=control_params(ecfg), physics=ecfg.physics_params())
     obs, info = env.reset(seed=cfg.seed)
     actions: list[int] = []
     from supervisor.learning.memory import learner_key

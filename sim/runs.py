@@ -73,6 +73,9 @@ def make_env(env_cfg: EnvConfig, spec: Spec, sup: Supervisor, supervised: bool) 
 
     control = control_params(env_cfg)
     kwargs: dict[str, Any] = {} if control is None else {"control": control}
+    physics = env_cfg.physics_params()
+    if physics is not None:
+        kwargs["physics"] = physics
     env = QuadrupedDedsEnv(spec=spec, backend=env_cfg.kind, **kwargs)
     return SupervisedEnv(env, sup) if supervised else env
 

@@ -123,7 +123,8 @@ def cmd_trap(args: argparse.Namespace) -> int:
                       cfg.env.get("actions", "paper"))
     sup = compile_spec(spec)
     env = QuadrupedDedsEnv(spec, task="walk", backend=str(cfg.env.get("kind", "pybullet")),
-                           control=control_of(cfg.env))
+                           control=control_of(cfg.env),
+                           physics=EnvConfig.from_dict(cfg.env).physics_params())
     env.reset(seed=cfg.seed)
     for row in rows[:at]:
         if row["reset"]:

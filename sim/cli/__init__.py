@@ -145,6 +145,10 @@ def add_learn(sub: Any) -> None:
                    help="planar speed of a swinging foot (ControlParams.foot_speed, 0.9 when "
                         "not given); 0.3: quasi-static swings, under which PyBullet's stance "
                         "feet do not slip")
+    p.add_argument("--servo-gain", action=_Given, type=_unit, metavar="GAIN",
+                   help="stiffness of the joint servos (PhysicsParams.position_gain, 0.15 "
+                        "when not given; PyBullet only); 0.3: the stiff servos of runs made "
+                        "before 0.2.0, which drag the stance feet on fast swings")
     p.add_argument("--hold-yaw", action=_GivenTrue,
                    help="servo the body's measured yaw in activations that do not turn it "
                         "(MotionOptions.yaw_servo_gain = sim.activation.HOLD_YAW_GAIN), "

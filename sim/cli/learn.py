@@ -51,7 +51,7 @@ def weights_with(pairs: list[str] | None) -> dict[str, float]:
 def env_config_of(args: argparse.Namespace) -> EnvConfig:
     """The env config the flags ask for (validated: motion options need a robot)."""
     robot_only = {"--no-lift-guard": args.no_lift_guard, "--swing-speed": args.swing_speed,
-                  "--hold-yaw": args.hold_yaw}
+                  "--hold-yaw": args.hold_yaw, "--servo-gain": args.servo_gain}
     if args.env == "abstract":
         given = [k for k, v in robot_only.items() if v not in (None, False)]
         if given:
@@ -62,6 +62,14 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
         kw["lift_guard"] = False
     if args.swing_speed is not None:
         kw["swing_speed"] = args.swing_speed
+    if args.servo_gain is not None:
+        if args.env != "pybullet":
+            raise LearnArgsError(f"--servo-gain is the PyBullet joint servos' stiffness: it "
+                                 f"needs --env pybullet, not --env {args.env}")
+        if not args.servo_gain > 0.0:
+            raise LearnArgsError(f"--servo-gain {args.servo_gain}: the stiffness must be in "
+                                 "(0, 1]")
+        kw["servo_gain"] = args.servo_gain
     if args.hold_yaw:
         from sim.control_params import HOLD_YAW_GAIN
 

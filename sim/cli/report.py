@@ -62,7 +62,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     refuse_overwriting_inputs(args.gif, *_run_files(args.run), flag="--gif")
     cfg, spec, actions = greedy_actions(args.run, args.steps)
-    renv = QuadrupedDedsEnv(spec=spec, control=control_params(env_config(cfg)))
+    ecfg = env_config(cfg)
+    renv = QuadrupedDedsEnv(spec=spec, control=control_params(ecfg),
+                            physics=ecfg.physics_params())
     try:
         res = render_gif(actions, args.gif, env=renv, seed=cfg.seed, every=args.every)
     finally:

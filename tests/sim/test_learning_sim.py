@@ -172,6 +172,21 @@ def test_swing_speed_is_recorded_and_rebuilt(tmp_path: Path,
     assert "needs a robot" in capsys.readouterr().err
 
 
+def test_servo_gain_is_recorded_and_refused_off_pybullet(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from supervisor.learning import read_config
+
+    run = tmp_path / "stiff"
+    assert main(_argv(run, 3, "--servo-gain", "0.3")) == 0
+    assert read_config(run).env["servo_gain"] == 0.3
+    capsys.readouterr()
+    for bad in ("0", "1.5", "x"):
+        assert main(_argv(tmp_path / f"bad{bad}", 3, "--servo-gain", bad)) == 2
+        assert "--servo-gain" in capsys.readouterr().err
+    assert main(_argv(tmp_path / "kin", 3, "--servo-gain", "0.3", "--env", "kinematic")) == 2
+    assert "needs --env pybullet" in capsys.readouterr().err
+
+
 def test_replay_renders_the_greedy_gait_with_the_runs_motion(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from PIL import Image

@@ -54,5 +54,27 @@ def test_env_config_refuses_unknown_keys_and_bad_values() -> None:
         EnvConfig(spec, kind="kinematc")  # type: ignore[arg-type]
 
 
+def test_servo_gain_sets_the_pybullet_joint_servos_of_the_run() -> None:
+    from sim.physics import PhysicsParams
+    from sim.runs import make_env
+
+    spec_path = default_spec_path()
+    assert EnvConfig(spec_path).physics_params() is None
+    cfg = EnvConfig.from_dict({"spec": spec_path, "servo_gain": 0.3})
+    assert cfg.physics_params() == PhysicsParams(position_gain=0.3)
+    assert EnvConfig.from_dict(cfg.to_dict()) == cfg
+    spec = load_spec(spec_path)
+    env = make_env(cfg, spec, compile_spec(spec), supervised=False)
+    try:
+        assert env.physics.position_gain == 0.3
+    finally:
+        env.close()
+    for bad in (0.0, -0.1, 1.5, float("nan"), True):
+        with pytest.raises(EnvConfigError, match="servo_gain"):
+            EnvConfig(spec_path, servo_gain=bad)
+    with pytest.raises(EnvConfigError, match="needs env kind pybullet"):
+        EnvConfig(spec_path, kind="kinematic", servo_gain=0.3)
+
+
 def test_the_shipped_spec_is_the_repository_spec() -> None:
     assert load_spec(default_spec_path()) == load_spec(SPECS / "quadruped.toml")
