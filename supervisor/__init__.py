@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from supervisor._version import __version__
 from supervisor.errors import (
     DedsError,
     EngineLimitError,
@@ -28,7 +29,6 @@ from supervisor.errors import (
 )
 
 if TYPE_CHECKING:  # imported on first use (below), so the CLI starts without sympy
-    __version__: str
     from supervisor.analysis.verify import VerifyReport
     from supervisor.automaton import Removal, Supervisor
     from supervisor.engine import Engine, get_engine
@@ -47,19 +47,7 @@ _LAZY: dict[str, str] = {
 }
 
 
-def _package_version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("deds-supervisor")
-    except PackageNotFoundError:  # pragma: no cover - a source tree, not installed
-        return "0+unknown"
-
-
 def __getattr__(name: str) -> object:
-    if name == "__version__":  # importlib.metadata costs a third of ``deds --help``
-        globals()[name] = v = _package_version()
-        return v
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'supervisor' has no attribute {name!r}")

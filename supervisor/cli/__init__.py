@@ -290,16 +290,6 @@ def _engine_opt(p: argparse.ArgumentParser) -> None:
                         "'symbolic' extra; see docs/engines.md)")
 
 
-class _Version(argparse.Action):
-    """``--version``, looked up only when asked for (``importlib.metadata`` is slow to
-    import, and every other command would pay for it)."""
-
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
-                 values: object, option_string: str | None = None) -> None:
-        _out(f"deds {supervisor.__version__}")
-        parser.exit()
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="deds",
@@ -307,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="exit status: 0 success, 1 a check failed or the spec is unrealizable, "
                "2 bad input",
     )
-    parser.add_argument("--version", action=_Version, nargs=0,
+    parser.add_argument("--version", action="version", version=f"deds {supervisor.__version__}",
                         help="show the program's version number and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
