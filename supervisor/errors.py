@@ -7,11 +7,10 @@ The CLI maps :class:`DedsError` to exit status 2 and prints ``str(error)``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 
-@dataclass(frozen=True)
-class Location:
+class Location(NamedTuple):  # not a dataclass: ``deds --version`` imports this module
     """Where in a source something is: file, TOML key path, 1-based line and column."""
 
     file: str | None = None
