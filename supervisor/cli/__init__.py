@@ -11,7 +11,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import supervisor
 from supervisor.engine import ENGINE_NAMES
@@ -290,6 +290,50 @@ def _engine_opt(p: argparse.ArgumentParser) -> None:
                         "'symbolic' extra; see docs/engines.md)")
 
 
+class _CommandMap(dict[str, argparse.ArgumentParser]):
+    """The subcommands' parsers by name. Looking up a name that is not there first calls
+    ``on_miss`` (once): the plugin commands are added only when one may be asked for."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.on_miss: Callable[[], None] | None = None
+
+    def load(self) -> None:
+        on_miss, self.on_miss = self.on_miss, None
+        if on_miss is not None:
+            on_miss()
+
+    def __contains__(self, name: object) -> bool:
+        if not super().__contains__(name):
+            self.load()
+        return super().__contains__(name)
+
+    def __missing__(self, name: str) -> argparse.ArgumentParser:
+        self.load()
+        if not super().__contains__(name):
+            raise KeyError(name)
+        return super().__getitem__(name)
+
+
+class _Commands(argparse._SubParsersAction):  # type: ignore[type-arg]
+    """The subparsers action of ``deds``, whose plugin commands (:func:`add_plugin_commands`)
+    are loaded on first need: to run one, or to list every command in ``--help``. Scanning
+    the installed packages' entry points (importlib.metadata, some 25 ms) is then left out
+    of ``deds --version`` and the built-in commands, which never need it."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.choices = self._name_parser_map = self._commands = _CommandMap()
+
+    def add_plugins_on_demand(self) -> None:
+        """Called once the built-in commands are in (a name they do not have is a plugin's)."""
+        self._commands.on_miss = lambda: add_plugin_commands(self)
+
+    def _get_subactions(self) -> list[argparse.Action]:  # the list of commands in --help
+        self._commands.load()
+        return super()._get_subactions()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="deds",
@@ -299,7 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"deds {supervisor.__version__}",
                         help="show the program's version number and exit")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    sub = cast("_Commands", parser.add_subparsers(dest="command", metavar="COMMAND",
+                                                  required=True, action=_Commands))
 
     p = sub.add_parser("check", help="parse and validate a spec, print a summary")
     p.add_argument("spec", help="spec TOML file")
@@ -362,7 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_parsers(sub)
     sweep.add_parsers(sub)
     markov.add_parsers(sub)
-    add_plugin_commands(sub)
+    sub.add_plugins_on_demand()
     return parser
 
 
@@ -395,9 +440,6 @@ def _add_broken(sub: Any, name: str, target: str, exc: BaseException) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    if list(sys.argv[1:] if argv is None else argv) == ["--version"]:
-        _out(f"deds {supervisor.__version__}")  # without every subcommand's parser
-        return EXIT_OK
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
