@@ -11,17 +11,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import TYPE_CHECKING, Any, Literal, get_args
+from typing import TYPE_CHECKING, Any
 
+from sim.env_kinds import ENV_KINDS, EnvKind
 from sim.errors import EnvConfigError
 from supervisor.errors import did_you_mean
 
 if TYPE_CHECKING:
     from sim.control_params import ControlParams
-
-EnvKind = Literal["pybullet", "kinematic", "abstract"]
-ENV_KINDS: tuple[EnvKind, ...] = get_args(EnvKind)
-
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from sim.env_config import ENV_KINDS
+from sim.env_kinds import ENV_KINDS
 from supervisor.cli.argtypes import nonnegative_int as _nonnegative_int
 from supervisor.cli.argtypes import number as _number
 from supervisor.cli.argtypes import positive as _positive
