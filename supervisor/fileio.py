@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 from supervisor.errors import OutputError
@@ -11,6 +10,8 @@ from supervisor.errors import OutputError
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
+    import tempfile
+
     target = Path(path)
     parent = target.parent if str(target.parent) else Path(".")
     if target.is_dir():

@@ -6,7 +6,6 @@ Exit status: 0 success, 1 a check is false or the spec is unrealizable, 2 bad in
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -34,6 +33,8 @@ def _out(text: str) -> None:
 
 
 def _json(data: Any) -> None:
+    import json
+
     _out(json.dumps(data, ensure_ascii=False, indent=2))
 
 

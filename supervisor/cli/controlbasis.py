@@ -21,9 +21,7 @@ returns the exit status (0 ok, 2 bad input, raised as :class:`~supervisor.errors
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -60,6 +58,8 @@ def add_parsers(subparsers: Any) -> None:
 # -- expand ----------------------------------------------------------------------------------
 def expansion_of(path: str) -> tuple[Spec, Any]:
     """The validated spec of ``path`` and its control-basis expansion (or None)."""
+    import tomllib
+
     from supervisor.spec import controlbasis
     from supervisor.spec.loader import loads_spec
     from supervisor.spec.sections import read_predicates
@@ -154,6 +154,8 @@ def cmd_expand(args: argparse.Namespace) -> int:
     refuse_overwriting_inputs(args.output, args.spec)
     spec, exp = expansion_of(args.spec)
     if args.json:
+        import json
+
         text = json.dumps(expand_json(spec, exp, args.spec), ensure_ascii=False, indent=1) + "\n"
     else:
         text = expand_text(spec, exp)

@@ -4,7 +4,6 @@ previous action or state? (:mod:`supervisor.learning.markov`)"""
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,8 @@ EXIT_OK = 0
 
 
 def cmd_markov_test(args: argparse.Namespace) -> int:
+    import json
+
     from supervisor.learning.markov import markov_test
 
     if args.permutations < 99:

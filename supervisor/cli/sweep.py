@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
-import json
 import os
 import re
 import sys
@@ -120,6 +119,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def report_dir(out: str, json_dir: str | None, plot_dir: str | None, *, as_json: bool,
                plot: bool = True) -> list[dict[str, Any]]:
+    import json
+
     from supervisor.sweep.report import markdown, recipe_dirs, recipe_report
 
     reports = []
