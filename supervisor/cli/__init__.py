@@ -318,9 +318,9 @@ class _CommandMap(dict[str, argparse.ArgumentParser]):
 
 class _Commands(argparse._SubParsersAction):  # type: ignore[type-arg]
     """The subparsers action of ``deds``, whose plugin commands (:func:`add_plugin_commands`)
-    are loaded on first need: to run one, or to list every command in ``--help``. Scanning
-    the installed packages' entry points (importlib.metadata, some 25 ms) is then left out
-    of ``deds --version`` and the built-in commands, which never need it."""
+    are loaded on first need: to run one, or to list every command in ``--help``.
+    ``deds --version`` and the built-in commands then neither scan the installed
+    distributions for entry points nor import the plugins' modules."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -416,15 +416,65 @@ def add_plugin_commands(sub: Any) -> None:
     """Subcommands other packages register in the ``deds.commands`` entry-point group
     (``NAME = "module:function"``, the function adds subcommand NAME). A command whose
     module fails to import stays listed and reports the error when run."""
-    from importlib.metadata import entry_points
-
-    for ep in sorted(entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
+    for name, value in sorted(_entry_points(COMMAND_GROUP), key=lambda e: e[0]):
         try:
-            add = ep.load()
+            add = _load_entry_point(value)
         except Exception as exc:  # a broken plugin must not take the other commands down
-            _add_broken(sub, ep.name, ep.value, exc)
+            _add_broken(sub, name, value, exc)
             continue
         add(sub)
+
+
+def _entry_points(group: str) -> list[tuple[str, str]]:
+    """``(name, value)`` of the entry points in ``group``: what
+    ``importlib.metadata.entry_points(group=group)`` finds on ``sys.path`` for distributions
+    installed as directories (``*.dist-info``, ``*.egg-info``; the first of a name wins),
+    read from their ``entry_points.txt`` directly. importlib.metadata would take some 25 ms
+    to import and to parse every installed distribution's entry points, a quarter of
+    ``deds --help``, which lists the plugin commands."""
+    import os
+    import re
+
+    seen: set[str] = set()
+    found: list[tuple[str, str]] = []
+    for entry in sys.path:
+        root = os.fspath(entry) or "."
+        try:
+            children = os.listdir(root)
+        except OSError:  # a missing directory, or a zip file (no plugins are looked for there)
+            continue
+        for child in children:
+            stem, ext = os.path.splitext(child)
+            if ext.lower() not in (".dist-info", ".egg-info"):
+                continue
+            dist = re.sub(r"[-_.]+", "_", stem.partition("-")[0]).lower()
+            if dist in seen:
+                continue
+            seen.add(dist)
+            try:
+                with open(os.path.join(root, child, "entry_points.txt"), encoding="utf-8") as fh:
+                    text = fh.read()
+            except OSError:
+                continue
+            section = None
+            for line in map(str.strip, text.splitlines()):
+                if line.startswith("[") and line.endswith("]"):
+                    section = line[1:-1].strip()
+                elif section == group and "=" in line and not line.startswith("#"):
+                    name, _, value = line.partition("=")
+                    found.append((name.strip(), value.strip()))
+    return found
+
+
+def _load_entry_point(value: str) -> Any:
+    """The object an entry point's ``module:attr [extras]`` names (``EntryPoint.load``)."""
+    import importlib
+
+    module, _, attr = value.partition("[")[0].partition(":")
+    obj: Any = importlib.import_module(module.strip())
+    for part in filter(None, attr.strip().split(".")):
+        obj = getattr(obj, part)
+    return obj
 
 
 def _add_broken(sub: Any, name: str, target: str, exc: BaseException) -> None:

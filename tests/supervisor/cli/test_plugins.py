@@ -70,3 +70,13 @@ def test_a_command_whose_module_fails_to_import_is_listed_and_reports_why(tmp_pa
     # the other commands are still there
     assert _deds("check", str(ROOT / "specs" / "quadruped_small.toml"),
                  path=tmp_path).returncode == 0
+
+
+def test_the_entry_points_are_those_importlib_metadata_finds() -> None:
+    from importlib.metadata import entry_points
+
+    from supervisor.cli import COMMAND_GROUP, _entry_points
+
+    for group in (COMMAND_GROUP, "deds.run_readers", "console_scripts"):
+        assert sorted(_entry_points(group)) == sorted(
+            (ep.name, ep.value) for ep in entry_points(group=group)), group
