@@ -75,7 +75,7 @@ def test_a_command_whose_module_fails_to_import_is_listed_and_reports_why(tmp_pa
 def test_the_entry_points_are_those_importlib_metadata_finds() -> None:
     from importlib.metadata import entry_points
 
-    from supervisor.cli import COMMAND_GROUP, _entry_points
+    from supervisor.cli.plugins import COMMAND_GROUP, _entry_points
 
     for group in (COMMAND_GROUP, "deds.run_readers", "console_scripts"):
         assert sorted(_entry_points(group)) == sorted(
