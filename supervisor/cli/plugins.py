@@ -3,8 +3,8 @@
 A distribution declares ``NAME = "module:function"`` in the group, and the function adds
 subcommand NAME to the ``deds`` subparsers (the robot's commands: :mod:`sim.cli`). They are
 loaded when first needed, to run one or to list every command in ``deds --help``, so that
-``deds --version`` and the built-in commands neither scan the installed distributions nor
-import the plugins' modules.
+``deds --version`` and the built-in commands neither import importlib.metadata (which scans
+the installed distributions) nor the plugins' modules.
 """
 
 from __future__ import annotations
@@ -76,55 +76,17 @@ def add_plugin_commands(sub: Any) -> None:
 
 
 def _entry_points(group: str) -> list[tuple[str, str]]:
-    """``(name, value)`` of the entry points in ``group``: what
-    ``importlib.metadata.entry_points(group=group)`` finds on ``sys.path`` for distributions
-    installed as directories (``*.dist-info``, ``*.egg-info``; the first of a name wins),
-    read from their ``entry_points.txt`` directly. importlib.metadata would take some 25 ms
-    to import and to parse every installed distribution's entry points, a quarter of
-    ``deds --help``, which lists the plugin commands."""
-    import os
-    import re
+    """``(name, value)`` of the installed entry points in ``group``."""
+    from importlib.metadata import entry_points
 
-    seen: set[str] = set()
-    found: list[tuple[str, str]] = []
-    for entry in sys.path:
-        root = os.fspath(entry) or "."
-        try:
-            children = os.listdir(root)
-        except OSError:  # a missing directory, or a zip file (no plugins are looked for there)
-            continue
-        for child in children:
-            stem, ext = os.path.splitext(child)
-            if ext.lower() not in (".dist-info", ".egg-info"):
-                continue
-            dist = re.sub(r"[-_.]+", "_", stem.partition("-")[0]).lower()
-            if dist in seen:
-                continue
-            seen.add(dist)
-            try:
-                with open(os.path.join(root, child, "entry_points.txt"), encoding="utf-8") as fh:
-                    text = fh.read()
-            except OSError:
-                continue
-            section = None
-            for line in map(str.strip, text.splitlines()):
-                if line.startswith("[") and line.endswith("]"):
-                    section = line[1:-1].strip()
-                elif section == group and "=" in line and not line.startswith("#"):
-                    name, _, value = line.partition("=")
-                    found.append((name.strip(), value.strip()))
-    return found
+    return [(ep.name, ep.value) for ep in entry_points(group=group)]
 
 
 def _load_entry_point(value: str) -> Any:
-    """The object an entry point's ``module:attr [extras]`` names (``EntryPoint.load``)."""
-    import importlib
+    """The object an entry point's ``module:attr [extras]`` names."""
+    from importlib.metadata import EntryPoint
 
-    module, _, attr = value.partition("[")[0].partition(":")
-    obj: Any = importlib.import_module(module.strip())
-    for part in filter(None, attr.strip().split(".")):
-        obj = getattr(obj, part)
-    return obj
+    return EntryPoint(name="", value=value, group=COMMAND_GROUP).load()
 
 
 def _add_broken(sub: Any, name: str, target: str, exc: BaseException) -> None:

@@ -72,11 +72,15 @@ def test_a_command_whose_module_fails_to_import_is_listed_and_reports_why(tmp_pa
                  path=tmp_path).returncode == 0
 
 
-def test_the_entry_points_are_those_importlib_metadata_finds() -> None:
-    from importlib.metadata import entry_points
-
-    from supervisor.cli.plugins import COMMAND_GROUP, _entry_points
-
-    for group in (COMMAND_GROUP, "deds.run_readers", "console_scripts"):
-        assert sorted(_entry_points(group)) == sorted(
-            (ep.name, ep.value) for ep in entry_points(group=group)), group
+def test_version_and_builtin_commands_load_no_plugins() -> None:
+    # the entry points are read (importlib.metadata) and the plugins imported only when a
+    # plugin command runs or --help lists every command
+    code = ("import sys\nfrom supervisor.cli import main\n"
+            "for argv in (['--version'], ['check', sys.argv[1]]):\n"
+            "    try:\n        main(argv)\n    except SystemExit:\n        pass\n"
+            "print(sorted(m for m in sys.modules if m == 'importlib.metadata' or m == 'sim'"
+            " or m.startswith('sim.')))")
+    out = subprocess.run([sys.executable, "-c", code, str(ROOT / "specs" / "quadruped_small.toml")],
+                         capture_output=True, text=True, cwd=ROOT, check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]"
