@@ -6,14 +6,14 @@ Exit status: 0 success, 1 a check is false or the spec is unrealizable, 2 bad in
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import supervisor
+from supervisor.cli.plugins import Commands
 from supervisor.engine import ENGINE_NAMES
 from supervisor.errors import DedsError, SpecError
 from supervisor.fileio import atomic_write_text, refuse_overwriting_inputs
@@ -23,8 +23,6 @@ if TYPE_CHECKING:
     from supervisor.ir import Spec
 
 EXIT_OK, EXIT_FAIL, EXIT_BAD = 0, 1, 2
-#: the entry-point group through which other packages add subcommands (the robot's: sim.cli)
-COMMAND_GROUP = "deds.commands"
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -34,6 +32,8 @@ def _out(text: str) -> None:
 
 
 def _json(data: Any) -> None:
+    import json
+
     _out(json.dumps(data, ensure_ascii=False, indent=2))
 
 
@@ -290,16 +290,6 @@ def _engine_opt(p: argparse.ArgumentParser) -> None:
                         "'symbolic' extra; see docs/engines.md)")
 
 
-class _Version(argparse.Action):
-    """``--version``, looked up only when asked for (``importlib.metadata`` is slow to
-    import, and every other command would pay for it)."""
-
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
-                 values: object, option_string: str | None = None) -> None:
-        _out(f"deds {supervisor.__version__}")
-        parser.exit()
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="deds",
@@ -307,9 +297,10 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="exit status: 0 success, 1 a check failed or the spec is unrealizable, "
                "2 bad input",
     )
-    parser.add_argument("--version", action=_Version, nargs=0,
+    parser.add_argument("--version", action="version", version=f"deds {supervisor.__version__}",
                         help="show the program's version number and exit")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    sub = cast("Commands", parser.add_subparsers(dest="command", metavar="COMMAND",
+                                                 required=True, action=Commands))
 
     p = sub.add_parser("check", help="parse and validate a spec, print a summary")
     p.add_argument("spec", help="spec TOML file")
@@ -372,42 +363,11 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_parsers(sub)
     sweep.add_parsers(sub)
     markov.add_parsers(sub)
-    add_plugin_commands(sub)
+    sub.add_plugins_on_demand()
     return parser
 
 
-def add_plugin_commands(sub: Any) -> None:
-    """Subcommands other packages register in the ``deds.commands`` entry-point group
-    (``NAME = "module:function"``, the function adds subcommand NAME). A command whose
-    module fails to import stays listed and reports the error when run."""
-    from importlib.metadata import entry_points
-
-    for ep in sorted(entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
-        try:
-            add = ep.load()
-        except Exception as exc:  # a broken plugin must not take the other commands down
-            _add_broken(sub, ep.name, ep.value, exc)
-            continue
-        add(sub)
-
-
-def _add_broken(sub: Any, name: str, target: str, exc: BaseException) -> None:
-    why = f"{type(exc).__name__}: {exc}"
-    p = sub.add_parser(name, help=f"(unavailable: {target} failed to import)")
-    p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
-
-    def broken(args: argparse.Namespace) -> int:
-        sys.stderr.write(f"deds: error: the command {name!r} could not be loaded from "
-                         f"{target}: {why}\n")
-        return EXIT_BAD
-
-    p.set_defaults(func=broken)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    if list(sys.argv[1:] if argv is None else argv) == ["--version"]:
-        _out(f"deds {supervisor.__version__}")  # without every subcommand's parser
-        return EXIT_OK
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
