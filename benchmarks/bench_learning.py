@@ -29,8 +29,7 @@ RECIPE = ROOT / "specs" / "recipes" / "turn-dyna-short.toml"
 
 #: --quick: the recipe's lines replaced (the kinematic backend, a quarter of the steps)
 QUICK = (('env = "pybullet"', 'env = "kinematic"'), ("steps = 6000", "steps = 1500"),
-         ("explore-until = 5000", "explore-until = 1200"), ("every = 500", "every = 300"),
-         ("servo-gain = 0.3", "# servo-gain = 0.3"))  # the ideal robot has no joint servos
+         ("explore-until = 5000", "explore-until = 1200"), ("every = 500", "every = 300"))
 
 
 def _quick(recipe: Path, into: Path) -> Path:

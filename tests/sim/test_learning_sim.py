@@ -211,3 +211,14 @@ def test_replay_renders_the_greedy_gait_with_the_runs_motion(
         assert getattr(im, "n_frames", 1) >= 2
     # both the policy's env and the rendering env are the run's robot
     assert built == [0.4, 0.5, 0.4, 0.5]
+
+
+def test_the_default_learner_is_the_papers_plain_q(tmp_path: Path) -> None:
+    from supervisor.learning import read_config
+
+    run = tmp_path / "default"
+    assert main(["learn", "--task", "walk", "--env", "abstract", "--steps", "20",
+                 "--no-progress", "--out", str(run)]) == 0
+    cfg = read_config(run)
+    assert cfg.method == "q" and cfg.explore_until == 40_000 and cfg.memory == "none"
+    assert cfg.feature == "none" and "actions" not in cfg.env
