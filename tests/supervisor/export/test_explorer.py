@@ -107,9 +107,11 @@ def embedded_data(text: str) -> Any:
 
 def learn_abstract(out: Path, spec: Path = QUADRUPED, steps: int = 300,
                    memory: str = "none") -> Path:
-    """A short real learning run on the abstract (physics-free) environment."""
+    """A short real learning run on the abstract (physics-free) environment (Dyna: it finds a
+    cycle in a few hundred activations, which the page then highlights)."""
     rc = main(["learn", "--task", "turn", "--steps", str(steps), "--explore-until",
                str(steps * 2 // 3), "--seed", "0", "--env", "abstract", "--spec", str(spec),
+               "--method", "dyna",
                "--memory", memory, "--out", str(out), "--no-progress"])
     assert rc == 0
     return out
