@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from sim.features import feature
-from sim.runs import env_config, run_spec, run_task
+from sim.runs import env_config, robot_env, run_spec, run_task
 from supervisor import Spec
 from supervisor.fileio import atomic_write_bytes
 from supervisor.learning import LearnConfig, RunError, read_config, read_log
@@ -148,13 +148,9 @@ def gait_report(run: str, min_prob: float = 0.05, limit: int = 10, max_states: i
 
 def greedy_actions(run: str, steps: int) -> tuple[LearnConfig, Spec, list[int]]:
     """The actions the run's final greedy policy takes from its start, on its own robot."""
-    from sim.env import QuadrupedDedsEnv
-    from sim.runs import control_params
-
     cfg, spec, _, policy = load_gait(run, 0.0)
     feat = feature(cfg.feature)
-    ecfg = env_config(cfg)
-    env = QuadrupedDedsEnv(spec=spec, control=control_params(ecfg), physics=ecfg.physics_params())
+    env = robot_env(env_config(cfg), spec)
     obs, info = env.reset(seed=cfg.seed)
     actions: list[int] = []
     from supervisor.learning.memory import learner_key

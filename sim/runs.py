@@ -69,15 +69,20 @@ def make_env(env_cfg: EnvConfig, spec: Spec, sup: Supervisor, supervised: bool) 
     if env_cfg.kind == "abstract":
         return AbstractDedsEnv(sup, len(spec.actions), sup.initial[0],
                                world_seed=env_cfg.world_seed, delay=env_cfg.delay)
-    from sim.env import QuadrupedDedsEnv, SupervisedEnv
+    from sim.env import SupervisedEnv
 
-    control = control_params(env_cfg)
-    kwargs: dict[str, Any] = {} if control is None else {"control": control}
-    physics = env_cfg.physics_params()
-    if physics is not None:
-        kwargs["physics"] = physics
-    env = QuadrupedDedsEnv(spec=spec, backend=env_cfg.kind, **kwargs)
+    env = robot_env(env_cfg, spec, backend=env_cfg.kind)
     return SupervisedEnv(env, sup) if supervised else env
+
+
+def robot_env(env_cfg: EnvConfig, spec: Spec, backend: str = "pybullet", **kwargs: Any) -> Any:
+    """The run's robot: a ``QuadrupedDedsEnv`` with the motion and the joint servos its env
+    config asks for (``kwargs``: the env's other arguments, e.g. ``task``)."""
+    from sim.env import QuadrupedDedsEnv
+
+    return QuadrupedDedsEnv(spec=spec, backend=backend,
+                            control=control_params(env_cfg),
+                            physics=env_cfg.physics_params(), **kwargs)
 
 
 def run_task(cfg: LearnConfig) -> LocomotionTask:

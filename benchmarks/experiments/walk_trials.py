@@ -46,7 +46,7 @@ from pathlib import Path
 from sim.action_sets import ACTION_SETS, action_subset
 from sim.control_params import ControlParams
 from sim.env_config import EnvConfig
-from sim.runs import control_params, default_spec_path, run_task
+from sim.runs import control_params, default_spec_path, robot_env, run_task
 from supervisor import compile_spec, load_spec
 from supervisor.ir import Spec
 
@@ -106,7 +106,6 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_trap(args: argparse.Namespace) -> int:
-    from sim import QuadrupedDedsEnv
     from sim.geometry import stability_margin
     from sim.tasks import reward
     from supervisor.learning.rundir import read_config, read_log
@@ -122,9 +121,8 @@ def cmd_trap(args: argparse.Namespace) -> int:
     spec = action_set(cfg.env.get("spec", "specs/quadruped.toml"),
                       cfg.env.get("actions", "paper"))
     sup = compile_spec(spec)
-    env = QuadrupedDedsEnv(spec, task="walk", backend=str(cfg.env.get("kind", "pybullet")),
-                           control=control_of(cfg.env),
-                           physics=EnvConfig.from_dict(cfg.env).physics_params())
+    env_cfg = EnvConfig.from_dict(cfg.env)
+    env = robot_env(env_cfg, spec, backend=env_cfg.kind, task="walk")
     env.reset(seed=cfg.seed)
     for row in rows[:at]:
         if row["reset"]:

@@ -147,8 +147,8 @@ def add_learn(sub: Any) -> None:
                         "feet do not slip")
     p.add_argument("--servo-gain", action=_Given, type=_unit, metavar="GAIN",
                    help="stiffness of the joint servos (PhysicsParams.position_gain, 0.15 "
-                        "when not given; PyBullet only); 0.3: the stiff servos of runs made "
-                        "before 0.2.0, which drag the stance feet on fast swings")
+                        "when not given; PyBullet only); 0.3: the stiff servos of earlier "
+                        "revisions, which drag the stance feet on fast swings")
     p.add_argument("--hold-yaw", action=_GivenTrue,
                    help="servo the body's measured yaw in activations that do not turn it "
                         "(MotionOptions.yaw_servo_gain = sim.activation.HOLD_YAW_GAIN), "

@@ -10,7 +10,7 @@ from pathlib import Path
 from sim.cli import progress_bar
 from sim.errors import ReportArgsError
 from sim.reports import gait_report, greedy_actions, plot_run
-from sim.runs import control_params, env_config, resolve_spec
+from sim.runs import env_config, resolve_spec, robot_env
 from sim.spec import check_robot_spec
 from supervisor import compile_spec, load_spec
 from supervisor.fileio import atomic_write_text, refuse_overwriting_inputs
@@ -57,14 +57,11 @@ def cmd_gait(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from sim.env import QuadrupedDedsEnv
     from sim.gif import render_gif
 
     refuse_overwriting_inputs(args.gif, *_run_files(args.run), flag="--gif")
     cfg, spec, actions = greedy_actions(args.run, args.steps)
-    ecfg = env_config(cfg)
-    renv = QuadrupedDedsEnv(spec=spec, control=control_params(ecfg),
-                            physics=ecfg.physics_params())
+    renv = robot_env(env_config(cfg), spec)
     try:
         res = render_gif(actions, args.gif, env=renv, seed=cfg.seed, every=args.every)
     finally:
