@@ -79,7 +79,7 @@ class ControlParams:
     yaw_servo_step: float = 0.002  # rad, at most this correction per tick
     yaw_servo_range: float = 0.05  # rad, at most this correction in one activation
     resync_tol: float = 0.005  # m: a foot or body this far from its command is re-read
-    critical_margins: tuple[float, ...] = (0.01, 0.02)  # m: the stance predicates'
+    critical_margins: tuple[float, ...] = (0.011, 0.02)  # m: the stance predicates'
     # thresholds (the env passes its Thresholds): the rotation servo protects the margins
     # nearest to them first
     reach: Reach = field(default_factory=Reach)

@@ -138,6 +138,10 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         self.controllers: tuple[tuple[Controller, ...], ...] = tuple(
             controllers_of(a) for a in self.spec_.actions
         )
+        #: per action, the bitmask of the predicates it may change (its frame)
+        self.frames: tuple[int, ...] = tuple(
+            self.spec_.modifies_mask(a) for a in self.spec_.actions
+        )
         n = self.spec_.n
         self.observation_space = spaces.Dict(
             {"state": spaces.Discrete(1 << n), "predicates": spaces.MultiBinary(n)}
@@ -153,6 +157,9 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
                 contact_height=self.thresholds.contact_height,
             )
         self._backend: Backend | None = None
+        # an evaluation forks the trial into a copy of its world (see save_state)
+        self._shadow: PyBulletWorld | None = None
+        self._diverted: EnvState | None = None
         self._monitor = SafetyMonitor(self.thresholds)
         self._state = 0
         self._meas: Measurement | None = None
@@ -191,14 +198,26 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         if self._backend is None or self._meas is None:
             raise RuntimeError("call reset() before save_state()")
         world: WorldState | KinematicState
-        if self._world is not None:
-            world = self._world.save()
+        if isinstance(self._backend, PyBulletWorld):
+            world = self._backend.save()
         else:
             if not isinstance(self._backend, KinematicBackend):
                 raise AssertionError(f"unexpected backend {type(self._backend).__name__}")
             world = KinematicState(self._backend, self._backend.save())
-        return EnvState(world, None if self._ref is None else self._ref.copy(),
-                        self._meas, self._state, self._steps, self.falls, self.last_record)
+        saved = EnvState(world, None if self._ref is None else self._ref.copy(),
+                         self._meas, self._state, self._steps, self.falls, self.last_record)
+        if self._world is not None and self._backend is self._world:
+            # PyBullet's restoreState does not bring back the solver's hidden state, so a
+            # trial continued after an in-place fork would differ in the last digits from
+            # one never forked: the steps until the restore run in a copy of the world
+            if self._shadow is None:
+                self._shadow = PyBulletWorld(self.robot, self.physics,
+                                             self.thresholds.contact_force,
+                                             contact_height=self.thresholds.contact_height)
+            self._shadow.copy_from(self._world, self.start_reference())
+            self._backend = self._shadow
+            self._diverted = saved
+        return saved
 
     def restore_state(self, saved: EnvState) -> None:
         """Return to a state from :meth:`save_state` (made since the last reset)."""
@@ -212,8 +231,16 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             if self._world is None:
                 raise ValueError("the saved state is of a pybullet world, this environment "
                                  "runs the kinematic backend")
-            self._world.restore(w)
-            self._backend = self._world
+            if saved is self._diverted:
+                self._backend = self._world  # never stepped since the save: exact
+            elif self._shadow is not None and w.client == self._shadow.client:
+                self._shadow.restore(w)
+                self._backend = self._shadow
+            else:
+                self._world.restore(w)
+                self._backend = self._world
+            if self._backend is self._world:
+                self._diverted = None
         self._ref = None if saved.ref is None else saved.ref.copy()
         self._meas = saved.measurement
         self._state = saved.state
@@ -223,8 +250,10 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
 
     def discard_state(self, saved: EnvState) -> None:
         """Free the physics memory of a saved state."""
-        if self._world is not None and isinstance(saved.world, WorldState):
-            self._world.discard(saved.world)
+        if isinstance(saved.world, WorldState):
+            for world in (self._world, self._shadow):
+                if world is not None and saved.world.client == world.client:
+                    world.discard(saved.world)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -249,6 +278,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         if self._world is not None:
             self._meas = self._world.reset(ref)
             self._backend = self._world
+            self._diverted = None
         else:
             kb = KinematicBackend(ref, self.physics.time_step * self.physics.substeps)
             self._meas = kb.measure()
@@ -288,10 +318,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         result = run_activation(self._backend, self.controllers[a], ref, self.control, on_tick)
         self._meas = result.final
         self._ref = ref
-        # the outcome is read from the settled robot, with the hysteresis of the state the
-        # activation started in: a threshold crossed only in passing (a tick of noise during
-        # the motion) does not latch; the ticks still feed ``visited`` and the safety checks
-        self._state = self.evaluator.state(self._meas, s0)
+        self._state = self.evaluator.latch(self._meas, s0, last[0], self.frames[a])
         self._steps += 1
         safety = self._monitor.report()
         if safety.fall:
@@ -349,9 +376,11 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         return self._world.render(width, height)
 
     def close(self) -> None:
-        if self._world is not None:
-            self._world.close()
-            self._world = None
+        for world in (self._world, self._shadow):
+            if world is not None:
+                world.close()
+        self._world = self._shadow = None
+        self._diverted = None
         super().close()
 
     # ---- helpers -------------------------------------------------------------------------

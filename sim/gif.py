@@ -39,8 +39,11 @@ def record_frames(
     frames = [world.render(width, height)]
     counter = {"n": 0}
 
+    last = [env._state]
+
     def on_tick(m: Measurement) -> bool:
         counter["n"] += 1
+        last[0] = env.evaluator.state(m, last[0])
         if counter["n"] % every == 0:
             frames.append(world.render(width, height))
         return env._monitor.update(m)
@@ -48,10 +51,11 @@ def record_frames(
     for a in actions:
         ref = env.start_reference()
         env._monitor.reset()
+        start = last[0] = env._state
         result = run_activation(world, env.controllers[a], ref, env.control, on_tick)
         env._meas = result.final
         env._ref = ref
-        env._state = env.evaluator.state(result.final, env._state)
+        env._state = env.evaluator.latch(result.final, start, last[0], env.frames[a])
         frames.append(world.render(width, height))
         if result.fell:
             break

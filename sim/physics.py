@@ -177,6 +177,24 @@ class PyBulletWorld:
         self._steps = state.steps
         self._last = state.last
 
+    def copy_from(self, other: PyBulletWorld, ref: Reference) -> None:
+        """Make this world a copy of ``other`` as it is now, through a ``.bullet`` snapshot
+        (positions, velocities, contacts); ``other`` is not touched. Built with ``ref`` the
+        first time. The copy is exact in what PyBullet reports, not in the solver's hidden
+        state, so its continuation may differ from ``other``'s in the last digits."""
+        if self.robot < 0:
+            self.reset(ref)
+        fd, path = tempfile.mkstemp(suffix=".bullet", prefix="deds-fork-")
+        os.close(fd)
+        try:
+            pb.saveBullet(path, physicsClientId=other.client)
+            pb.restoreState(fileName=path, physicsClientId=self.client)
+        finally:
+            with contextlib.suppress(OSError):
+                os.remove(path)
+        self._steps = other._steps
+        self._last = other._last
+
     def discard(self, state: WorldState) -> None:
         """Free a saved state (PyBullet keeps it in memory until then or a reset)."""
         if state.client == self.client and state.epoch == self._epoch:

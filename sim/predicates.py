@@ -56,6 +56,16 @@ class Thresholds:
         p(posture, L) to become true.
     posture_hold
         factor on the posture tolerances while a posture predicate holds.
+    frame_drift
+        at the end of an activation, a three-leg stance the action does not drive (not in
+        its frame: no foot of the stance moves and the body does not translate) becomes
+        true only at ``contact_margin + frame_drift`` and false only below
+        ``contact_margin_hold - frame_drift`` (m): the compliant body creeps by a fraction
+        of a millimetre when it turns about the COM or a leg swings, which must not flip a
+        stance the model says the action leaves alone (see
+        :meth:`PredicateEvaluator.latch`). ``contact_margin_all`` is at most
+        ``contact_margin_hold - frame_drift``, so a triangle kept true this way still
+        implies the four-leg stance.
     tilt_max
         safety: a fall when the body's z axis tilts more than this (rad) from vertical.
     com_outside_tol, com_outside_time
@@ -64,7 +74,7 @@ class Thresholds:
     """
 
     contact_margin: float = 0.02
-    contact_margin_hold: float = 0.01
+    contact_margin_hold: float = 0.011
     contact_margin_all: float = 0.01
     contact_force: float = 0.2
     contact_height: float = 0.003
@@ -72,6 +82,7 @@ class Thresholds:
     posture_tol_leg: float = 0.02
     posture_tol_all: float = 0.05
     posture_hold: float = 1.5
+    frame_drift: float = 0.001
     tilt_max: float = 0.10
     com_outside_tol: float = 0.005
     com_outside_time: float = 0.10
@@ -87,6 +98,15 @@ class Thresholds:
         if self.contact_height_hold < self.contact_height:
             raise ValueError("Thresholds: need contact_height_hold >= contact_height, got "
                              f"{self.contact_height_hold} and {self.contact_height}")
+        if not 0.0 <= self.frame_drift < self.contact_margin_hold:
+            raise ValueError("Thresholds: need 0 <= frame_drift < contact_margin_hold, got "
+                             f"{self.frame_drift} and {self.contact_margin_hold}")
+        if self.contact_margin_all > self.contact_margin_hold - self.frame_drift + 1e-12:
+            raise ValueError("Thresholds: need contact_margin_all <= contact_margin_hold - "
+                             "frame_drift (else a triangle kept through an activation that "
+                             "does not drive it need not imply the four-leg stance), got "
+                             f"{self.contact_margin_all}, {self.contact_margin_hold} and "
+                             f"{self.frame_drift}")
         if self.posture_hold < 1.0:
             raise ValueError(f"Thresholds: posture_hold must be >= 1, got {self.posture_hold}")
 
@@ -210,6 +230,39 @@ class PredicateEvaluator:
                     total += c
                 if total <= (hold if prev >> i & 1 else strict):
                     out |= 1 << i
+        return out
+
+
+    def latch(self, m: Measurement, start: int, last: int, frame: int) -> int:
+        """The outcome of an activation: the state read from the settled robot ``m``.
+
+        ``start`` is the state the activation started in, ``last`` the state at its last
+        control tick and ``frame`` the bitmask of the predicates the action may change
+        (its ``modifies``). A predicate in the frame continues the Schmitt trigger of the
+        ticks: one that went false during the motion (a lifted foot) is true at the end
+        only at its strict threshold, so a stance is never latched true on the narrow band
+        between its two thresholds, where the next activation's creep would flip it. A
+        predicate outside the frame keeps the hysteresis of ``start`` (a threshold crossed
+        only in passing does not latch), and a three-leg stance outside the frame changes
+        only ``frame_drift`` past its threshold (the body's creep).
+        """
+        out = self.state(m, (last & frame) | (start & ~frame))
+        changed = (out ^ start) & ~frame
+        if changed:
+            th = self.thresholds
+            com = (m.com[0], m.com[1])
+            lift = self.params.foot_height() + th.contact_height_hold
+            for i, legs, _strict, hold in self._contact:
+                bit = 1 << i
+                if not changed & bit or len(legs) != 3:
+                    continue
+                margin = stability_margin(com, [(m.feet[k][0], m.feet[k][1]) for k in legs])
+                if out & bit:  # a rise: needs the creep allowance past the strict threshold
+                    if margin < th.contact_margin + th.frame_drift:
+                        out &= ~bit
+                elif margin >= hold - th.frame_drift and all(
+                        m.contacts[k] or m.feet[k][2] <= lift for k in legs):
+                    out |= bit  # a fall by creep alone: kept
         return out
 
 

@@ -40,3 +40,39 @@ def test_evaluations_leave_the_physics_trial_bit_identical(tmp_path: Path, kind:
     assert [(e.t, e.policy) for e in evals] == [(0, "random"), (0, "greedy"), (40, "greedy"),
                                                 (80, "greedy"), (120, "greedy")]
     assert all(e.steps == 12 and e.falls == 0 for e in evals)
+
+
+def test_a_forked_what_if_leaves_the_trial_bit_identical() -> None:
+    """Save, run other actions, restore: the trial then continues exactly as one never
+    forked (oracle: the same actions without the fork). PyBullet's own restoreState does
+    not give this (its solver keeps hidden state), so the fork's steps run in a copy."""
+    import numpy as np
+
+    from sim.env import QuadrupedDedsEnv
+    from sim.spec import catalogue
+    from supervisor import compile_spec
+
+    spec = catalogue()
+    sup = compile_spec(spec)
+
+    def run(fork_at: int) -> list[tuple[int, float]]:
+        env = QuadrupedDedsEnv(spec, backend="pybullet", task="turn")
+        env.reset(seed=4)
+        pick = np.random.default_rng(4)
+        out = []
+        try:
+            for t in range(16):
+                if t == fork_at:
+                    saved = env.save_state()
+                    other = np.random.default_rng(99)
+                    for _ in range(12):
+                        env.step(int(other.choice(list(sup.allowed(env.state)))))
+                    env.restore_state(saved)
+                    env.discard_state(saved)
+                _, _, _, _, info = env.step(int(pick.choice(list(sup.allowed(env.state)))))
+                out.append((env.state, info["rotation"]))
+        finally:
+            env.close()
+        return out
+
+    assert run(10) == run(-1)

@@ -61,7 +61,7 @@ def test_lifted_foot_breaks_its_stances_only() -> None:
 def test_thresholds_are_used() -> None:
     m = pose(-0.05, -0.05)
     strict = dataclasses.replace(TH, contact_margin=0.2, contact_margin_hold=0.2,
-                                 contact_margin_all=0.2)
+                                 contact_margin_all=0.19)
     loose = PredicateEvaluator(quadruped_spec().predicates, P, strict)
     assert not any(loose.values(m)[:5])
 
@@ -185,3 +185,58 @@ def test_state_is_every_rule_of_holds(dx: float, dy: float, dphi: float, lift: l
         bits = 0 if prev is None else prev
         want = encode([holds(r, m, P, TH, bool(bits >> i & 1)) for i, r in enumerate(EV.rules)])
         assert EV.state(m, prev) == want
+
+
+def _pose_with_margin_123(lo: float, hi: float) -> Measurement:
+    """A pose whose COM lies inside stance {1,2,3} by a margin in (lo, hi) (oracle:
+    :func:`stability_margin`)."""
+    for d in np.linspace(0.0, 0.06, 6001):
+        m = pose(-d, -d)
+        if lo < stability_margin(m.com_xy, m.feet_xy((1, 2, 3))) < hi:
+            return m
+    raise AssertionError(f"no pose with a margin in ({lo}, {hi})")
+
+
+P1 = 1 << EV.names.index("p1")
+
+
+def test_latch_a_driven_stance_lost_during_the_motion_needs_its_strict_threshold() -> None:
+    m = _pose_with_margin_123(TH.contact_margin_hold, TH.contact_margin)
+    # the action drives p1 (in its frame): the last tick decides, as the ticks' trigger
+    assert not EV.latch(m, start=P1, last=0, frame=P1) & P1  # lost on the way (a lift)
+    assert EV.latch(m, start=P1, last=P1, frame=P1) & P1  # held throughout: hold threshold
+    assert not EV.latch(m, start=0, last=0, frame=P1) & P1
+
+
+def test_latch_a_stance_outside_the_frame_keeps_its_start_hysteresis() -> None:
+    m = _pose_with_margin_123(TH.contact_margin_hold, TH.contact_margin)
+    assert EV.latch(m, start=P1, last=0, frame=0) & P1  # a dip in passing does not latch
+    assert not EV.latch(m, start=0, last=P1, frame=0) & P1
+
+
+def test_latch_a_stance_outside_the_frame_rises_only_past_the_creep_allowance() -> None:
+    strict, drift = TH.contact_margin, TH.frame_drift
+    creep = _pose_with_margin_123(strict, strict + drift)
+    assert EV.state(creep) & P1  # true on a fresh reading
+    assert not EV.latch(creep, start=0, last=P1, frame=0) & P1
+    assert EV.latch(creep, start=0, last=P1, frame=P1) & P1  # driven: the strict threshold
+    clear = _pose_with_margin_123(strict + drift, strict + 2 * drift)
+    assert EV.latch(clear, start=0, last=P1, frame=0) & P1
+
+
+def test_latch_a_stance_outside_the_frame_falls_only_past_the_creep_allowance() -> None:
+    hold, drift = TH.contact_margin_hold, TH.frame_drift
+    crept = _pose_with_margin_123(hold - drift, hold)
+    assert not EV.state(crept, previous=P1) & P1  # below the hold threshold on a reading
+    assert EV.latch(crept, start=P1, last=0, frame=0) & P1  # not driven: kept
+    assert not EV.latch(crept, start=P1, last=P1, frame=P1) & P1  # driven: lost
+    gone = _pose_with_margin_123(hold - 2 * drift, hold - drift)
+    assert not EV.latch(gone, start=P1, last=P1, frame=0) & P1
+    # the triangle kept true implies the four-leg stance (the domain), with all feet down
+    p5 = 1 << EV.names.index("p5")
+    assert EV.latch(crept, start=P1 | p5, last=0, frame=p5) & p5
+
+
+def test_thresholds_keep_the_four_leg_stance_below_a_crept_triangle() -> None:
+    with pytest.raises(ValueError, match="frame_drift"):
+        Thresholds(contact_margin_all=0.0105)
