@@ -194,7 +194,13 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         """Everything the next steps depend on: the physics (PyBullet ``saveState``), the
         command, the measurement, the DEDS state and the counters. With
         :meth:`restore_state` the same actions then give the same trajectory - to ask
-        "what would each action do from here?" without replaying the whole run."""
+        "what would each action do from here?" without replaying the whole run.
+
+        On PyBullet the steps between this call and the first :meth:`restore_state` of its
+        result run in a copy of the world, and that restore returns to the untouched
+        original: the trial continues bit for bit as if it had never been forked. Later
+        restores of the same state use PyBullet's ``restoreState``, exact in everything
+        PyBullet reports but not in its solver's internal state."""
         if self._backend is None or self._meas is None:
             raise RuntimeError("call reset() before save_state()")
         world: WorldState | KinematicState
