@@ -37,3 +37,19 @@ def test_domain_benchmark_counts_what_brute_force_counts(tmp_path: Path) -> None
     rows = json.loads(out.read_text())
     assert [r["order"] for r in rows] == ["derived", "dynamic reordering"]
     assert all(r["valuations"] == expected and r["nodes"] > 0 for r in rows), rows
+
+
+def test_the_committed_walking_policy_of_the_predicate_state_walks() -> None:
+    """docs/results/walk-predicate-policy.json (DEDS state -> action, from a learned gait)
+    moves the ideal robot forward by the walking criterion's 5 mm per activation or more,
+    straight; uniform allowed actions (the same executor with an empty policy) do not."""
+    from benchmarks.experiments.walk_trials import execute_policy
+
+    policy = json.loads((ROOT / "docs/results/walk-predicate-policy.json").read_text())
+    spec = str(ROOT / "specs/quadruped.toml")
+    walk = execute_policy(policy, spec, backend="kinematic", steps=300)
+    assert walk.falls == 0
+    assert walk.forward >= 0.005 and walk.rotation < 0.001
+    assert walk.fallbacks < walk.activations // 4  # it is the policy that walks
+    rand = execute_policy({}, spec, backend="kinematic", steps=300)
+    assert rand.fallbacks == rand.activations and abs(rand.forward) < 0.002

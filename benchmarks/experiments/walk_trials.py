@@ -26,6 +26,18 @@ what each costs in reward.
 ``demo``: is the hand gait a stable point of the learner at all? The learner is seeded
 with demonstrated cycles of ``sim.gaits.WALK_GAIT``, then acts greedily (still learning).
 
+``policy``: is a learned gait a controller over the DEDS state alone? The most frequent
+action in each DEDS state of a run's greedy phase (whatever else its learner state held) is
+a policy of the predicate state; ``--write FILE`` saves it as JSON (state → action name),
+``--fsc FILE`` executes a saved one. It is executed on the paper's spec from a reset, with
+the default motion (``--servo-gain``, ``--backend kinematic`` to vary it); a state the
+policy does not know, or whose action the supervisor does not allow there, gets a seeded
+uniform choice among the allowed actions (counted).
+
+    python -m benchmarks.experiments.walk_trials policy sweeps/best-walk/seed-2 --write P.json
+    python -m benchmarks.experiments.walk_trials policy \
+        --fsc docs/results/walk-predicate-policy.json
+
 ``table``: a markdown row per run directory (``deds learn`` or ``run``): greedy progress
 and error per activation (walk: forward, |rotation|; turn: rotation, translation), the
 greedy path (net yaw, net displacement: the library's ``runner.body_path``), falls and
@@ -41,6 +53,7 @@ import itertools
 import math
 import statistics
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 from sim.action_sets import ACTION_SETS, action_subset
@@ -226,6 +239,100 @@ def cmd_cycle(args: argparse.Namespace) -> int:
     return 0
 
 
+def greedy_policy(run: str) -> dict[str, str]:
+    """The most frequent action (by name) in each DEDS state (as text) of ``run``'s greedy
+    phase: the run's gait as a policy of the predicate state alone."""
+    import collections
+
+    from supervisor.learning.rundir import read_config, read_log
+
+    cfg = read_config(run)
+    spec = action_set(cfg.env.get("spec", default_spec_path()), cfg.env.get("actions", "paper"))
+    counts: dict[int, collections.Counter[int]] = collections.defaultdict(collections.Counter)
+    for row in read_log(run)[cfg.explore_until:]:
+        counts[int(row["s"])][int(row["a"])] += 1
+    return {spec.format_state(s): spec.actions[c.most_common(1)[0][0]].name
+            for s, c in sorted(counts.items())}
+
+
+@dataclass(frozen=True)
+class PolicyRun:
+    """What a policy of the DEDS state did (means over the second half of the run)."""
+
+    forward: float  # m per activation, in the body frame
+    rotation: float  # |rad| per activation
+    activations: int
+    fallbacks: int  # activations where the policy had no allowed action
+    falls: int
+
+
+def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = "pybullet",
+                   steps: int = 600, seed: int = 0,
+                   servo_gain: float | None = None) -> PolicyRun:
+    """Execute ``policy`` (state as text → action name) on the robot from a reset; a state
+    it does not know, or whose action is not allowed there, gets a seeded uniform choice."""
+    import numpy as np
+
+    spec = load_spec(spec_path)
+    sup = compile_spec(spec)
+    index = {a.name: i for i, a in enumerate(spec.actions)}
+    unknown = sorted(set(policy.values()) - set(index))
+    if unknown:
+        raise ValueError(f"actions not in {spec_path}: {', '.join(unknown)}")
+    pi = {spec.parse_state(k): index[v] for k, v in policy.items()}
+    env_cfg = EnvConfig(kind=backend, spec=spec_path, servo_gain=servo_gain)
+    env = robot_env(env_cfg, spec, backend=backend, task="walk")
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    fwd: list[float] = []
+    rot: list[float] = []
+    fallback = 0
+    try:
+        for _ in range(steps):
+            allowed = tuple(sup.allowed(env.state))
+            a = pi.get(env.state)
+            if a is None or a not in allowed:
+                a = int(allowed[int(rng.integers(len(allowed)))])
+                fallback += 1
+            _, _, terminated, _, info = env.step(a)
+            fwd.append(info["translation_body"][0])
+            rot.append(abs(info["rotation"]))
+            if terminated:
+                break
+    finally:
+        falls = env.falls
+        env.close()
+    half = len(fwd) // 2
+    return PolicyRun(statistics.fmean(fwd[half:]), statistics.fmean(rot[half:]), len(fwd),
+                     fallback, falls)
+
+
+def cmd_policy(args: argparse.Namespace) -> int:
+    """Execute a policy of the DEDS state alone (from a run's greedy phase or a file)."""
+    import json
+
+    if (args.run is None) == (args.fsc is None):
+        raise SystemExit("give a run directory or --fsc FILE (one of them)")
+    if args.fsc is not None:
+        policy = {str(k): str(v) for k, v in json.loads(Path(args.fsc).read_text()).items()}
+    else:
+        policy = greedy_policy(args.run)
+    if args.write is not None:
+        tmp = Path(str(args.write) + ".tmp")
+        tmp.write_text(json.dumps(policy, indent=1, ensure_ascii=False) + "\n")
+        tmp.replace(args.write)
+    try:
+        r = execute_policy(policy, args.spec, backend=args.backend, steps=args.steps,
+                           seed=args.seed, servo_gain=args.servo_gain)
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
+    print(f"a policy of {len(policy)} DEDS states on {args.backend} ({r.activations} "
+          f"activations, seed {args.seed}): second half forward {1000 * r.forward:.2f} mm per "
+          f"activation, |rotation| {r.rotation:.4f} rad; {r.fallbacks} uniform choices, "
+          f"{r.falls} falls")
+    return 0
+
+
 def cmd_table(args: argparse.Namespace) -> int:
     """Print a markdown table of walking runs' greedy-phase measures, from their logs."""
     from supervisor.learning import read_log
@@ -304,11 +411,20 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"))
     c.add_argument("--placement-reach", type=float, default=None, metavar="M")
+    po = sub.add_parser("policy", help="execute a run's gait as a policy of the DEDS state")
+    po.add_argument("run", nargs="?", default=None, help="a run directory (its greedy phase)")
+    po.add_argument("--fsc", default=None, help="a policy saved with --write (JSON)")
+    po.add_argument("--write", default=None, help="save the run's policy here (JSON)")
+    po.add_argument("--spec", default=default_spec_path())
+    po.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"))
+    po.add_argument("--servo-gain", type=float, default=None, metavar="G")
+    po.add_argument("--steps", type=int, default=600)
+    po.add_argument("--seed", type=int, default=0)
     tb = sub.add_parser("table", help="a markdown row of greedy measures per run directory")
     tb.add_argument("runs", nargs="+")
     args = ap.parse_args(argv)
     return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle,
-            "table": cmd_table}[args.cmd](args)
+            "policy": cmd_policy, "table": cmd_table}[args.cmd](args)
 
 
 if __name__ == "__main__":
