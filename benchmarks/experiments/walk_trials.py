@@ -280,7 +280,8 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
     if unknown:
         raise ValueError(f"actions not in {spec_path}: {', '.join(unknown)}")
     pi = {spec.parse_state(k): index[v] for k, v in policy.items()}
-    env_cfg = EnvConfig(kind=backend, spec=spec_path, servo_gain=servo_gain)
+    env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
+                        spec=spec_path, servo_gain=servo_gain)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
