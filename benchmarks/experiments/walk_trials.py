@@ -38,6 +38,9 @@ uniform choice among the allowed actions (counted).
     python -m benchmarks.experiments.walk_trials policy \
         --fsc docs/results/walk-predicate-policy.json
 
+``noops``: the fraction of a run's activations that changed nothing (the same DEDS state,
+the body moved < 0.1 mm and turned < 1 mrad), while exploring and in the greedy phase.
+
 ``table``: a markdown row per run directory (``deds learn`` or ``run``): greedy progress
 and error per activation (walk: forward, |rotation|; turn: rotation, translation), the
 greedy path (net yaw, net displacement: the library's ``runner.body_path``), falls and
@@ -334,6 +337,31 @@ def cmd_policy(args: argparse.Namespace) -> int:
     return 0
 
 
+def noop_fractions(run: str) -> tuple[float, float]:
+    """The fraction of ``run``'s activations that changed nothing, while exploring and in
+    the greedy phase."""
+    from supervisor.learning.rundir import read_config, read_log
+
+    cfg = read_config(run)
+    rows = read_log(run)
+
+    def frac(part: list[dict[str, object]]) -> float:
+        still = [r for r in part if r["s"] == r["s2"] and abs(float(r["fwd"])) < 1e-4  # type: ignore[arg-type]
+                 and abs(float(r["lat"])) < 1e-4 and abs(float(r["rot"])) < 1e-3]  # type: ignore[arg-type]
+        return len(still) / len(part) if part else math.nan
+
+    return frac(rows[:cfg.explore_until]), frac(rows[cfg.explore_until:])
+
+
+def cmd_noops(args: argparse.Namespace) -> int:
+    print("| run | activations that changed nothing, exploring | greedy |")
+    print("| --- | ---: | ---: |")
+    for run in args.runs:
+        explore, greedy = noop_fractions(run)
+        print(f"| {run} | {100 * explore:.0f} % | {100 * greedy:.0f} % |")
+    return 0
+
+
 def cmd_table(args: argparse.Namespace) -> int:
     """Print a markdown table of walking runs' greedy-phase measures, from their logs."""
     from supervisor.learning import read_log
@@ -421,11 +449,13 @@ def main(argv: list[str] | None = None) -> int:
     po.add_argument("--servo-gain", type=float, default=None, metavar="G")
     po.add_argument("--steps", type=int, default=600)
     po.add_argument("--seed", type=int, default=0)
+    no = sub.add_parser("noops", help="how many of a run's activations changed nothing")
+    no.add_argument("runs", nargs="+")
     tb = sub.add_parser("table", help="a markdown row of greedy measures per run directory")
     tb.add_argument("runs", nargs="+")
     args = ap.parse_args(argv)
     return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle,
-            "policy": cmd_policy, "table": cmd_table}[args.cmd](args)
+            "policy": cmd_policy, "noops": cmd_noops, "table": cmd_table}[args.cmd](args)
 
 
 if __name__ == "__main__":
