@@ -267,6 +267,8 @@ class PolicyRun:
     activations: int
     fallbacks: int  # activations where the policy had no allowed action
     falls: int
+    actions: tuple[int, ...]  # every executed action, from the reset
+    fsm_dot: str  # the policy as a finite-state controller (DOT), outcomes as observed
 
 
 def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = "pybullet",
@@ -275,6 +277,9 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
     """Execute ``policy`` (state as text → action name) on the robot from a reset; a state
     it does not know, or whose action is not allowed there, gets a seeded uniform choice."""
     import numpy as np
+
+    from supervisor.learning.fsm import build_fsm, fsm_dot, most_likely_cycle
+    from supervisor.learning.transitions import TransitionModel
 
     spec = load_spec(spec_path)
     sup = compile_spec(spec)
@@ -290,15 +295,20 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
     env.reset(seed=seed)
     fwd: list[float] = []
     rot: list[float] = []
+    done: list[int] = []
+    model = TransitionModel()
     fallback = 0
     try:
         for _ in range(steps):
-            allowed = tuple(sup.allowed(env.state))
-            a = pi.get(env.state)
+            s = env.state
+            allowed = tuple(sup.allowed(s))
+            a = pi.get(s)
             if a is None or a not in allowed:
                 a = int(allowed[int(rng.integers(len(allowed)))])
                 fallback += 1
             _, _, terminated, _, info = env.step(a)
+            done.append(a)
+            model.observe(s, a, env.state, 0.0)
             fwd.append(info["translation_body"][0])
             rot.append(abs(info["rotation"]))
             if terminated:
@@ -307,8 +317,14 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
         falls = env.falls
         env.close()
     half = len(fwd) // 2
+    on = {k: v for k, v in pi.items() if model.count(k, v)}
+    start = next((k for k in on), spec.parse_state("{p5}"))
+    fsm = build_fsm(on, model, start)
+    dot = fsm_dot(fsm, {k: spec.format_state(k) for k in fsm.states},
+                  {i: spec.actions[i].name for i in set(on.values())},
+                  title="walking policy of the predicate state", highlight=most_likely_cycle(fsm))
     return PolicyRun(statistics.fmean(fwd[half:]), statistics.fmean(rot[half:]), len(fwd),
-                     fallback, falls)
+                     fallback, falls, tuple(done), dot)
 
 
 def cmd_policy(args: argparse.Namespace) -> int:
@@ -334,7 +350,29 @@ def cmd_policy(args: argparse.Namespace) -> int:
           f"activations, seed {args.seed}): second half forward {1000 * r.forward:.2f} mm per "
           f"activation, |rotation| {r.rotation:.4f} rad; {r.fallbacks} uniform choices, "
           f"{r.falls} falls")
+    if args.dot is not None:
+        from supervisor.export.render import render_file
+
+        render_file(r.fsm_dot, args.dot)
+        print(f"wrote {args.dot}")
+    if args.gif is not None:
+        from sim import QuadrupedDedsEnv
+        from sim.gif import render_gif
+
+        env = QuadrupedDedsEnv(load_spec(args.spec), physics=None if args.servo_gain is None
+                               else _physics(args.servo_gain))
+        try:
+            render_gif(r.actions[:args.gif_steps], args.gif, env=env, seed=args.seed, every=10)
+        finally:
+            env.close()
+        print(f"wrote {args.gif} ({min(args.gif_steps, len(r.actions))} activations)")
     return 0
+
+
+def _physics(servo_gain: float) -> object:
+    from sim.physics import PhysicsParams
+
+    return PhysicsParams(position_gain=servo_gain)
 
 
 def noop_fractions(run: str) -> tuple[float, float]:
@@ -449,6 +487,11 @@ def main(argv: list[str] | None = None) -> int:
     po.add_argument("--servo-gain", type=float, default=None, metavar="G")
     po.add_argument("--steps", type=int, default=600)
     po.add_argument("--seed", type=int, default=0)
+    po.add_argument("--dot", default=None, metavar="FILE",
+                    help="draw the policy as a finite-state controller (.dot, .svg, .png)")
+    po.add_argument("--gif", default=None, metavar="FILE",
+                    help="render the first --gif-steps executed activations (PyBullet)")
+    po.add_argument("--gif-steps", type=int, default=48)
     no = sub.add_parser("noops", help="how many of a run's activations changed nothing")
     no.add_argument("runs", nargs="+")
     tb = sub.add_parser("table", help="a markdown row of greedy measures per run directory")
