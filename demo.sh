@@ -31,7 +31,7 @@ else
 fi
 if deds learn --help >/dev/null 2>&1; then
   echo "== short supervised learning run on the PyBullet quadruped (Dyna; the paper's plain Q: deds sweep specs/recipes/paper-turn.toml)"
-  deds learn --task turn --steps 1500 --explore-until 1000 --method dyna --seed 1 --out out/runs/turn-demo
+  deds learn --task turn --steps 1500 --explore-until 1000 --method dyna --seed 2 --out out/runs/turn-demo
   deds plot out/runs/turn-demo
   if command -v dot >/dev/null 2>&1; then
     deds gait out/runs/turn-demo -o out/turn-gait.dot --render svg
