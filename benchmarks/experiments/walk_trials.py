@@ -62,7 +62,8 @@ from pathlib import Path
 from sim.action_sets import ACTION_SETS, action_subset
 from sim.control_params import ControlParams
 from sim.env_config import EnvConfig
-from sim.runs import control_params, default_spec_path, robot_env, run_task
+from sim.runs import control_params, robot_env, run_task
+from sim.spec import default_spec_path
 from supervisor import compile_spec, load_spec
 from supervisor.ir import Spec
 
