@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Protocol, SupportsFloat
 
@@ -167,6 +168,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         self._steps = 0
         self.falls = 0
         self.last_record: StepRecord | None = None
+        self._tick_observer: Callable[[Measurement], None] | None = None
 
     # ---- gymnasium API -------------------------------------------------------------------
     @property
@@ -319,6 +321,8 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             acc["and"] &= st
             acc["or"] |= st
             visited.add(st)
+            if self._tick_observer is not None:
+                self._tick_observer(m)
             return self._monitor.update(m)
 
         result = run_activation(self._backend, self.controllers[a], ref, self.control, on_tick)
@@ -365,6 +369,18 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             "foot_bands": foot_bands(self.robot, self._meas),
         }
         return self._obs(), self._reward(info), terminated, truncated, info
+
+    @contextmanager
+    def watching_ticks(self, observer: Callable[[Measurement], None]) -> Iterator[None]:
+        """Call ``observer`` with every control tick's measurement of the steps taken
+        inside the ``with`` block (rendering, logging); it must not change the world."""
+        if self._tick_observer is not None:
+            raise RuntimeError("a tick observer is already watching this environment")
+        self._tick_observer = observer
+        try:
+            yield
+        finally:
+            self._tick_observer = None
 
     def action_masks(self) -> np.ndarray:
         """Every action is executable without a supervisor (see :class:`SupervisedEnv`)."""

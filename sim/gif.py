@@ -13,7 +13,6 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image
 
-from sim.activation import run_activation
 from sim.env import QuadrupedDedsEnv
 from sim.kinematics import Measurement
 
@@ -32,33 +31,26 @@ def record_frames(
     width: int = 320,
     height: int = 240,
 ) -> list[np.ndarray]:
-    """Run ``actions`` on a reset env (pybullet backend) and capture RGB frames."""
+    """Run ``actions`` through ``env.step`` on a reset env (pybullet backend) and capture
+    an RGB frame every ``every`` control ticks and at the end of each activation."""
     world = env._world
     if world is None:
         raise RuntimeError("rendering needs the pybullet backend")
     frames = [world.render(width, height)]
-    counter = {"n": 0}
+    ticks = 0
 
-    last = [env._state]
-
-    def on_tick(m: Measurement) -> bool:
-        counter["n"] += 1
-        last[0] = env.evaluator.state(m, last[0])
-        if counter["n"] % every == 0:
+    def on_tick(m: Measurement) -> None:
+        nonlocal ticks
+        ticks += 1
+        if ticks % every == 0:
             frames.append(world.render(width, height))
-        return env._monitor.update(m)
 
-    for a in actions:
-        ref = env.start_reference()
-        env._monitor.reset()
-        start = last[0] = env._state
-        result = run_activation(world, env.controllers[a], ref, env.control, on_tick)
-        env._meas = result.final
-        env._ref = ref
-        env._state = env.evaluator.latch(result.final, start, last[0], env.frames[a])
-        frames.append(world.render(width, height))
-        if result.fell:
-            break
+    with env.watching_ticks(on_tick):
+        for a in actions:
+            _, _, terminated, _, _ = env.step(a)
+            frames.append(world.render(width, height))
+            if terminated:
+                break
     return frames
 
 

@@ -111,6 +111,28 @@ def test_a_restored_state_replays_the_same_trajectory(backend: str) -> None:
     env.close()
 
 
+def test_a_tick_observer_sees_every_tick_and_changes_nothing() -> None:
+    # oracle: the same trajectory stepped without an observer
+    plain = _trajectory(5)
+    env = QuadrupedDedsEnv(init_noise=0.004)
+    env.reset(seed=5)
+    seen: list[Measurement] = []
+    with env.watching_ticks(seen.append):
+        for k, name in enumerate(TURN, start=1):
+            before = len(seen)
+            _, r, _, _, info = env.step(env.spec_.action_index(name))
+            assert (info["state"], env.measurement, info["physics_steps"], r) == plain[k]
+            record = env.last_record
+            assert record is not None and len(seen) - before == record.result.ticks
+            assert seen[-1] == env.measurement
+        with pytest.raises(RuntimeError, match="already watching"), env.watching_ticks(print):
+            pass
+    n = len(seen)
+    env.step(env.spec_.action_index(TURN[0]))
+    assert len(seen) == n  # the observer is gone after the block
+    env.close()
+
+
 def test_unsafe_unsupervised_action_is_a_fall() -> None:
     env = QuadrupedDedsEnv(control=ControlParams(options=MotionOptions(lift_guard=False)))
     env.reset(seed=0)
