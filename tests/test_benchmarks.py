@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from supervisor import load_spec
 from supervisor.logic.valuations import Valuations
@@ -53,3 +54,32 @@ def test_the_committed_walking_policy_of_the_predicate_state_walks() -> None:
     assert walk.fallbacks < walk.activations // 4  # it is the policy that walks
     rand = execute_policy({}, spec, backend="kinematic", steps=300)
     assert rand.fallbacks == rand.activations and abs(rand.forward) < 0.002
+
+
+def test_exploration_coverage_counts_what_the_log_holds(tmp_path: Path) -> None:
+    """walk_trials coverage against a direct count of a real (short) trial's log.jsonl."""
+    from benchmarks.experiments.walk_trials import exploration_coverage
+    from supervisor import compile_spec
+
+    run = tmp_path / "run"
+    res = subprocess.run([sys.executable, "-m", "supervisor", "learn", "--task", "walk",
+                          "--env", "kinematic", "--steps", "120", "--explore-until", "100",
+                          "--out", str(run), "--no-progress"], capture_output=True, text=True,
+                         cwd=ROOT, check=False, timeout=300)
+    assert res.returncode == 0, res.stderr
+    rows = [json.loads(ln) for ln in (run / "log.jsonl").read_text().splitlines()][:100]
+    spec = load_spec(ROOT / "specs/quadruped.toml")
+    first = rows[0]
+    policy = {spec.format_state(first["s"]): spec.actions[first["a"]].name}
+    c = exploration_coverage(str(run), policy)
+    assert c.activations == 100
+    assert c.states == len({r["s"] for r in rows})
+    assert c.pairs == len({(r["s"], r["a"]) for r in rows})
+    sup = compile_spec(spec)
+    assert c.supervised_states == len(sup.states)
+    assert c.allowed_pairs == sum(len(sup.allowed(s)) for s in sup.states)
+    assert c.per_state[0][1] == sum(r["s"] == first["s"] for r in rows)
+    assert c.per_state[0][2] == sum((r["s"], r["a"]) == (first["s"], first["a"]) for r in rows)
+    assert (c.policy_states, c.policy_pairs, c.policy_size) == (1, 1, 1)
+    with pytest.raises(ValueError, match="not in the run's action set"):
+        exploration_coverage(str(run), {"{p5}": "phi9[x|0]"})

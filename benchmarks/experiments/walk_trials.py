@@ -41,6 +41,14 @@ uniform choice among the allowed actions (counted).
 ``noops``: the fraction of a run's activations that changed nothing (the same DEDS state,
 the body moved < 0.1 mm and turned < 1 mrad), while exploring and in the greedy phase.
 
+``coverage``: how much of the supervised DEDS a run's exploration tried - the states it
+visited and the (state, action) pairs it took, of those the supervisor allows - and, with
+``--fsc FILE``, how often it visited each state of a policy and took the policy's action
+there (whether the exploration ever tried the gait).
+
+    python -m benchmarks.experiments.walk_trials coverage sweeps/paper-walk/seed-* \
+        --fsc docs/results/walk-predicate-policy.json
+
 ``table``: a markdown row per run directory (``deds learn`` or ``run``): greedy progress
 and error per activation (walk: forward, |rotation|; turn: rotation, translation), the
 greedy path (net yaw, net displacement: the library's ``runner.body_path``), falls and
@@ -401,6 +409,79 @@ def cmd_noops(args: argparse.Namespace) -> int:
     return 0
 
 
+@dataclass(frozen=True)
+class Coverage:
+    """What a run's exploring phase tried of the supervised DEDS (and of one policy)."""
+
+    activations: int
+    states: int  # distinct DEDS states it was in
+    supervised_states: int
+    pairs: int  # distinct allowed (state, action) pairs it took
+    allowed_pairs: int
+    policy_states: int  # states of the policy it was in (0 without a policy)
+    policy_pairs: int  # the policy's (state, action) pairs it took
+    policy_size: int
+    per_state: tuple[tuple[str, int, int], ...]  # policy state, its visits, the action's
+
+
+def exploration_coverage(run: str, policy: Mapping[str, str] | None = None) -> Coverage:
+    """Count, from ``run``'s log, what its exploring phase (the activations before the
+    cut-off) tried of the supervisor of its spec and action set."""
+    import collections
+
+    from supervisor.learning.rundir import read_config, read_log
+
+    cfg = read_config(run)
+    spec = action_set(cfg.env.get("spec", default_spec_path()), cfg.env.get("actions", "paper"))
+    sup = compile_spec(spec)
+    rows = read_log(run)[:cfg.explore_until]
+    visits = collections.Counter(int(r["s"]) for r in rows)
+    taken = collections.Counter((int(r["s"]), int(r["a"])) for r in rows)
+    index = {a.name: i for i, a in enumerate(spec.actions)}
+    per: list[tuple[str, int, int]] = []
+    for label, name in (policy or {}).items():
+        if name not in index:
+            raise ValueError(f"action {name!r} of the policy is not in the run's action set")
+        st = spec.parse_state(label)
+        per.append((label, visits[st], taken[(st, index[name])]))
+    return Coverage(
+        len(rows), len(visits), len(sup.states), len(taken),
+        sum(len(sup.allowed(st)) for st in sup.states),
+        sum(1 for _, v, _ in per if v), sum(1 for _, _, n in per if n), len(per), tuple(per))
+
+
+def cmd_coverage(args: argparse.Namespace) -> int:
+    import json
+
+    policy = None
+    if args.fsc is not None:
+        policy = {str(k): str(v) for k, v in json.loads(Path(args.fsc).read_text()).items()}
+    print("| run | exploring activations | states visited | (state, action) pairs taken "
+          "| policy states visited | policy actions taken |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: |")
+    covs = []
+    for run in args.runs:
+        try:
+            c = exploration_coverage(run, policy)
+        except ValueError as exc:
+            raise SystemExit(f"{run}: {exc}") from None
+        covs.append((run, c))
+        pol = (f"{c.policy_states} of {c.policy_size}", f"{c.policy_pairs} of {c.policy_size}") \
+            if policy else ("—", "—")
+        print(f"| {run} | {c.activations:,} | {c.states} of {c.supervised_states} "
+              f"| {c.pairs:,} of {c.allowed_pairs:,} ({100 * c.pairs / c.allowed_pairs:.1f} %) "
+              f"| {pol[0]} | {pol[1]} |")
+    if policy:
+        print()
+        print("| policy state | action | " + " | ".join(
+            f"{'/'.join(Path(r).parts[-2:])}: visits, action taken" for r, _ in covs) + " |")
+        print("| --- | --- |" + " ---: |" * len(covs))
+        for k, (label, name) in enumerate(policy.items()):
+            cells = " | ".join(f"{c.per_state[k][1]:,}, {c.per_state[k][2]:,}" for _, c in covs)
+            print(f"| {label} | {name.replace('|', chr(92) + '|')} | {cells} |")
+    return 0
+
+
 def cmd_table(args: argparse.Namespace) -> int:
     """Print a markdown table of walking runs' greedy-phase measures, from their logs."""
     from supervisor.learning import read_log
@@ -495,11 +576,16 @@ def main(argv: list[str] | None = None) -> int:
     po.add_argument("--gif-steps", type=int, default=48)
     no = sub.add_parser("noops", help="how many of a run's activations changed nothing")
     no.add_argument("runs", nargs="+")
+    cv = sub.add_parser("coverage", help="what a run's exploration tried of the supervised "
+                        "DEDS (and of a policy)")
+    cv.add_argument("runs", nargs="+")
+    cv.add_argument("--fsc", default=None, help="a policy saved with policy --write (JSON)")
     tb = sub.add_parser("table", help="a markdown row of greedy measures per run directory")
     tb.add_argument("runs", nargs="+")
     args = ap.parse_args(argv)
     return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle,
-            "policy": cmd_policy, "noops": cmd_noops, "table": cmd_table}[args.cmd](args)
+            "policy": cmd_policy, "noops": cmd_noops, "coverage": cmd_coverage,
+            "table": cmd_table}[args.cmd](args)
 
 
 if __name__ == "__main__":
