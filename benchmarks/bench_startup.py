@@ -35,9 +35,9 @@ class Row:
     sympy_imported: bool
 
 
-def _imports(args: list[str]) -> tuple[str, bool]:
+def _imports(args: list[str], env: dict[str, str] | None = None) -> tuple[str, bool]:
     out = subprocess.run([sys.executable, "-X", "importtime", "-m", "supervisor", *args],
-                         capture_output=True, text=True, cwd=ROOT, check=False)
+                         capture_output=True, text=True, cwd=ROOT, env=env, check=False)
     rows = []
     for line in out.stderr.splitlines():
         if not line.startswith("import time:") or "|" not in line:
@@ -50,12 +50,14 @@ def _imports(args: list[str]) -> tuple[str, bool]:
     return heavy, any(name.strip() == "sympy" for _, name in rows)
 
 
-def _time(args: list[str], repeats: int) -> list[float]:
+def _time(args: list[str], repeats: int, env: dict[str, str] | None = None) -> list[float]:
+    subprocess.run([sys.executable, "-m", "supervisor", *args], capture_output=True,
+                   cwd=ROOT, env=env, check=False)  # fills the entry-point cache (if on)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "supervisor", *args], capture_output=True,
-                       cwd=ROOT, check=False)
+                       cwd=ROOT, env=env, check=False)
         times.append(1000 * (time.perf_counter() - t0))
     return times
 
@@ -85,6 +87,12 @@ def run(quick: bool) -> list[Row]:
         rows.append(Row("deds " + " ".join(a if a != str(out) else "x.json" for a in args),
                         round(statistics.median(times), 1), round(min(times), 1),
                         TARGETS_MS[key], heavy, sym))
+    # the first --help after an install (or with DEDS_CACHE_DIR=""): entry points scanned
+    env = {**os.environ, "DEDS_CACHE_DIR": ""}
+    times = _time(["--help"], repeats, env)
+    heavy, sym = _imports(["--help"], env)
+    rows.append(Row("deds --help (entry-point cache off: first run after an install)",
+                    round(statistics.median(times), 1), round(min(times), 1), 0, heavy, sym))
     return rows
 
 

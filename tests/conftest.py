@@ -9,9 +9,13 @@ from __future__ import annotations
 
 import os
 import shutil
+import tempfile
 
 import pytest
 from hypothesis import HealthCheck, settings
+
+# commands run by the tests keep their entry-point cache out of the user's ~/.cache
+os.environ.setdefault("DEDS_CACHE_DIR", tempfile.mkdtemp(prefix="deds-test-cache-"))
 
 settings.register_profile("dev", max_examples=40, deadline=None)
 settings.register_profile(

@@ -5,12 +5,25 @@ subcommand NAME to the ``deds`` subparsers (the robot's commands: :mod:`sim.cli`
 loaded when first needed, to run one or to list every command in ``deds --help``, so that
 ``deds --version`` and the built-in commands neither import importlib.metadata (which scans
 the installed distributions) nor the plugins' modules.
+
+The group's entry points are cached in ``$DEDS_CACHE_DIR`` (default
+``$XDG_CACHE_HOME/deds``, else ``~/.cache/deds``), one file per interpreter, keyed on every
+``sys.path`` entry and its modification time: installing or removing a distribution adds or
+removes a ``*.dist-info`` directory, which changes its directory's time, so the next lookup
+scans again. ``DEDS_CACHE_DIR=""`` turns the cache off. Scanning 140 distributions costs
+some 25 ms, a visible part of ``deds --help``'s start-up.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib
+import json
+import os
+import re
 import sys
+import zlib
 from collections.abc import Callable
 from typing import Any
 
@@ -76,17 +89,80 @@ def add_plugin_commands(sub: Any) -> None:
 
 
 def _entry_points(group: str) -> list[tuple[str, str]]:
-    """``(name, value)`` of the installed entry points in ``group``."""
+    """``(name, value)`` of the installed entry points in ``group``, from the cache when no
+    ``sys.path`` entry changed since it was written."""
+    key = _environment_key()
+    path = _cache_file()
+    if path is not None:
+        try:
+            with open(path, encoding="utf-8") as fh:
+                cached = json.load(fh)
+            if cached.get("key") == key and group in cached.get("groups", {}):
+                return [(str(n), str(v)) for n, v in cached["groups"][group]]
+        except (OSError, ValueError, TypeError, AttributeError):
+            pass  # absent, unreadable or from another version: scan
+    found = scan_entry_points(group)
+    if path is not None:
+        _write_cache(path, {"key": key, "groups": {group: found}})
+    return found
+
+
+def scan_entry_points(group: str) -> list[tuple[str, str]]:
+    """``(name, value)`` of ``group``'s entry points, read through importlib.metadata."""
     from importlib.metadata import entry_points
 
     return [(ep.name, ep.value) for ep in entry_points(group=group)]
 
 
-def _load_entry_point(value: str) -> Any:
-    """The object an entry point's ``module:attr [extras]`` names."""
-    from importlib.metadata import EntryPoint
+def _environment_key() -> list[object]:
+    """What the installed distributions depend on: the interpreter, and each ``sys.path``
+    entry with its modification time (``None`` where it does not exist)."""
+    key: list[object] = [sys.executable, sys.version]
+    for entry in sys.path:
+        try:
+            key.append([entry, os.stat(entry or ".").st_mtime_ns])
+        except OSError:
+            key.append([entry, None])
+    return key
 
-    return EntryPoint(name="", value=value, group=COMMAND_GROUP).load()
+
+def _cache_file() -> str | None:
+    root = os.environ.get("DEDS_CACHE_DIR")
+    if root is None:
+        xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        root = os.path.join(xdg, "deds")
+    if not root:
+        return None
+    tag = zlib.crc32(sys.executable.encode("utf-8", "surrogateescape"))
+    return os.path.join(root, f"entry-points-{tag:08x}.json")
+
+
+def _write_cache(path: str, data: dict[str, object]) -> None:
+    """Write the cache atomically; a cache that cannot be written is simply not kept."""
+    tmp = f"{path}.{os.getpid()}.tmp"
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(tmp, "w", encoding="utf-8") as fh:
+            json.dump(data, fh)
+        os.replace(tmp, path)
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+
+
+_ENTRY_POINT = re.compile(r"^\s*(?P<module>[\w.]+)\s*(:\s*(?P<attr>[\w.]+)\s*)?(\[.*\])?\s*$")
+
+
+def _load_entry_point(value: str) -> Any:
+    """The object an entry point's ``module:attr [extras]`` names (what
+    ``importlib.metadata.EntryPoint.load`` does, without importing importlib.metadata)."""
+    match = _ENTRY_POINT.match(value)
+    if match is None:
+        raise ValueError(f"malformed entry point {value!r}: expected 'module:attr'")
+    obj: Any = importlib.import_module(match["module"])
+    for part in match["attr"].split(".") if match["attr"] else ():
+        obj = getattr(obj, part)
+    return obj
 
 
 def _add_broken(sub: Any, name: str, target: str, exc: BaseException) -> None:

@@ -252,10 +252,41 @@ def _check_consistent(data: dict[str, Any], sup: Supervisor, where: str) -> None
 
 
 def dumps(data: dict[str, Any], compact: bool = False) -> str:
-    """JSON text: indented for reading, or ``compact`` (no whitespace) for bulk data."""
+    """JSON text: laid out for reading, or ``compact`` (no whitespace) for bulk data.
+
+    The readable layout indents objects by one space a level and writes every list on one
+    line, or, when it holds objects or lists, one item a line: a state, an action or a
+    predicate is one line to read or ``grep``. Each line is encoded by the json module's C
+    encoder, several times faster than its indenting (pure-Python) one on a supervisor
+    with thousands of states.
+    """
     if compact:
         return json.dumps(data, ensure_ascii=False, separators=(",", ":")) + "\n"
-    return json.dumps(data, ensure_ascii=False, indent=1) + "\n"
+    out: list[str] = []
+    _layout(data, 0, out)
+    return "".join(out) + "\n"
+
+
+def _line(value: Any) -> str:
+    return json.dumps(value, ensure_ascii=False)
+
+
+def _layout(value: Any, level: int, out: list[str]) -> None:
+    pad = " " * (level + 1)
+    if isinstance(value, dict) and value:
+        out.append("{")
+        for i, (key, item) in enumerate(value.items()):
+            name = key if isinstance(key, str) else next(iter(json.loads(_line({key: 0}))))
+            out.append(("," if i else "") + "\n" + pad + _line(name) + ": ")
+            _layout(item, level + 1, out)
+        out.append("\n" + " " * level + "}")
+    elif (isinstance(value, (list, tuple)) and value
+          and any(isinstance(v, (dict, list, tuple)) for v in value)):
+        out.append("[")
+        out.append(",".join("\n" + pad + _line(v) for v in value))
+        out.append("\n" + " " * level + "]")
+    else:
+        out.append(_line(value))
 
 
 def load_json(path: str | os.PathLike[str]) -> Any:

@@ -84,3 +84,90 @@ def test_version_and_builtin_commands_load_no_plugins() -> None:
                          capture_output=True, text=True, cwd=ROOT, check=False)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+# -- the entry-point cache ---------------------------------------------------------------------
+_LOOKUP = ("import json, sys\nfrom supervisor.cli.plugins import COMMAND_GROUP, _entry_points\n"
+           "found = _entry_points(COMMAND_GROUP)\n"
+           "print(json.dumps([sorted(map(list, found)), 'importlib.metadata' in sys.modules]))")
+_SCAN = ("import json\nfrom importlib.metadata import entry_points\n"
+         "found = entry_points(group='deds.commands')\n"
+         "print(json.dumps(sorted([e.name, e.value] for e in found)))")
+
+
+def _python(code: str, cache: Path | str, path: Path | None = None
+            ) -> subprocess.CompletedProcess[str]:
+    import os
+
+    env = {**os.environ, "DEDS_CACHE_DIR": str(cache)}
+    if path is not None:
+        env["PYTHONPATH"] = f"{path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, env=env, check=True)
+
+
+def _lookup(cache: Path | str, path: Path | None = None) -> tuple[list[list[str]], bool]:
+    import json
+
+    found, scanned = json.loads(_python(_LOOKUP, cache, path).stdout)
+    return found, scanned
+
+
+def _plugin(root: Path, name: str, command: str) -> None:
+    dist = root / f"{name}-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text(f"[deds.commands]\n{command} = {name}:add\n")
+
+
+def test_cached_entry_points_are_what_importlib_metadata_finds(tmp_path: Path) -> None:
+    import json
+
+    cache, site = tmp_path / "cache", tmp_path / "site"
+    site.mkdir()
+    oracle = json.loads(_python(_SCAN, "", site).stdout)
+    first, scanned_first = _lookup(cache, site)
+    again, scanned_again = _lookup(cache, site)
+    assert first == again == oracle
+    assert scanned_first and not scanned_again  # the second lookup read the cache
+    assert len(list(cache.iterdir())) == 1
+
+
+def test_installing_a_distribution_invalidates_the_cache(tmp_path: Path) -> None:
+    import json
+
+    cache, site = tmp_path / "cache", tmp_path / "site"
+    site.mkdir()
+    before, _ = _lookup(cache, site)
+    assert "fly" not in {n for n, _ in before}
+    _plugin(site, "fly_plugin", "fly")  # a new *.dist-info changes the directory's time
+    after, scanned = _lookup(cache, site)
+    assert scanned and after == json.loads(_python(_SCAN, "", site).stdout)
+    assert ["fly", "fly_plugin:add"] in after
+    import shutil
+
+    shutil.rmtree(site / "fly_plugin-1.0.dist-info")  # and removing it does too
+    assert _lookup(cache, site)[0] == before
+
+
+def test_a_corrupt_or_unwritable_cache_is_ignored(tmp_path: Path) -> None:
+    cache = tmp_path / "cache"
+    good, _ = _lookup("")
+    _lookup(cache)
+    for f in cache.iterdir():
+        f.write_text("{not json")
+    assert _lookup(cache) == (good, True)
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    assert _lookup(blocker / "sub") == (good, True)  # cannot be created: no cache, same answer
+    assert _lookup("") == (good, True)  # DEDS_CACHE_DIR="" turns it off
+
+
+def test_entry_point_values_load_like_importlib_metadata() -> None:
+    from importlib.metadata import EntryPoint
+
+    from supervisor.cli.plugins import _load_entry_point
+
+    for value in ("sim.cli:add_learn", "os.path:join", "os:path.join", "json",
+                  "sim.cli : add_plot [sim]"):
+        assert _load_entry_point(value) is EntryPoint(name="", value=value, group="g").load()

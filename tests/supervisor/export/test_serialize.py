@@ -6,6 +6,8 @@ import json
 from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from supervisor import compile_spec, load_spec
 from supervisor.analysis.verify import verify
@@ -35,6 +37,30 @@ def test_supervisor_round_trip_and_verify_from_file(tmp_path: Path) -> None:
     back = load_supervisor(path)
     assert back == sup
     assert verify(back).ok
+
+
+_JSON = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(),
+    lambda inner: st.lists(inner, max_size=4)
+    | st.dictionaries(st.text() | st.integers() | st.booleans(), inner, max_size=4),
+    max_leaves=30,
+)
+
+
+@given(st.dictionaries(st.text(), _JSON, max_size=5))
+def test_the_readable_layout_is_the_same_json_as_the_json_module_writes(data: dict) -> None:
+    assert json.loads(dumps(data)) == json.loads(json.dumps(data))
+    assert json.loads(dumps(data, compact=True)) == json.loads(json.dumps(data))
+
+
+def test_a_state_is_one_line_and_a_scalar_list_stays_on_its_line() -> None:
+    sup = compile_spec(load_spec(SPEC))
+    lines = dumps(supervisor_to_dict(sup)).splitlines()
+    states = lines[lines.index(' "states": [') + 1:]
+    states = states[:states.index(" ],")]
+    assert len(states) == len(sup.states)
+    assert [json.loads(x.rstrip(","))["state"] for x in states] == list(sup.states)
+    assert '  "modifies": [' not in "\n".join(lines)  # lists of names are not spread out
 
 
 def test_json_is_deterministic() -> None:
