@@ -22,6 +22,9 @@ from pathlib import Path
 from benchmarks.common import table_main
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the environment of every measured process: bytecode caching on (an installed package
+#: has its modules compiled by pip; a checkout writes __pycache__ on the warm-up run)
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 TARGETS_MS = {"--version": 100, "--help": 100, "check": 250, "compile": 300}
 
 
@@ -35,7 +38,7 @@ class Row:
     sympy_imported: bool
 
 
-def _imports(args: list[str], env: dict[str, str] | None = None) -> tuple[str, bool]:
+def _imports(args: list[str], env: dict[str, str] = ENV) -> tuple[str, bool]:
     out = subprocess.run([sys.executable, "-X", "importtime", "-m", "supervisor", *args],
                          capture_output=True, text=True, cwd=ROOT, env=env, check=False)
     rows = []
@@ -50,7 +53,7 @@ def _imports(args: list[str], env: dict[str, str] | None = None) -> tuple[str, b
     return heavy, any(name.strip() == "sympy" for _, name in rows)
 
 
-def _time(args: list[str], repeats: int, env: dict[str, str] | None = None) -> list[float]:
+def _time(args: list[str], repeats: int, env: dict[str, str] = ENV) -> list[float]:
     subprocess.run([sys.executable, "-m", "supervisor", *args], capture_output=True,
                    cwd=ROOT, env=env, check=False)  # fills the entry-point cache (if on)
     times = []
@@ -68,7 +71,7 @@ def _baseline(repeats: int) -> Row:
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "pass"], capture_output=True, check=False)
+        subprocess.run([sys.executable, "-c", "pass"], capture_output=True, env=ENV, check=False)
         times.append(1000 * (time.perf_counter() - t0))
     return Row("python -c pass (the interpreter alone)", round(statistics.median(times), 1),
                round(min(times), 1), 0, "", False)
@@ -88,7 +91,7 @@ def run(quick: bool) -> list[Row]:
                         round(statistics.median(times), 1), round(min(times), 1),
                         TARGETS_MS[key], heavy, sym))
     # the first --help after an install (or with DEDS_CACHE_DIR=""): entry points scanned
-    env = {**os.environ, "DEDS_CACHE_DIR": ""}
+    env = {**ENV, "DEDS_CACHE_DIR": ""}
     times = _time(["--help"], repeats, env)
     heavy, sym = _imports(["--help"], env)
     rows.append(Row("deds --help (entry-point cache off: first run after an install)",

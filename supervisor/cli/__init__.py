@@ -290,24 +290,25 @@ def _engine_opt(p: argparse.ArgumentParser) -> None:
                         "'symbolic' extra; see docs/engines.md)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="deds",
-        description="Compile boolean DEDS specs into verified supervisors, check and draw them.",
-        epilog="exit status: 0 success, 1 a check failed or the spec is unrealizable, "
-               "2 bad input",
-    )
-    parser.add_argument("--version", action="version", version=f"deds {supervisor.__version__}",
-                        help="show the program's version number and exit")
-    sub = cast("Commands", parser.add_subparsers(dest="command", metavar="COMMAND",
-                                                 required=True, action=Commands))
+#: each built-in command's line in ``deds --help`` (declared before its parser is built)
+HELP = {
+    "check": "parse and validate a spec, print a summary",
+    "compile": "synthesise the supervisor and print its size",
+    "verify": "independently check a supervisor against its spec",
+    "explain": "why a state is (not) supervised, or an action (not) allowed",
+    "ctl": "model-check CTL formulas on the supervised automaton",
+    "dot": "draw the supervisor as Graphviz DOT (optionally render)",
+}
 
-    p = sub.add_parser("check", help="parse and validate a spec, print a summary")
+
+def _add_core_parsers(sub: Commands) -> None:
+    """The library's own commands (declared in :data:`HELP`)."""
+    p = sub.add_parser("check", help=HELP["check"])
     p.add_argument("spec", help="spec TOML file")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_check)
 
-    p = sub.add_parser("compile", help="synthesise the supervisor and print its size")
+    p = sub.add_parser("compile", help=HELP["compile"])
     p.add_argument("spec", help="spec TOML file")
     p.add_argument("-o", "--output", help="write the supervisor (or with --ir, the IR) as JSON")
     p.add_argument("--ir", action="store_true", help="write the core IR instead of compiling")
@@ -319,14 +320,13 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_opt(p)
     p.set_defaults(func=cmd_compile)
 
-    p = sub.add_parser("verify", help="independently check a supervisor against its spec")
+    p = sub.add_parser("verify", help=HELP["verify"])
     p.add_argument("target", help="spec TOML file (compiled now) or compiled .json")
     p.add_argument("--json", action="store_true", help="machine-readable report")
     _engine_opt(p)
     p.set_defaults(func=cmd_verify)
 
-    p = sub.add_parser("explain", help="why a state is (not) supervised, or an action "
-                                       "(not) allowed")
+    p = sub.add_parser("explain", help=HELP["explain"])
     p.add_argument("target", help="spec TOML file or compiled .json")
     p.add_argument("--state", required=True, help='true predicates, e.g. "p1 p5" or "{}"')
     p.add_argument("--action", help="explain only this action (name or alias)")
@@ -335,14 +335,14 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_opt(p)
     p.set_defaults(func=cmd_explain)
 
-    p = sub.add_parser("ctl", help="model-check CTL formulas on the supervised automaton")
+    p = sub.add_parser("ctl", help=HELP["ctl"])
     p.add_argument("target", help="spec TOML file or compiled .json")
     p.add_argument("formula", nargs="+", help='CTL formula, e.g. "AG (p1 | p5)"')
     p.add_argument("--json", action="store_true", help="machine-readable output")
     _engine_opt(p)
     p.set_defaults(func=cmd_ctl)
 
-    p = sub.add_parser("dot", help="draw the supervisor as Graphviz DOT (optionally render)")
+    p = sub.add_parser("dot", help=HELP["dot"])
     p.add_argument("target", help="spec TOML file or compiled .json")
     p.add_argument("-o", "--output", help="output file (default: DOT on stdout)")
     p.add_argument("--render", choices=("svg", "png", "pdf"), help="render with Graphviz")
@@ -356,13 +356,24 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_opt(p)
     p.set_defaults(func=cmd_dot)
 
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="deds",
+        description="Compile boolean DEDS specs into verified supervisors, check and draw them.",
+        epilog="exit status: 0 success, 1 a check failed or the spec is unrealizable, "
+               "2 bad input",
+    )
+    parser.add_argument("--version", action="version", version=f"deds {supervisor.__version__}",
+                        help="show the program's version number and exit")
+    sub = cast("Commands", parser.add_subparsers(dest="command", metavar="COMMAND",
+                                                 required=True, action=Commands))
+
+    sub.declare(HELP, _add_core_parsers)
     from supervisor.cli import controlbasis, explore, export, markov, sweep
 
-    controlbasis.add_parsers(sub)
-    explore.add_parsers(sub)
-    export.add_parsers(sub)
-    sweep.add_parsers(sub)
-    markov.add_parsers(sub)
+    for module in (controlbasis, explore, export, sweep, markov):
+        sub.declare(module.HELP, module.add_parsers)
     sub.add_plugins_on_demand()
     return parser
 

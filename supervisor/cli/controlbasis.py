@@ -35,15 +35,22 @@ EXIT_BAD = 2
 EXPAND_FORMAT = "deds-expand/1"
 
 
+#: each command's line in ``deds --help`` (declared before its parser is built)
+HELP = {
+    "expand": "print the IR a control-basis spec generates",
+    "generate": "generate a family of specs",
+}
+
+
 def add_parsers(subparsers: Any) -> None:
     """Register ``expand`` and ``generate`` on an argparse subparsers object."""
-    p = subparsers.add_parser("expand", help="print the IR a control-basis spec generates")
+    p = subparsers.add_parser("expand", help=HELP["expand"])
     p.add_argument("spec", help="spec TOML file")
     p.add_argument("--json", action="store_true", help=f"machine-readable ({EXPAND_FORMAT})")
     p.add_argument("-o", "--output", help="write to this file (atomically) instead of stdout")
     p.set_defaults(func=cmd_expand)
 
-    g = subparsers.add_parser("generate", help="generate a family of specs")
+    g = subparsers.add_parser("generate", help=HELP["generate"])
     gsub = g.add_subparsers(dest="family", metavar="FAMILY", required=True)
     r = gsub.add_parser("radial", help="a radial robot with N legs (control-basis TOML)")
     r.add_argument("--legs", type=int, required=True, metavar="N", help="number of legs (3-10)")

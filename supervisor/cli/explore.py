@@ -71,9 +71,15 @@ def cmd_explore(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: each command's line in ``deds --help`` (declared before its parser is built)
+HELP = {
+    "explore": ("write one self-contained HTML page to explore a "
+                "supervisor (and a learning run) in a browser"),
+}
+
+
 def add_parsers(sub: Any) -> None:
-    p = sub.add_parser("explore", help="write one self-contained HTML page to explore a "
-                                       "supervisor (and a learning run) in a browser")
+    p = sub.add_parser("explore", help=HELP["explore"])
     p.add_argument("target", help="spec TOML file (compiled now) or compiled .json")
     p.add_argument("-o", "--output", required=True, help="the HTML file to write")
     p.add_argument("--run", metavar="RUN_DIR",

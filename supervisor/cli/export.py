@@ -18,10 +18,16 @@ from supervisor.fileio import atomic_write_text
 EXIT_OK = 0
 
 
+#: each command's line in ``deds --help`` (declared before its parser is built)
+HELP = {
+    "export": ("write the supervised closed loop for another "
+               "model checker (Promela for SPIN)"),
+}
+
+
 def add_parsers(subparsers: Any) -> None:
     """Register ``export`` (with the format ``promela``) on an argparse subparsers object."""
-    p = subparsers.add_parser("export", help="write the supervised closed loop for another "
-                                             "model checker (Promela for SPIN)")
+    p = subparsers.add_parser("export", help=HELP["export"])
     fmt = p.add_subparsers(dest="format", metavar="FORMAT", required=True)
     pr = fmt.add_parser("promela", help="Promela for SPIN: safety asserted, deadlocks are "
                                         "invalid end states (docs/model-checking.md)")

@@ -48,10 +48,16 @@ def cmd_markov_test(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: each command's line in ``deds --help`` (declared before its parser is built)
+HELP = {
+    "markov-test": ("test learning runs for outcomes that depend on the history "
+                    "(is the learner's state Markov?)"),
+}
+
+
 def add_parsers(sub: Any) -> None:
     p = sub.add_parser(
-        "markov-test", help="test learning runs for outcomes that depend on the history "
-                            "(is the learner's state Markov?)",
+        "markov-test", help=HELP["markov-test"],
         description="Groups the runs' activations by (state, action) and tests whether the "
                     "outcome depends on the previous action or state within the groups: the "
                     "G statistic of independence and its conditional mutual information, "

@@ -24,7 +24,7 @@ import os
 import re
 import sys
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 EXIT_BAD = 2
@@ -33,12 +33,19 @@ COMMAND_GROUP = "deds.commands"
 
 
 class _CommandMap(dict[str, argparse.ArgumentParser]):
-    """The subcommands' parsers by name. Looking up a name that is not there first calls
-    ``on_miss`` (once): the plugin commands are added only when one may be asked for."""
+    """The subcommands' parsers by name, built when first looked up.
+
+    ``pending`` holds the declared commands whose parsers are not built yet (a name is in
+    the map all the same); looking one up builds it. Looking up a name that is neither
+    there nor pending first calls ``on_miss`` (once): the plugin commands are added only
+    when one may be asked for."""
 
     def __init__(self) -> None:
         super().__init__()
         self.on_miss: Callable[[], None] | None = None
+        self.pending: dict[str, Callable[[], None]] = {}
+        self.order: dict[str, None] = {}  # every name, declared or added, in that order
+        self.adding = False
 
     def load(self) -> None:
         on_miss, self.on_miss = self.on_miss, None
@@ -46,11 +53,26 @@ class _CommandMap(dict[str, argparse.ArgumentParser]):
             on_miss()
 
     def __contains__(self, name: object) -> bool:
-        if not super().__contains__(name):
+        if super().__contains__(name) or name in self.pending:
+            return True
+        if not self.adding:
             self.load()
         return super().__contains__(name)
 
+    def __setitem__(self, name: str, parser: argparse.ArgumentParser) -> None:
+        self.order.setdefault(name)
+        super().__setitem__(name, parser)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(list(self.order))
+
     def __missing__(self, name: str) -> argparse.ArgumentParser:
+        build = self.pending.get(name)
+        if build is not None:
+            build()
+            if not super().__contains__(name):
+                raise AssertionError(f"building the command {name!r} did not add it")
+            return super().__getitem__(name)
         self.load()
         if not super().__contains__(name):
             raise KeyError(name)
@@ -58,13 +80,38 @@ class _CommandMap(dict[str, argparse.ArgumentParser]):
 
 
 class Commands(argparse._SubParsersAction):  # type: ignore[type-arg]
-    """The subparsers action of ``deds``. It adds the plugin commands
-    (:func:`add_plugin_commands`) the first time a command it does not have is asked for,
-    or when ``--help`` lists them all."""
+    """The subparsers action of ``deds``.
+
+    Commands are *declared* with their line for ``--help`` (:meth:`declare`) and their
+    parsers built only when the command runs or shows its own help, so start-up builds one
+    parser, not thirty. It adds the plugin commands (:func:`add_plugin_commands`) the
+    first time a command it does not have is asked for, or when ``--help`` lists them all."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.choices = self._name_parser_map = self._commands = _CommandMap()
+
+    def declare(self, helps: Mapping[str, str], build: Callable[[Any], None]) -> None:
+        """List the commands ``helps`` names (with their help lines) now; ``build(self)``
+        adds their parsers (through :meth:`add_parser`) when one of them is looked up."""
+        for name, text in helps.items():
+            self._choices_actions.append(self._ChoicesPseudoAction(name, (), text))
+            self._commands.pending[name] = lambda: build(self)
+            self._commands.order.setdefault(name)
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        if self._commands.pending.pop(name, None) is not None:
+            listed = next(a.help for a in self._choices_actions if a.metavar == name)
+            given = kwargs.pop("help", listed)  # declare() has listed it
+            if given != listed:
+                raise AssertionError(f"command {name!r} declared with help {listed!r} "
+                                     f"but built with {given!r}")
+        self._commands.adding = True  # argparse's duplicate check must not load plugins
+        try:
+            parser: argparse.ArgumentParser = super().add_parser(name, **kwargs)
+        finally:
+            self._commands.adding = False
+        return parser
 
     def add_plugins_on_demand(self) -> None:
         """Called once the built-in commands are in (a name they do not have is a plugin's)."""

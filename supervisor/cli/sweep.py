@@ -150,10 +150,18 @@ def cmd_sweep_report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: each command's line in ``deds --help`` (declared before its parser is built)
+HELP = {
+    "sweep": ("run every seed of one or more recipes as 'deds learn' runs (local "
+              "process pool or Ray); skips complete runs, resumes interrupted ones"),
+    "sweep-report": ("a sweep's results: success fractions (95%% Wilson), held-out "
+                     "seeds, learning speed by execution; Markdown, JSON, plots"),
+}
+
+
 def add_parsers(sub: Any) -> None:
     p = sub.add_parser(
-        "sweep", help="run every seed of one or more recipes as 'deds learn' runs (local "
-                      "process pool or Ray); skips complete runs, resumes interrupted ones",
+        "sweep", help=HELP["sweep"],
         description="Each (recipe, seed) is a 'deds learn' run in OUT/RECIPE/seed-S. Run the "
                     "same command again after an interruption: complete runs are skipped, "
                     "started ones resumed. A run whose process dies is retried once. Recipes: "
@@ -177,8 +185,7 @@ def add_parsers(sub: Any) -> None:
     p.set_defaults(func=cmd_sweep)
 
     r = sub.add_parser(
-        "sweep-report", help="a sweep's results: success fractions (95%% Wilson), held-out "
-                             "seeds, learning speed by execution; Markdown, JSON, plots",
+        "sweep-report", help=HELP["sweep-report"],
         description="Reads OUT/RECIPE/seed-*/ (evals.jsonl, summary.json) of a 'deds sweep' "
                     "directory. Writes OUT/RECIPE/report.json and report.png (or into "
                     "--json-dir / --plot-dir as RECIPE.json / RECIPE.png) and prints the "

@@ -171,3 +171,57 @@ def test_entry_point_values_load_like_importlib_metadata() -> None:
     for value in ("sim.cli:add_learn", "os.path:join", "os:path.join", "json",
                   "sim.cli : add_plot [sim]"):
         assert _load_entry_point(value) is EntryPoint(name="", value=value, group="g").load()
+
+
+# -- commands declared first, their parsers built on demand -------------------------------------
+def _commands(parser: object) -> object:
+    import argparse
+
+    from supervisor.cli.plugins import Commands
+
+    actions = [a for a in parser._actions if isinstance(a, Commands)]  # type: ignore[attr-defined]
+    assert len(actions) == 1 and isinstance(actions[0], argparse.Action)
+    return actions[0]
+
+
+def test_help_builds_no_command_parser_and_lists_what_the_built_ones_say() -> None:
+    from supervisor.cli import build_parser
+
+    lazy = build_parser()
+    listing = lazy.format_help()
+    commands = _commands(lazy)._commands  # type: ignore[attr-defined]
+    declared = list(commands.pending)
+    assert len(declared) >= 13 and "compile" in declared
+    assert not any(dict.__contains__(commands, n) for n in declared)  # nothing built yet
+    eager = build_parser()
+    built = _commands(eager)._commands  # type: ignore[attr-defined]
+    for name in list(built.pending):
+        assert built[name].prog == f"deds {name}"  # builds it
+    assert not built.pending
+    # building checks each module's help against the declared line (an AssertionError
+    # otherwise) and adds no second line: the listing is the same
+    assert eager.format_help() == listing
+    for name in declared:
+        assert name in listing
+
+
+def test_a_declared_command_builds_only_its_own_module() -> None:
+    from supervisor.cli import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["check", "x.toml"])
+    assert args.spec == "x.toml"
+    commands = _commands(parser)._commands  # type: ignore[attr-defined]
+    assert dict.__contains__(commands, "check") and dict.__contains__(commands, "compile")
+    assert not dict.__contains__(commands, "sweep") and "sweep" in commands.pending
+    assert commands.on_miss is not None  # the plugins were not looked up either
+
+
+def test_an_unknown_command_lists_every_command_in_order() -> None:
+    out = _deds("nosuch")
+    assert out.returncode == 2
+    listed = out.stderr.split("choose from ", 1)[1]
+    names = [n.strip(" '()\n") for n in listed.split(",")]
+    for name in ("check", "compile", "sweep-report", "markov-test", "learn", "audit"):
+        assert name in names
+    assert names.index("check") < names.index("compile") < names.index("learn")
