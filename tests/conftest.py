@@ -7,6 +7,7 @@ selected automatically when CI is set), ``deep`` (long; run explicitly with
 
 from __future__ import annotations
 
+import atexit
 import os
 import shutil
 import tempfile
@@ -15,7 +16,10 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 # commands run by the tests keep their entry-point cache out of the user's ~/.cache
-os.environ.setdefault("DEDS_CACHE_DIR", tempfile.mkdtemp(prefix="deds-test-cache-"))
+if "DEDS_CACHE_DIR" not in os.environ:
+    _cache = tempfile.mkdtemp(prefix="deds-test-cache-")
+    os.environ["DEDS_CACHE_DIR"] = _cache
+    atexit.register(shutil.rmtree, _cache, ignore_errors=True)
 
 settings.register_profile("dev", max_examples=40, deadline=None)
 settings.register_profile(
