@@ -83,3 +83,37 @@ def test_exploration_coverage_counts_what_the_log_holds(tmp_path: Path) -> None:
     assert (c.policy_states, c.policy_pairs, c.policy_size) == (1, 1, 1)
     with pytest.raises(ValueError, match="not in the run's action set"):
         exploration_coverage(str(run), {"{p5}": "phi9[x|0]"})
+
+
+def test_beam_search_finds_what_brute_force_finds_and_its_sequence_replays() -> None:
+    """walk_trials search, wide enough to keep every configuration of depth 1, against an
+    exhaustive search of all two-activation sequences on the ideal robot, and its best
+    sequence replayed from a reset."""
+    from benchmarks.experiments.walk_trials import beam_search
+    from sim import QuadrupedDedsEnv
+    from sim.action_sets import action_subset
+    from supervisor import compile_spec
+
+    spec = action_subset(load_spec(ROOT / "specs/quadruped.toml"), "straight")
+    sup = compile_spec(spec)
+    env = QuadrupedDedsEnv(spec=spec, backend="kinematic", task="walk")
+    env.reset(seed=0)
+    start = env.save_state()
+    score: dict[tuple[int, ...], float] = {}
+    for a in sup.allowed(env.state):
+        env.restore_state(start)
+        _, _, _, _, first = env.step(int(a))
+        middle = env.save_state()
+        for b in sup.allowed(env.state):
+            env.restore_state(middle)
+            _, _, _, _, second = env.step(int(b))
+            score[(int(a), int(b))] = (first["translation_body"][0]
+                                       + second["translation_body"][0])
+    found = beam_search(spec, 2, 1000, rotation_weight=0.0)
+    assert found.forward == pytest.approx(max(score.values()), abs=1e-12)
+    assert found.actions in score and score[found.actions] == pytest.approx(found.forward)
+    env.reset(seed=0)  # the sequence does from a fresh reset what the search said
+    moved = sum(env.step(a)[4]["translation_body"][0] for a in found.actions)
+    env.close()
+    assert moved == pytest.approx(found.forward, abs=1e-12)
+    assert len(found.best_per_depth) == 2 and found.best_per_depth[-1] == found.forward

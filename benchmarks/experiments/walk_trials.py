@@ -49,6 +49,15 @@ there (whether the exploration ever tried the gait).
     python -m benchmarks.experiments.walk_trials coverage sweeps/paper-walk/seed-* \
         --fsc docs/results/walk-predicate-policy.json
 
+``search``: does an action set contain a walking gait at all? A beam search over
+activations from a reset (``save_state`` / ``restore_state``): the ``--width`` best
+configurations by forward displacement (rotation punished by ``--rotation-weight`` per rad)
+are expanded by every allowed action, ``--depth`` times; it prints the best displacement
+per depth and the best sequence.
+
+    python -m benchmarks.experiments.walk_trials search --actions shift-reset --depth 32 \
+        --width 80 --backend kinematic
+
 ``table``: a markdown row per run directory (``deds learn`` or ``run``): greedy progress
 and error per activation (walk: forward, |rotation|; turn: rotation, translation), the
 greedy path (net yaw, net displacement: the library's ``runner.body_path``), falls and
@@ -248,6 +257,80 @@ def cmd_cycle(args: argparse.Namespace) -> int:
               f"mm, rotation {math.degrees(c.rotation):+6.1f} deg, |rotation| per activation "
               f"{c.abs_rotation / max(1, c.activations):.4f} rad")
     print(f"falls {rep.falls}, actions the paper's safety rule forbids {rep.disallowed}")
+    return 0
+
+
+@dataclass(frozen=True)
+class Beam:
+    """A beam search's best sequence of actions from a reset, and its best per depth."""
+
+    actions: tuple[int, ...]  # the best sequence (indices into the searched spec)
+    forward: float  # its forward displacement, m (sum of the activations' body-frame x)
+    rotation: float  # its summed |rotation|, rad
+    best_per_depth: tuple[float, ...]  # forward displacement of the best at each depth, m
+    activations: int  # activations simulated
+
+
+def beam_search(spec: Spec, depth: int, width: int, *, backend: str = "kinematic",
+                rotation_weight: float = 0.05, seed: int = 0) -> Beam:
+    """The ``width`` best configurations (forward displacement − ``rotation_weight`` ×
+    |rotation|), each expanded by every action the supervisor allows, ``depth`` times; one
+    configuration is kept per (DEDS state, displacement rounded to 0.1 mm)."""
+    from sim import QuadrupedDedsEnv
+    from sim.env import EnvState
+
+    if depth < 1 or width < 1:
+        raise ValueError("depth and width must be at least 1")
+    sup = compile_spec(spec)
+    env = QuadrupedDedsEnv(spec=spec, backend=backend, task="walk")
+    env.reset(seed=seed)
+    beam: list[tuple[float, float, tuple[int, ...], EnvState]] = [
+        (0.0, 0.0, (), env.save_state())]
+    best: list[float] = []
+    n = 0
+    try:
+        for _ in range(depth):
+            found = []
+            for fwd, rot, seq, saved in beam:
+                env.restore_state(saved)
+                for a in sup.allowed(env.state):
+                    env.restore_state(saved)
+                    _, _, terminated, _, info = env.step(int(a))
+                    n += 1
+                    if terminated or env.falls:
+                        continue
+                    found.append((fwd + info["translation_body"][0],
+                                  rot + abs(info["rotation"]), (*seq, int(a)),
+                                  env.state, env.save_state()))
+            if not found:
+                break
+            found.sort(key=lambda c: -(c[0] - rotation_weight * c[1]))
+            seen: set[tuple[int, float]] = set()
+            beam = []
+            for f, r, seq, state, saved in found:
+                key = (state, round(f, 4))
+                if key not in seen:
+                    seen.add(key)
+                    beam.append((f, r, seq, saved))
+                    if len(beam) == width:
+                        break
+            best.append(beam[0][0])
+    finally:
+        env.close()
+    f, r, seq, _ = beam[0]
+    return Beam(seq, f, r, tuple(best), n)
+
+
+def cmd_search(args: argparse.Namespace) -> int:
+    spec = action_set(args.spec, args.actions)
+    res = beam_search(spec, args.depth, args.width, backend=args.backend,
+                      rotation_weight=args.rotation_weight, seed=args.seed)
+    print(f"{spec.name}: {len(spec.actions)} actions, beam width {args.width}, "
+          f"{res.activations:,} activations simulated ({args.backend})")
+    for k, f in enumerate(res.best_per_depth, start=1):
+        print(f"depth {k:3d}: best {1000 * f:8.1f} mm forward ({1000 * f / k:6.2f} mm per "
+              "activation)")
+    print("best sequence: " + " ; ".join(spec.actions[a].name for a in res.actions))
     return 0
 
 
@@ -580,12 +663,21 @@ def main(argv: list[str] | None = None) -> int:
                         "DEDS (and of a policy)")
     cv.add_argument("runs", nargs="+")
     cv.add_argument("--fsc", default=None, help="a policy saved with policy --write (JSON)")
+    se = sub.add_parser("search", help="beam search: does an action set contain a gait?")
+    se.add_argument("--spec", default=default_spec_path())
+    se.add_argument("--actions", default="paper", choices=("paper", *ACTION_SETS))
+    se.add_argument("--depth", type=int, default=16, help="activations (default 16)")
+    se.add_argument("--width", type=int, default=30, help="configurations kept (default 30)")
+    se.add_argument("--rotation-weight", type=float, default=0.05, metavar="W",
+                    help="metres of forward displacement one radian of |rotation| costs")
+    se.add_argument("--backend", default="kinematic", choices=("pybullet", "kinematic"))
+    se.add_argument("--seed", type=int, default=0)
     tb = sub.add_parser("table", help="a markdown row of greedy measures per run directory")
     tb.add_argument("runs", nargs="+")
     args = ap.parse_args(argv)
     return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle,
             "policy": cmd_policy, "noops": cmd_noops, "coverage": cmd_coverage,
-            "table": cmd_table}[args.cmd](args)
+            "search": cmd_search, "table": cmd_table}[args.cmd](args)
 
 
 if __name__ == "__main__":
