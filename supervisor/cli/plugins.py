@@ -7,11 +7,12 @@ loaded when first needed, to run one or to list every command in ``deds --help``
 the installed distributions) nor the plugins' modules.
 
 The group's entry points are cached in ``$DEDS_CACHE_DIR`` (default
-``$XDG_CACHE_HOME/deds``, else ``~/.cache/deds``), one file per interpreter, keyed on every
-``sys.path`` entry and its modification time: installing or removing a distribution adds or
-removes a ``*.dist-info`` directory, which changes its directory's time, so the next lookup
-scans again. ``DEDS_CACHE_DIR=""`` turns the cache off. Scanning 140 distributions costs
-some 25 ms, a visible part of ``deds --help``'s start-up.
+``$XDG_CACHE_HOME/deds``, else ``~/.cache/deds``), one file per interpreter, keyed on the
+distributions each ``sys.path`` entry holds (their ``*.dist-info`` / ``*.egg-info`` names
+and modification times): installing, upgrading or removing a distribution changes them,
+so the next lookup scans again, and other files in a path directory do not matter.
+``DEDS_CACHE_DIR=""`` turns the cache off. Scanning 140 distributions costs some 25 ms, a
+visible part of ``deds --help``'s start-up.
 """
 
 from __future__ import annotations
@@ -162,15 +163,28 @@ def scan_entry_points(group: str) -> list[tuple[str, str]]:
 
 
 def _environment_key() -> list[object]:
-    """What the installed distributions depend on: the interpreter, and each ``sys.path``
-    entry with its modification time (``None`` where it does not exist)."""
+    """What the installed distributions depend on: the interpreter, and for each
+    ``sys.path`` entry the distributions in it (the ``*.dist-info`` and ``*.egg-info``
+    entries importlib.metadata reads, each with its modification time), or the entry's own
+    time where it is not a directory (a zip file), or ``None`` where it does not exist."""
     key: list[object] = [sys.executable, sys.version]
     for entry in sys.path:
-        try:
-            key.append([entry, os.stat(entry or ".").st_mtime_ns])
-        except OSError:
-            key.append([entry, None])
+        key.append([entry, _distributions_in(entry or ".")])
     return key
+
+
+def _distributions_in(entry: str) -> object:
+    try:
+        with os.scandir(entry) as found:
+            return sorted([e.name, e.stat().st_mtime_ns] for e in found
+                          if e.name.endswith((".dist-info", ".egg-info")))
+    except NotADirectoryError:
+        try:
+            return os.stat(entry).st_mtime_ns
+        except OSError:
+            return None
+    except OSError:
+        return None
 
 
 def _cache_file() -> str | None:

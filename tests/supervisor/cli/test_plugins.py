@@ -150,6 +150,17 @@ def test_installing_a_distribution_invalidates_the_cache(tmp_path: Path) -> None
     assert _lookup(cache, site)[0] == before
 
 
+def test_other_files_in_a_path_directory_keep_the_cache(tmp_path: Path) -> None:
+    cache, site = tmp_path / "cache", tmp_path / "site"
+    site.mkdir()
+    _plugin(site, "fly_plugin", "fly")
+    first, _ = _lookup(cache, site)
+    (site / "out.json").write_text("{}")  # e.g. a command's output in the working directory
+    (site / "notes").mkdir()
+    again, scanned = _lookup(cache, site)
+    assert again == first and not scanned
+
+
 def test_a_corrupt_or_unwritable_cache_is_ignored(tmp_path: Path) -> None:
     cache = tmp_path / "cache"
     good, _ = _lookup("")
