@@ -18,7 +18,6 @@ visible part of ``deds --help``'s start-up.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import json
 import os
@@ -137,8 +136,8 @@ def add_plugin_commands(sub: Any) -> None:
 
 
 def _entry_points(group: str) -> list[tuple[str, str]]:
-    """``(name, value)`` of the installed entry points in ``group``, from the cache when no
-    ``sys.path`` entry changed since it was written."""
+    """``(name, value)`` of the installed entry points in ``group``, from the cache when the
+    distributions on ``sys.path`` are those it was written for."""
     key = _environment_key()
     path = _cache_file()
     if path is not None:
@@ -178,11 +177,12 @@ def _distributions_in(entry: str) -> object:
         with os.scandir(entry) as found:
             return sorted([e.name, e.stat().st_mtime_ns] for e in found
                           if e.name.endswith((".dist-info", ".egg-info")))
-    except NotADirectoryError:
-        try:
-            return os.stat(entry).st_mtime_ns
-        except OSError:
-            return None
+    except NotADirectoryError:  # a zip file: its own time
+        pass
+    except OSError:
+        return None
+    try:
+        return os.stat(entry).st_mtime_ns
     except OSError:
         return None
 
@@ -200,15 +200,14 @@ def _cache_file() -> str | None:
 
 def _write_cache(path: str, data: dict[str, object]) -> None:
     """Write the cache atomically; a cache that cannot be written is simply not kept."""
-    tmp = f"{path}.{os.getpid()}.tmp"
+    from supervisor.errors import OutputError
+    from supervisor.fileio import atomic_write_text
+
     try:
         os.makedirs(os.path.dirname(path), exist_ok=True)
-        with open(tmp, "w", encoding="utf-8") as fh:
-            json.dump(data, fh)
-        os.replace(tmp, path)
-    except OSError:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+        atomic_write_text(path, json.dumps(data))
+    except (OSError, OutputError):
+        pass
 
 
 _ENTRY_POINT = re.compile(r"^\s*(?P<module>[\w.]+)\s*(:\s*(?P<attr>[\w.]+)\s*)?(\[.*\])?\s*$")
