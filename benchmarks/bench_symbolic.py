@@ -200,7 +200,8 @@ def _f(x: float | None, digits: int = 3) -> str:
 
 
 FULL = ["specs/quadruped.toml", "specs/radial/radial4.toml", "specs/radial/radial5.toml",
-        "specs/radial/radial6.toml", "synthetic:20:100", "synthetic:20:1000",
+        "specs/radial/radial6.toml", "specs/radial/radial7.toml", "synthetic:20:100",
+        "synthetic:20:1000",
         "synthetic:24:100", "synthetic:40:1000", "synthetic:100:10000",
         "specs/radial/radial8.toml"]
 QUICK = ["specs/quadruped.toml", "specs/radial/radial5.toml", "synthetic:20:100"]

@@ -18,6 +18,7 @@ Two methods, chosen by size:
 
 from __future__ import annotations
 
+import sys
 from collections import defaultdict
 
 import sympy
@@ -133,6 +134,14 @@ def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> V
     def ex(names: list[str], u: Node) -> Node:
         return b.exist(names, u) if names else u
 
+    relprod = getattr(sys.modules.get(type(b).__module__), "and_exists", None)
+
+    def and_ex(names: list[str], u: Node, v: Node) -> Node:
+        """∃names. (u ∧ v), through CUDD's relational product where it is available."""
+        if names and relprod is not None:
+            return relprod(u, v, set(names))
+        return ex(names, u & v)
+
     domain = b.true
     for c in spec.domain:
         domain &= f(c.expr)
@@ -242,12 +251,14 @@ def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> V
     if (bad := sup.unrealizable_bdd & x) != b.false:
         fail("initial", bad, None, "reported unrealizable but in the safe set")
     reach = sup.initial_bdd
-    while True:
+    while reach != r:  # once the closure is the claimed set there is nothing left to show
         new = reach
         for _, frame, outcome, claim, _ in claims:
-            src = ex(frame, new & claim)
+            src = and_ex(frame, new, claim)
             if src != b.false:
                 new |= outcome & src
+                if new == r:
+                    break
         if new == reach:
             break
         reach = new

@@ -58,19 +58,90 @@ def backend(prefer: str | None = None) -> tuple[str, Any]:
 
 
 def variable_order(spec: Spec) -> tuple[str, ...]:
-    """The BDD variable order derived from the control basis.
+    """The BDD variable order derived from the spec's domain constraints.
 
-    A predicate about more resources comes above the predicates about subsets of them
-    (the full stance above its three-leg sub-stances, each leg's posture at the bottom),
-    ties in reverse declaration order; specs without control-basis predicates keep the
+    For control-basis specs: the predicates no domain constraint relates to another (each
+    leg's posture) at the top, then each connected part of the constraint graph (two
+    predicates are adjacent when one conjunct of a domain constraint names both) in
+    spectral order: sorted by the graph's Fiedler vector, which puts related predicates
+    close together, so a stance sits among its one-foot-more and one-foot-less stances
+    (see :func:`spectral_order`). Specs without control-basis predicates keep the
     declaration order. The state encoding (bit i = predicate i) does not depend on this.
-    Of the orders tried on radial6 (declaration, reverse declaration, this one) this one
-    built the action groups fastest (see docs/engines.md).
+    On the radial robots this order keeps the domain BDD 5-8x smaller than ordering by
+    stance size (radial7: 62,479 nodes instead of 2.2 million; docs/engines.md).
     """
     if not any(p.inputs for p in spec.predicates):
         return spec.predicate_names
-    ranked = sorted(enumerate(spec.predicates), key=lambda ip: (-len(ip[1].inputs), -ip[0]))
-    return tuple(p.name for _, p in ranked)
+    return spectral_order(spec.predicate_names,
+                          [_support_names(part) for c in spec.domain
+                           for part in conjuncts(c.expr)])
+
+
+def _support_names(e: Boolean) -> tuple[str, ...]:
+    return tuple(sorted(s.name for s in e.free_symbols))
+
+
+def spectral_order(names: Sequence[str], cliques: Iterable[Sequence[str]]) -> tuple[str, ...]:
+    """``names`` ordered for a BDD by the spectral method: each clique's names pairwise
+    adjacent; isolated names first (declaration order), then each connected component
+    (largest first) by its Fiedler vector (the Laplacian's eigenvector of the second
+    smallest eigenvalue), ties and the vector's sign fixed by declaration order."""
+    import networkx as nx
+    import numpy as np
+
+    index = {n: i for i, n in enumerate(names)}
+    g: nx.Graph = nx.Graph()
+    g.add_nodes_from(names)
+    for clique in cliques:
+        for a, b in itertools.combinations(clique, 2):
+            g.add_edge(a, b)
+    isolated = [n for n in names if g.degree(n) == 0]
+    comps = sorted((sorted(c, key=index.__getitem__) for c in nx.connected_components(g)
+                    if len(c) > 1), key=lambda c: (-len(c), index[c[0]]))
+    out = list(isolated)
+    for comp in comps:
+        if len(comp) <= 2:
+            out.extend(comp)
+            continue
+        pos = {n: i for i, n in enumerate(comp)}
+        lap = np.zeros((len(comp), len(comp)))
+        for a, b in g.subgraph(comp).edges:
+            i, j = pos[a], pos[b]
+            lap[i, j] = lap[j, i] = -1.0
+        lap[np.diag_indices_from(lap)] = -lap.sum(axis=1)
+        _, vecs = np.linalg.eigh(lap)
+        fiedler = vecs[:, 1]
+        if fiedler[0] > 0:  # the first declared predicate on the negative side
+            fiedler = -fiedler
+        rank = sorted(range(len(comp)), key=lambda i: (round(float(fiedler[i]), 9), i))
+        out.extend(comp[i] for i in rank)
+    return tuple(out)
+
+
+def conjuncts(e: Boolean) -> Iterable[Boolean]:
+    """The conjuncts of ``e`` as small formulas whose conjunction is ``e``: ``And``
+    flattened, ``(a | b) -> (c & d)`` split into ``a -> c``, ``a -> d``, ``b -> c``,
+    ``b -> d``, ``~(a | b)`` into ``~a``, ``~b``. A domain written as a few long
+    constraints becomes many two-predicate clauses, which are what the variable order and
+    the conjunction schedule of :meth:`Manager.all_of` work on."""
+    if isinstance(e, And):
+        for a in e.args:
+            yield from conjuncts(a)
+    elif isinstance(e, Implies):
+        a, b = e.args
+        lhs = a.args if isinstance(a, Or) else (a,)
+        rhs = b.args if isinstance(b, And) else (b,)
+        if len(lhs) == 1 and len(rhs) == 1:
+            yield e
+        else:
+            for x in lhs:
+                for y in rhs:
+                    yield Implies(x, y, evaluate=False)
+    elif isinstance(e, Not) and isinstance(e.args[0], Or):
+        for a in e.args[0].args:
+            yield from conjuncts(Not(a))
+    else:
+        yield e
 
 
 class Manager:
@@ -96,6 +167,8 @@ class Manager:
             self.bdd.configure(reordering=True)
         self.true: Node = self.bdd.true
         self.false: Node = self.bdd.false
+        self._and_exists = getattr(mod, "and_exists", None) if self.backend == "dd.cudd" else None
+        self._all_vars = set(self.order)
         self._expr: dict[Boolean, Node] = {}
 
     # -- formulas --------------------------------------------------------------------------
@@ -144,14 +217,45 @@ class Manager:
         raise TypeError(f"not a boolean expression: {e!r}")
 
     def all_of(self, exprs: Iterable[Boolean]) -> Node:
-        out = self.true
+        """The conjunction of ``exprs``, built bottom-up: the formulas are split into
+        :func:`conjuncts` and conjoined in order of their top variable, lowest first, so
+        each partial conjunction constrains a bottom part of the order (radial7's domain:
+        0.1 s instead of 47 s)."""
+        bdd, true, false = self.bdd, self.true, self.false
+        parts: list[tuple[int, int, Node]] = []
         for e in exprs:
-            out &= self.expr(e)
+            for c in conjuncts(e):
+                u = self.expr(c)
+                if u == false:
+                    return false
+                if u != true:
+                    parts.append((-bdd.level_of_var(u.var), len(parts), u))
+        parts.sort(key=lambda t: (t[0], t[1]))
+        out = true
+        for _, _, u in parts:
+            out &= u
         return out
+
+    def meets(self, u: Node, v: Node) -> bool:
+        """Whether ``u`` and ``v`` share a valuation, without building ``u & v`` where the
+        backend can help (CUDD's and-abstract over every variable stops at the first
+        common path)."""
+        if self._and_exists is not None:
+            return bool(self._and_exists(u, v, self._all_vars) == self.true)
+        return bool((u & v) != self.false)
 
     # -- states ----------------------------------------------------------------------------
     def exist(self, names: Sequence[str], u: Node) -> Node:
         return self.bdd.exist(names, u) if names else u
+
+    def and_exist(self, names: Sequence[str], u: Node, v: Node) -> Node:
+        """``∃names. (u ∧ v)`` without building ``u ∧ v`` where the backend can (CUDD's
+        and-abstract, the relational product)."""
+        if not names:
+            return u & v
+        if self._and_exists is not None:
+            return self._and_exists(u, v, set(names))
+        return self.bdd.exist(names, u & v)
 
     def cube(self, state: int, names: Iterable[str] | None = None) -> Node:
         """The cube fixing ``names`` (default: every predicate) to their values in ``state``."""

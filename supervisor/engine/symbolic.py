@@ -96,12 +96,13 @@ class Synthesis:
         for (mask, effect), members in by_key.items():
             frame = tuple(n for n in m.order if spec.bit(n) & mask)
             outcome = self.domain & m.expr(effect)
-            some = self.legal & m.exist(frame, outcome)
-            if some == m.false:
+            # ∃F. outcome and the transient verdicts are functions of the predicates
+            # outside the frame, and pre of a few predicates: small BDDs. The candidate is
+            # built from them alone and meets Legal (a large BDD) only in the emptiness
+            # tests, never in a conjunction per action (radial7: 23 s -> 4 s).
+            some = m.exist(frame, outcome)
+            if not m.meets(self.legal, some):
                 continue
-            # candidate = some ∧ ⋁ (pre ∧ transients safe), built per distinct (during, pre)
-            # with the restriction to ``some`` first: the union of the bare ``pre``s (many
-            # small cubes) is a far larger BDD than the union of the restricted terms
             pres: dict[Boolean, set[Boolean]] = {}
             parts: list[ActionPart] = []
             for i in members:
@@ -113,18 +114,21 @@ class Synthesis:
                 base = some & self.transients_ok(frame, mask, during)
                 if base == m.false:
                     continue
+                any_pre = m.false
                 for pre in pre_set:
-                    cand |= base & m.expr(pre)
-            if cand != m.false:
+                    any_pre |= m.expr(pre)
+                cand |= base & any_pre
+            if m.meets(self.legal, cand):
                 groups.append(Group(frame, mask, outcome, cand, tuple(parts)))
         return tuple(groups)
 
     def leaves(self, g: Group, x: Node) -> Node:
         """Where some outcome of the group's actions lies outside ``x``."""
-        return self.m.exist(g.frame, g.outcome & ~x)
+        return self.m.and_exist(g.frame, g.outcome, ~x)
 
     def allowed_in(self, g: Group, x: Node) -> Node:
-        """Where some action of the group is allowed with respect to ``x``."""
+        """Where some action of the group is allowed with respect to ``x``, correct on
+        ``x`` (outside ``Legal`` the group's candidate BDD may say anything)."""
         return g.candidate & ~self.leaves(g, x)
 
     # -- fixpoints -------------------------------------------------------------------------
@@ -162,21 +166,26 @@ class Synthesis:
         while True:
             new = reach
             for g, ok in allowed:
-                new |= ok & m.exist(g.frame, g.outcome & new)
+                new |= x & ok & m.and_exist(g.frame, g.outcome, new)
             if new == reach:
                 return reach
             reach = new
 
-    def reachable(self, start: Node, allowed: Sequence[tuple[Group, Node]]) -> Node:
-        """Forward closure of ``start`` under the allowed actions (chaotic iteration)."""
+    def reachable(self, start: Node, allowed: Sequence[tuple[Group, Node]],
+                  bound: Node | None = None) -> Node:
+        """Forward closure of ``start`` under the allowed actions (chaotic iteration),
+        stopping as soon as it fills ``bound``, a set known to contain the closure (the
+        safe set: an allowed action's outcomes lie in it)."""
         m = self.m
         reach = start
         while True:
             new = reach
             for g, ok in allowed:
-                src = m.exist(g.frame, new & ok)
+                src = m.and_exist(g.frame, new, ok)
                 if src != m.false:
                     new |= g.outcome & src
+                    if new == bound:
+                        return new
             if new == reach:
                 return reach
             reach = new
@@ -201,7 +210,7 @@ class Synthesis:
             init &= self.safe
         start = init & x
         allowed = self.allowed_groups(x)
-        reach = self.reachable(start, allowed)
+        reach = self.reachable(start, allowed, bound=x)
         return SymbolicSupervisor(
             spec=spec, manager=m, states_bdd=reach, initial_bdd=start, safe_bdd=x,
             legal_bdd=self.legal, domain_bdd=self.domain, safety_bdd=self.safe,

@@ -93,13 +93,18 @@ class SymbolicSupervisor:
     def n_allowed(self) -> int:
         """Number of allowed (state, action) pairs, counted per distinct (pre, during)."""
         total = 0
+        counted: dict[Node, int] = {}  # many actions' allowed sets are the same BDD
         for g, ok in self.groups:
             mult: dict[tuple[Boolean, Boolean], int] = {}
             for part in g.actions:
                 key = (part.pre, part.during)
                 mult[key] = mult.get(key, 0) + 1
             for (pre, during), k in mult.items():
-                total += k * self.manager.count(ok & self._own(g, pre, during))
+                u = ok & self._own(g, pre, during)
+                c = counted.get(u)
+                if c is None:
+                    c = counted[u] = self.manager.count(u)
+                total += k * c
         return total
 
     @property
@@ -179,7 +184,7 @@ class SymbolicSupervisor:
         m = self.manager
         out = m.false
         for g, ok in self.groups:
-            out |= ok & m.exist(g.frame, g.outcome & y)
+            out |= ok & m.and_exist(g.frame, g.outcome, y)
         return out
 
     def post_image(self, x: Node) -> Node:
@@ -187,7 +192,7 @@ class SymbolicSupervisor:
         m = self.manager
         out = m.false
         for g, ok in self.groups:
-            src = m.exist(g.frame, x & ok)
+            src = m.and_exist(g.frame, x, ok)
             if src != m.false:
                 out |= g.outcome & src
         return out

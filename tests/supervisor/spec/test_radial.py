@@ -101,7 +101,7 @@ def test_radial4_is_the_quadruped() -> None:
     assert r.actions == q.actions
 
 
-@pytest.mark.parametrize("n", [4, 5, 6, 8])
+@pytest.mark.parametrize("n", [4, 5, 6, 7, 8])
 def test_committed_specs_are_fresh(n: int) -> None:
     assert (SPECS / "radial" / f"radial{n}.toml").read_text(encoding="utf-8") == radial_toml(n)
 

@@ -1,0 +1,140 @@
+"""The BDD layer's helpers against independent oracles: the conjunct split against
+truth-table evaluation, the spectral order against a graph whose best order is known, the
+bottom-up conjunction and the relational product against the plain BDD operations, and a
+spec where a candidate set outside Legal would leak into the nonblocking fixpoint."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from supervisor import compile_spec
+from supervisor.ir import Spec
+from supervisor.logic.valuations import Valuations
+from supervisor.spec.loader import loads_spec
+from supervisor.testing.expressions import expressions
+from supervisor.testing.strategies import control_basis_specs, specs
+from tests.supervisor.engines import HAVE_DD, assert_same
+
+pytestmark = pytest.mark.skipif(not HAVE_DD, reason="the symbolic engine needs 'dd' "
+                                                    "(pip install 'deds-supervisor[symbolic]')")
+
+NAMES = ("a", "b", "c", "d")
+
+
+@given(st.lists(expressions(NAMES, max_leaves=10), min_size=1, max_size=4))
+def test_conjuncts_are_equivalent_to_the_formula(exprs: list) -> None:
+    """Every truth-table row: the formulas hold iff all their conjuncts do."""
+    from supervisor.engine.bdd import conjuncts
+
+    vals = Valuations(NAMES)
+    whole = np.logical_and.reduce([vals(e) for e in exprs])
+    parts = [c for e in exprs for c in conjuncts(e)]
+    split = np.logical_and.reduce([vals(c) for c in parts])
+    assert (whole == split).all()
+
+
+def test_conjuncts_split_the_domain_into_two_predicate_clauses() -> None:
+    from supervisor.engine.bdd import conjuncts
+
+    spec = loads_spec('''
+name = "s"
+domain = ["(a | b) -> c & d", "~(a | d)"]
+[predicates]
+a = "a"
+b = "b"
+c = "c"
+d = "d"
+[[actions]]
+name = "noop"
+''')
+    parts = [c for d in spec.domain for c in conjuncts(d.expr)]
+    assert sorted(len(p.free_symbols) for p in parts) == [1, 1, 2, 2, 2, 2]
+
+
+def test_spectral_order_lays_a_path_out_in_path_order() -> None:
+    """The Fiedler vector of a path is monotone along it: the order is the path (either
+    direction), whatever the declaration order; unrelated names come first."""
+    from supervisor.engine.bdd import spectral_order
+
+    path = ["p3", "p7", "p1", "p5", "p2", "p6", "p4"]
+    names = [*sorted(path), "q"]
+    order = spectral_order(names, list(itertools.pairwise(path)))
+    assert order[0] == "q"
+    assert list(order[1:]) in (path, path[::-1])
+    assert spectral_order(names, list(itertools.pairwise(path))) == order
+
+
+def test_spectral_order_is_a_permutation_with_components_kept_together() -> None:
+    from supervisor.engine.bdd import spectral_order
+
+    names = [f"v{i}" for i in range(12)]
+    cliques = [("v0", "v5", "v9"), ("v5", "v2"), ("v1", "v11"), ("v3", "v4"), ("v4", "v8")]
+    order = spectral_order(names, cliques)
+    assert sorted(order) == sorted(names)
+    assert set(order[:4]) == {"v6", "v7", "v10"} | {order[3]}  # isolated names first
+    pos = {n: i for i, n in enumerate(order)}
+    for comp in ({"v0", "v5", "v9", "v2"}, {"v3", "v4", "v8"}, {"v1", "v11"}):
+        idx = sorted(pos[n] for n in comp)
+        assert idx == list(range(idx[0], idx[0] + len(comp)))
+
+
+@given(st.one_of(specs(), control_basis_specs()))
+def test_all_of_and_the_relational_product_equal_the_plain_operations(spec: Spec) -> None:
+    from supervisor.engine.bdd import Manager
+
+    for prefer in ("dd.cudd", "dd.autoref"):
+        m = Manager(spec, prefer=prefer)
+        plain = m.true
+        for c in spec.domain:
+            plain = plain & m.expr(c.expr)
+        assert m.all_of(c.expr for c in spec.domain) == plain
+        names = list(m.order)
+        for a in spec.actions[:5]:
+            frame = [n for n in names if spec.bit(n) & spec.modifies_mask(a)]
+            u, v = plain, m.expr(a.effect)
+            assert m.and_exist(frame, u, v) == m.exist(frame, u & v)
+            assert m.meets(u, v) == ((u & v) != m.false)
+
+
+def test_repairs_from_illegal_states_do_not_enter_the_nonblocking_fixpoint() -> None:
+    """``fix`` is safe in its transients from every state, including the unsafe ones, and
+    leads into the marked region; the engine's candidate sets are only exact on Legal, so
+    the backward closure must stay within the states it starts from. The initial state
+    ``~x & y`` is unsafe: the spec is unrealizable, and both engines must say so and agree
+    on every set (a closure that wandered outside Legal would keep it)."""
+    spec = loads_spec('''
+name = "repair"
+safety = ["x"]
+marked = "y"
+initial = "~x & y & z"
+[predicates]
+x = "x"
+y = "y"
+z = "z"
+[[actions]]
+name = "fix"
+during = "x"
+effect = "x"
+modifies = ["x"]
+[[actions]]
+name = "mark"
+pre = "z"
+effect = "y"
+modifies = ["y"]
+[[actions]]
+name = "stay"
+''')
+    from supervisor.engine.symbolic_supervisor import as_explicit
+
+    exp = compile_spec(spec, "explicit")
+    sym = compile_spec(spec, "symbolic")
+    assert not exp.realizable and not sym.realizable
+    assert_same(exp, as_explicit(sym))
+    x = spec.bit("x")
+    assert sym.manager.count(sym.safe_bdd & ~sym.legal_bdd) == 0
+    assert all(sym.manager.holds(sym.legal_bdd, s) == bool(s & x) for s in range(8))
