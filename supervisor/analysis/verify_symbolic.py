@@ -168,7 +168,7 @@ def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> V
     # the same definition (frame, pre, during, effect) have the same claim (a symbolic
     # supervisor's allowed set is a function of the definition), so each is checked once;
     # the quantified sets are memoised per (frame, effect) and (frame, during).
-    anyone = b.false
+    idle = r  # supervised states no claim has covered yet (shrinks to nothing quickly)
     claims: list[tuple[int, list[str], Node, Node, Node]] = []
     seen: set[tuple[int, Boolean, Boolean, Boolean]] = set()
     per_effect: dict[tuple[int, Boolean], tuple[list[str], Node, Node, Node, Node]] = {}
@@ -186,15 +186,17 @@ def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> V
             outcome = domain & f(action.effect)
             some = ex(frame, outcome)
             hit = per_effect[mask, action.effect] = (
-                frame, outcome, some, ex(frame, outcome & ~r),
-                r & some & ~ex(frame, outcome & ~x))  # supervised, every outcome in X*
+                frame, outcome, some, and_ex(frame, outcome, ~r),
+                # supervised, every outcome in X* (the small sets first, then r once)
+                r & (some & ~and_ex(frame, outcome, ~x)))
         frame, outcome, some, leaves_r, fits_x = hit
         unsafe_t = per_during.get((mask, action.during))
         if unsafe_t is None:
             unsafe_t = per_during[mask, action.during] = ex(
                 frame, domain & f(action.during) & ~safe)
         pre = f(action.pre)
-        anyone |= claim
+        if idle != b.false:
+            idle &= ~claim
         claims.append((a, frame, outcome, claim, pre & ~unsafe_t & some))
         # inclusions are tested with the BDD order (u <= v: u implies v), without building
         # the differences; the difference is built only to report a failure
@@ -211,15 +213,15 @@ def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> V
                                                      "not supervised")
             if not claim <= r:
                 fail("closure", claim & ~r, a, "allowed at a state outside the supervisor")
-        wanted = fits_x & pre & ~unsafe_t  # r ⊆ legal is checked above
+        wanted = fits_x & (pre & ~unsafe_t)  # r ⊆ legal is checked above
         if not wanted <= claim:
             fail("maximality", wanted & ~claim, a, "allowed with respect to the safe set but "
                                                    "not listed")
     counts["transients"] = counts["closure"] = sup.n_allowed
     counts["maximality"] = sup.n_states * len(spec.actions) + sup.n_removed
     counts["deadlock"] = sup.n_states
-    if (bad := r & ~anyone) != b.false:
-        fail("deadlock", bad, None, "supervised states with no allowed action")
+    if idle != b.false:
+        fail("deadlock", idle, None, "supervised states with no allowed action")
 
     # removal rounds: each round's states had nothing allowed w.r.t. what was left before it
     before = legal

@@ -128,7 +128,7 @@ def _tampered(sym: Any, **changes: Any) -> Any:
 def test_p3_certificate_check_rejects_tampered_supervisors() -> None:
     """The certificate check fails on a supervisor that drops an allowed action, adds a
     state, or claims a removal that was not forced — each caught by the explicit checker
-    too."""
+    too — and names the state where it leaves a supervised state without an action."""
     from supervisor.analysis.verify_symbolic import verify_symbolic
 
     spec = load_spec(ROOT / "specs" / "quadruped_small.toml")
@@ -141,6 +141,9 @@ def test_p3_certificate_check_rejects_tampered_supervisors() -> None:
     from supervisor.engine.bdd import Round
 
     bad_round = (Round(1, "deadlock", m.cube(s0)),)
+    idle = tuple((g, ok & ~m.cube(s0)) for g, ok in groups)  # s0 supervised, nothing allowed
+    report = verify_symbolic(_tampered(sym, groups=idle), method="certificate")
+    assert any(f.check == "deadlock" and f.state == s0 for f in report.findings), report
     for what, changes in (("dropped pair", {"groups": dropped}),
                           ("extra state", {"states_bdd": sym.states_bdd
                                            | m.cube(extra_state)}),
