@@ -136,18 +136,20 @@ class Synthesis:
         """Greatest subset of ``x`` in which every state has an allowed action."""
         m = self.m
         while True:
-            has = m.false
-            oks = []
-            for g in self.groups:
-                ok = self.allowed_in(g, x)
-                oks.append((g, ok))
-                has |= ok
-            gone = x & ~has
+            oks = [(g, self.allowed_in(g, x)) for g in self.groups]
+            # the states of x without an allowed action: x with each group's allowed set
+            # taken away until nothing is left (usually after a few groups), never the
+            # union of the allowed sets, a BDD far larger than x where x is small
+            gone = x
+            for _, ok in oks:
+                gone &= ~ok
+                if gone == m.false:
+                    break
             if gone == m.false:
                 self._allowed_at = (x, [(g, ok) for g, ok in oks if ok != m.false])
                 return x
             rounds.append(Round(len(rounds) + 1, "deadlock", gone))
-            x = x & has
+            x = x & ~gone
 
     def allowed_groups(self, x: Node) -> list[tuple[Group, Node]]:
         """Each group with the states where it has an action allowed w.r.t. ``x`` (reusing
