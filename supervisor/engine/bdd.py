@@ -67,8 +67,9 @@ def variable_order(spec: Spec) -> tuple[str, ...]:
     close together, so a stance sits among its one-foot-more and one-foot-less stances
     (see :func:`spectral_order`). Specs without control-basis predicates keep the
     declaration order. The state encoding (bit i = predicate i) does not depend on this.
-    On the radial robots this order keeps the domain BDD 5-8x smaller than ordering by
-    stance size (radial7: 62,479 nodes instead of 2.2 million; docs/engines.md).
+    On the radial robots this order keeps the domain BDD far smaller than ordering by
+    stance size (radial7: tens of thousands of nodes instead of 2.2 million;
+    docs/engines.md).
     """
     if not any(p.inputs for p in spec.predicates):
         return spec.predicate_names
@@ -85,7 +86,8 @@ def spectral_order(names: Sequence[str], cliques: Iterable[Sequence[str]]) -> tu
     """``names`` ordered for a BDD by the spectral method: each clique's names pairwise
     adjacent; isolated names first (declaration order), then each connected component
     (largest first) by its Fiedler vector (the Laplacian's eigenvector of the second
-    smallest eigenvalue), ties and the vector's sign fixed by declaration order."""
+    smallest eigenvalue, chosen canonically: :func:`_fiedler`), ties by declaration
+    order."""
     import networkx as nx
     import numpy as np
 
@@ -109,13 +111,29 @@ def spectral_order(names: Sequence[str], cliques: Iterable[Sequence[str]]) -> tu
             i, j = pos[a], pos[b]
             lap[i, j] = lap[j, i] = -1.0
         lap[np.diag_indices_from(lap)] = -lap.sum(axis=1)
-        _, vecs = np.linalg.eigh(lap)
-        fiedler = vecs[:, 1]
-        if fiedler[0] > 0:  # the first declared predicate on the negative side
-            fiedler = -fiedler
+        fiedler = _fiedler(lap)
         rank = sorted(range(len(comp)), key=lambda i: (round(float(fiedler[i]), 9), i))
         out.extend(comp[i] for i in rank)
     return tuple(out)
+
+
+def _fiedler(lap: Any) -> Any:
+    """A Fiedler vector of a connected graph's Laplacian that does not depend on how the
+    eigen-solver picks a basis: symmetric graphs (every radial robot, by its rotations)
+    have a second eigenvalue of multiplicity two or more, so the solver's own vector is an
+    arbitrary member of that eigenspace. This takes the eigenspace's projection of the
+    first declared predicate's unit vector (of the next one where that is zero), which is
+    a property of the graph and the declaration order alone."""
+    import numpy as np
+
+    vals, vecs = np.linalg.eigh(lap)
+    tol = 1e-8 * max(1.0, float(vals[-1]))
+    basis = vecs[:, np.abs(vals - vals[1]) <= tol]
+    for k in range(basis.shape[0]):
+        v = basis @ basis[k]  # the projection of e_k; v[k] = |basis[k]|² > 0
+        if float(v[k]) > 1e-9:
+            return v
+    raise AssertionError("a connected graph's Fiedler eigenspace is not zero")
 
 
 def conjuncts(e: Boolean) -> Iterable[Boolean]:

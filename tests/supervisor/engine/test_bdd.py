@@ -138,3 +138,35 @@ name = "stay"
     x = spec.bit("x")
     assert sym.manager.count(sym.safe_bdd & ~sym.legal_bdd) == 0
     assert all(sym.manager.holds(sym.legal_bdd, s) == bool(s & x) for s in range(8))
+
+
+def test_spectral_order_does_not_depend_on_the_eigen_solvers_basis(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A cycle's second Laplacian eigenvalue has multiplicity two (as every radial
+    robot's clause graph has, by its rotations), so an eigen-solver may return any vector
+    of that plane; the order must not change when the returned basis is rotated in it."""
+    from supervisor.engine.bdd import spectral_order
+
+    names = [f"c{i}" for i in range(8)]
+    cycle = [(names[i], names[(i + 1) % 8]) for i in range(8)]
+    lap = np.zeros((8, 8))
+    for i in range(8):
+        lap[i, (i + 1) % 8] = lap[(i + 1) % 8, i] = -1.0
+    lap[np.diag_indices_from(lap)] = 2.0
+    vals = np.linalg.eigvalsh(lap)
+    assert abs(vals[1] - vals[2]) < 1e-9  # the premise: a degenerate Fiedler value
+    plain = spectral_order(names, cycle)
+    real_eigh = np.linalg.eigh
+
+    def rotated(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        w, v = real_eigh(a)
+        c, s = np.cos(0.7), np.sin(0.7)
+        v = v.copy()
+        v[:, 1], v[:, 2] = c * v[:, 1] - s * v[:, 2], s * v[:, 1] + c * v[:, 2]
+        return w, v
+
+    monkeypatch.setattr(np.linalg, "eigh", rotated)
+    assert spectral_order(names, cycle) == plain
+    # the projection of c0's unit vector on that plane is cos(2πi/8) at c_i (times a
+    # constant): the order goes from c4, the far side, back to c0, ties by declaration
+    assert plain == ("c4", "c3", "c5", "c2", "c6", "c1", "c7", "c0")
