@@ -18,7 +18,6 @@ Two methods, chosen by size:
 
 from __future__ import annotations
 
-import sys
 from collections import defaultdict
 
 import sympy
@@ -134,13 +133,7 @@ def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> V
     def ex(names: list[str], u: Node) -> Node:
         return b.exist(names, u) if names else u
 
-    relprod = getattr(sys.modules.get(type(b).__module__), "and_exists", None)
-
-    def and_ex(names: list[str], u: Node, v: Node) -> Node:
-        """∃names. (u ∧ v), through CUDD's relational product where it is available."""
-        if names and relprod is not None:
-            return relprod(u, v, set(names))
-        return ex(names, u & v)
+    and_ex = m.and_exist  # ∃names. (u ∧ v): the BDD library's relational product
 
     domain = b.true
     for c in spec.domain:

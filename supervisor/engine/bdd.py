@@ -27,7 +27,7 @@ from sympy.logic.boolalg import (
 
 from supervisor.automaton import RemovalKind
 from supervisor.errors import MissingDependencyError
-from supervisor.ir import Spec
+from supervisor.ir import Spec, symbols_of
 
 #: a BDD node of the chosen ``dd`` backend (``dd`` ships no type information)
 Node = Any
@@ -74,12 +74,8 @@ def variable_order(spec: Spec) -> tuple[str, ...]:
     if not any(p.inputs for p in spec.predicates):
         return spec.predicate_names
     return spectral_order(spec.predicate_names,
-                          [_support_names(part) for c in spec.domain
+                          [sorted(symbols_of(part)) for c in spec.domain
                            for part in conjuncts(c.expr)])
-
-
-def _support_names(e: Boolean) -> tuple[str, ...]:
-    return tuple(sorted(s.name for s in e.free_symbols))
 
 
 def spectral_order(names: Sequence[str], cliques: Iterable[Sequence[str]]) -> tuple[str, ...]:
