@@ -99,7 +99,7 @@ class Synthesis:
             # ∃F. outcome and the transient verdicts are functions of the predicates
             # outside the frame, and pre of a few predicates: small BDDs. The candidate is
             # built from them alone and meets Legal (a large BDD) only in the emptiness
-            # tests, never in a conjunction per action (radial7: 23 s -> 3.7 s).
+            # tests, never in a conjunction per action (radial7: 14 s -> 2.7 s).
             some = m.exist(frame, outcome)
             if not m.meets(self.legal, some):
                 continue
