@@ -31,6 +31,10 @@ class Engine(Protocol):
 #: the registered engines, in the order ``deds check`` lists them
 ENGINE_NAMES = ("explicit", "symbolic")
 
+#: each engine's predicate limit (its class's ``max_predicates``), here so that ``deds
+#: check`` can report them without importing the engines (and numpy with them)
+ENGINE_LIMITS: dict[str, int] = {"explicit": 24, "symbolic": 100_000}
+
 
 def _engines() -> dict[str, type[Engine]]:
     from supervisor.engine.explicit import ExplicitEngine
@@ -45,15 +49,15 @@ def engines_for(spec: Spec) -> list[tuple[str, bool, str]]:
     import importlib.util
 
     out = []
-    for name, cls in _engines().items():
+    for name in ENGINE_NAMES:
+        limit = ENGINE_LIMITS[name]
         if name == "symbolic" and importlib.util.find_spec("dd") is None:
             out.append((name, False, "needs the 'symbolic' extra: pip install "
                                      "'deds-supervisor[symbolic]'"))
-        elif spec.n > cls.max_predicates:
-            out.append((name, False, f"{spec.n} predicates, past its limit of "
-                                     f"{cls.max_predicates}"))
+        elif spec.n > limit:
+            out.append((name, False, f"{spec.n} predicates, past its limit of {limit}"))
         else:
-            out.append((name, True, f"up to {cls.max_predicates:,} predicates"))
+            out.append((name, True, f"up to {limit:,} predicates"))
     return out
 
 
@@ -66,4 +70,4 @@ def get_engine(name: str = "explicit") -> Engine:
     return engines[name]()
 
 
-__all__ = ["ENGINE_NAMES", "Engine", "engines_for", "get_engine"]
+__all__ = ["ENGINE_LIMITS", "ENGINE_NAMES", "Engine", "engines_for", "get_engine"]

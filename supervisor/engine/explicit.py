@@ -16,11 +16,12 @@ import numpy as np
 import numpy.typing as npt
 
 from supervisor.automaton import Removal, RemovalKind, Supervisor
+from supervisor.engine import ENGINE_LIMITS
 from supervisor.errors import EngineLimitError
 from supervisor.ir import TRUE, Spec
 from supervisor.logic.valuations import BoolArray, Valuations
 
-MAX_PREDICATES = 24
+MAX_PREDICATES = ENGINE_LIMITS["explicit"]
 SMALL = 14  # up to 2**14 valuations, spread frame classes by gather
 CUBE_LIMIT = 12  # up to 2**12 valuations, reduce frame classes in one numpy call
 MAX_WORK = 2**35  # valuations × actions; beyond this the explicit engine is not the right tool

@@ -31,6 +31,7 @@ from sympy.logic.boolalg import (
     Boolean,
 )
 
+from supervisor.engine import ENGINE_LIMITS
 from supervisor.engine.bdd import (
     BACKENDS,
     ActionPart,
@@ -48,7 +49,7 @@ class SymbolicEngine:
     """Symbolic synthesis over BDDs (``dd``); no limit on predicates but the BDDs' size."""
 
     name = "symbolic"
-    max_predicates = 100_000
+    max_predicates = ENGINE_LIMITS["symbolic"]
 
     def __init__(self, *, prefer: str | None = None, reorder: bool = False) -> None:
         self.prefer = prefer

@@ -108,6 +108,17 @@ def test_version_and_help_start_without_the_expression_library() -> None:
     assert out.returncode == 0, out.stderr
 
 
+def test_check_does_not_load_numpy() -> None:
+    """``deds check`` decides its questions with integer truth tables or the SAT solver and
+    reads the engines' limits without importing them: numpy costs 30-70 ms of start-up."""
+    code = ("import sys\nfrom supervisor.cli import main\n"
+            "assert main(['check', 'specs/quadruped_small.toml']) == 0\n"
+            "assert 'numpy' not in sys.modules\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=False)
+    assert out.returncode == 0, out.stderr
+
+
 def test_toml_syntax_errors_have_file_line_column_and_a_caret(tmp_path: Path) -> None:
     spec = tmp_path / "s.toml"
     spec.write_text('name = "x\n[predicates]\n')

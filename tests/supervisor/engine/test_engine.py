@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from supervisor import compile_spec, load_spec, loads_spec
+from supervisor.engine import ENGINE_LIMITS
 from supervisor.engine.explicit import MAX_PREDICATES
 from supervisor.errors import EngineLimitError
 from supervisor.ir import Action, Predicate, Spec
@@ -165,3 +166,10 @@ def test_engine_limit_names_the_limit() -> None:
                 actions=(Action("noop"),))
     with pytest.raises(EngineLimitError, match=f"at most {MAX_PREDICATES}"):
         compile_spec(spec)
+
+
+def test_engine_limits_are_the_engines_own() -> None:
+    """``deds check`` reads the limits without importing the engines: they must agree."""
+    from supervisor.engine import _engines
+
+    assert {n: cls.max_predicates for n, cls in _engines().items()} == ENGINE_LIMITS

@@ -75,3 +75,29 @@ def test_unknown_names_are_refused() -> None:
 
     with pytest.raises(ValueError, match="not one of the predicates"):
         Clauses(NAMES).sat([sympy.Symbol("zz")])
+
+
+def _value_at(e: sympy.Basic, j: int) -> bool:
+    env = {s: bool(j >> i & 1) for i, s in enumerate(SYMS)}
+    return bool(e.subs(env))
+
+
+@given(formulas)
+def test_truth_table_bits_are_the_formula_values(e: sympy.Basic) -> None:
+    from supervisor.logic.sat import TruthTable
+
+    table = TruthTable(NAMES)(e)
+    assert table >> (1 << len(NAMES)) == 0  # no bit past the last valuation
+    for j in range(1 << len(NAMES)):
+        assert bool(table >> j & 1) == _value_at(e, j), (e, j)
+
+
+@given(st.lists(formulas, min_size=1, max_size=3))
+def test_both_satisfiability_paths_agree_with_brute_force(exprs: list[sympy.Basic]) -> None:
+    from supervisor.logic.sat import Satisfiability
+
+    want = brute_force(exprs)
+    table, solver = Satisfiability(NAMES), Satisfiability(NAMES, truth_table_limit=0)
+    assert table._vals is not None and solver._vals is None
+    assert table.sat(exprs) == want
+    assert solver.sat(exprs) == want
