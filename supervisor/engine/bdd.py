@@ -328,29 +328,39 @@ class Manager:
         return self._exact_count(u, n)
 
     def _exact_count(self, u: Node, n: int) -> int:
-        """Model count with Python integers (CUDD's count is a double)."""
-        memo: dict[int, int] = {}
+        """Model count with Python integers (CUDD's count is a double).
+
+        Iterative (no recursive closure: one would tie the manager and its nodes into a
+        reference cycle, which the garbage collector may free in an order dd rejects).
+        dd hands out the children of the *regular* node, so a complemented edge flips both.
+        """
         bdd = self.bdd
         true, false = self.true, self.false
 
         def level(x: Node) -> int:
             return n if x in (true, false) else int(bdd.level_of_var(x.var))
 
-        def rec(x: Node) -> int:
-            if x == true:
-                return 1
-            if x == false:
-                return 0
-            key = int(x)
-            hit = memo.get(key)
-            if hit is None:
-                lv = level(x)
-                lo, hi = x.low, x.high
-                hit = (rec(lo) << (level(lo) - lv - 1)) + (rec(hi) << (level(hi) - lv - 1))
-                memo[key] = hit
-            return hit
+        def children(x: Node) -> tuple[Node, Node]:
+            lo, hi = x.low, x.high
+            return (~lo, ~hi) if x.negated else (lo, hi)
 
-        return rec(u) << level(u)
+        memo: dict[int, int] = {int(true): 1, int(false): 0}
+        stack = [u]
+        while stack:
+            x = stack[-1]
+            if int(x) in memo:
+                stack.pop()
+                continue
+            lo, hi = children(x)
+            todo = [c for c in (lo, hi) if int(c) not in memo]
+            if todo:
+                stack.extend(todo)
+                continue
+            stack.pop()
+            lv = level(x)
+            memo[int(x)] = ((memo[int(lo)] << (level(lo) - lv - 1))
+                            + (memo[int(hi)] << (level(hi) - lv - 1)))
+        return memo[int(u)] << level(u)
 
     def node_count(self) -> int:
         """Live nodes in the manager."""

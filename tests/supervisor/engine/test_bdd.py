@@ -170,3 +170,51 @@ def test_spectral_order_does_not_depend_on_the_eigen_solvers_basis(
     # the projection of c0's unit vector on that plane is cos(2πi/8) at c_i (times a
     # constant): the order goes from c4, the far side, back to c0, ties by declaration
     assert plain == ("c4", "c3", "c5", "c2", "c6", "c1", "c7", "c0")
+
+
+def _count_formula(spec: Spec, prefer: str, expr: object) -> tuple[int, int, int]:
+    """Exact count of ``expr``, of its complement and ``Manager.count`` (in a function, so
+    that no BDD outlives its manager)."""
+    from supervisor.engine.bdd import Manager
+
+    m = Manager(spec, prefer=prefer)
+    u = m.expr(expr)
+    return m._exact_count(u, spec.n), m._exact_count(~u, spec.n), m.count(u)
+
+
+@given(expressions(NAMES, max_leaves=12))
+def test_the_exact_count_is_the_truth_tables(expr: object) -> None:
+    """``Manager._exact_count`` (CUDD's count is a double past 2**50) against the truth table,
+    for formulas and their complements: dd hands out the regular node's children, so a
+    complemented edge must flip them (counting them as they are counts the wrong function)."""
+    spec = loads_spec('[predicates]\na = "a"\nb = "b"\nc = "c"\nd = "d"\n'
+                      '[[actions]]\nname = "x"\n')
+    want = int(Valuations(NAMES)(expr).sum())
+    for prefer in ("dd.cudd", "dd.autoref"):
+        assert _count_formula(spec, prefer, expr) == (want, 16 - want, want)
+
+
+def _wide_counts(spec: Spec, prefer: str) -> tuple[int, ...]:
+    from supervisor.engine.bdd import Manager
+
+    m = Manager(spec, prefer=prefer)
+    xs = [m.bdd.var(n) for n in spec.predicate_names]
+    some = m.false
+    odd = m.false  # parity: half of the valuations, built from complemented edges
+    for x in xs:
+        some = some | x
+        odd = m.bdd.apply("xor", odd, x)
+    f = ~xs[0] | (xs[0] & xs[1] & ~xs[2])  # 5 of the 8 valuations of x0 x1 x2
+    return (m.count(some), m.count(~some), m.count(odd), m.count(~odd), m.count(f),
+            m.count(~f))
+
+
+def test_counts_past_two_to_the_fifty_are_exact() -> None:
+    """60 predicates: ``x0 | ... | x59`` has 2**60 - 1 models and its complement one, which
+    a double cannot tell apart from 2**60; the count must be exact either way."""
+    names = [f"x{i}" for i in range(60)]
+    spec = loads_spec("[predicates]\n" + "".join(f'{n} = "{n}"\n' for n in names)
+                      + '[[actions]]\nname = "x"\n')
+    for prefer in ("dd.cudd", "dd.autoref"):
+        assert _wide_counts(spec, prefer) == (2**60 - 1, 1, 2**59, 2**59, 5 * 2**57,
+                                               3 * 2**57)
