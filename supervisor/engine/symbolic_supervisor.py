@@ -94,13 +94,13 @@ class SymbolicSupervisor:
         """Number of allowed (state, action) pairs, counted per distinct (pre, during)."""
         total = 0
         counted: dict[Node, int] = {}  # many actions' allowed sets are the same BDD
-        for g, ok in self.groups:
+        for gi, (g, _) in enumerate(self.groups):
             mult: dict[tuple[Boolean, Boolean], int] = {}
             for part in g.actions:
                 key = (part.pre, part.during)
                 mult[key] = mult.get(key, 0) + 1
             for (pre, during), k in mult.items():
-                u = ok & self._own(g, pre, during)
+                u = self._allowed_of(gi, pre, during)
                 c = counted.get(u)
                 if c is None:
                     c = counted[u] = self.manager.count(u)
@@ -146,20 +146,38 @@ class SymbolicSupervisor:
         return tuple(self.spec.actions[a].name for a in self.allowed(state))
 
     @cached_property
-    def _by_action(self) -> dict[int, tuple[Group, Node, Boolean, Boolean]]:
-        return {part.index: (g, ok, part.pre, part.during)
-                for g, ok in self.groups for part in g.actions}
+    def _by_action(self) -> dict[int, tuple[int, Boolean, Boolean]]:
+        return {part.index: (gi, part.pre, part.during)
+                for gi, (g, _) in enumerate(self.groups) for part in g.actions}
 
     def _group_of(self, action: int) -> tuple[Group, Node, Boolean, Boolean] | None:
-        return self._by_action.get(action)
+        hit = self._by_action.get(action)
+        if hit is None:
+            return None
+        gi, pre, during = hit
+        g, ok = self.groups[gi]
+        return g, ok, pre, during
+
+    @cached_property
+    def _allowed_sets(self) -> dict[tuple[int, Boolean, Boolean], Node]:
+        return {}
+
+    def _allowed_of(self, gi: int, pre: Boolean, during: Boolean) -> Node:
+        """Where the actions of group ``gi`` with this pre and during are allowed; kept, since
+        counting the pairs and the verifier ask for the same sets."""
+        key = (gi, pre, during)
+        hit = self._allowed_sets.get(key)
+        if hit is None:
+            g, ok = self.groups[gi]
+            hit = self._allowed_sets[key] = ok & self._own(g, pre, during)
+        return hit
 
     def allowed_bdd(self, action: int) -> Node:
         """The supervised states at which ``action`` is allowed."""
-        hit = self._group_of(action)
+        hit = self._by_action.get(action)
         if hit is None:
             return self.manager.false
-        g, ok, pre, during = hit
-        return ok & self._own(g, pre, during)
+        return self._allowed_of(*hit)
 
     def successors(self, state: int, action: int) -> tuple[int, ...]:
         """Possible outcomes S(s, a) of an allowed action; raises for a disallowed one."""
