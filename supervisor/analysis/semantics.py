@@ -11,22 +11,13 @@ from __future__ import annotations
 from collections.abc import Iterator
 from functools import lru_cache
 
-import sympy
 from sympy.logic.boolalg import (
-    ITE,
-    And,
     Boolean,
-    BooleanFalse,
-    BooleanTrue,
-    Equivalent,
-    Implies,
-    Not,
-    Or,
-    Xor,
 )
 
 from supervisor.ir import Action, Constraint, Spec
 from supervisor.logic.bits import members
+from supervisor.logic.tables import TruthTable
 
 
 class Semantics:
@@ -41,62 +32,15 @@ class Semantics:
 
     def __init__(self, spec: Spec) -> None:
         self.spec = spec
-        self.size = 1 << spec.n
-        self.full = (1 << self.size) - 1
-        self._tables: dict[Boolean, int] = {}
-        self._atoms = {p.name: _atom_bits(i, spec.n) for i, p in enumerate(spec.predicates)}
+        self.table = TruthTable(spec.predicate_names)  # the set of valuations of a formula
+        self.size = self.table.size
+        self.full = self.table.full
         self._masks = [spec.modifies_mask(a) for a in spec.actions]
         self._subsets: dict[int, int] = {}
         self.domain_bits = self._all(spec.domain)
         self.safe_bits = self._all(spec.safety)
         self.legal_bits = self.domain_bits & self.safe_bits
         self._outs: dict[tuple[int, int], tuple[int, ...]] = {}
-
-    # -- truth tables ----------------------------------------------------------------------
-    def table(self, expr: Boolean) -> int:
-        """The set of valuations satisfying ``expr``."""
-        hit = self._tables.get(expr)
-        if hit is None:
-            hit = self._tables[expr] = self._build(expr)
-        return hit
-
-    def _build(self, expr: Boolean) -> int:
-        if isinstance(expr, BooleanTrue):
-            return self.full
-        if isinstance(expr, BooleanFalse):
-            return 0
-        if isinstance(expr, sympy.Symbol):
-            return self._atoms[expr.name]
-        parts = [self.table(a) for a in expr.args]
-        if isinstance(expr, Not):
-            return self.full ^ parts[0]
-        if isinstance(expr, And):
-            out = self.full
-            for x in parts:
-                out &= x
-            return out
-        if isinstance(expr, Or):
-            out = 0
-            for x in parts:
-                out |= x
-            return out
-        if isinstance(expr, Xor):
-            out = 0
-            for x in parts:
-                out ^= x
-            return out
-        if isinstance(expr, Implies):
-            return (self.full ^ parts[0]) | parts[1]
-        if isinstance(expr, Equivalent):
-            every, none = self.full, self.full
-            for x in parts:
-                every &= x
-                none &= self.full ^ x
-            return every | none
-        if isinstance(expr, ITE):
-            c, a, b = parts
-            return (c & a) | ((self.full ^ c) & b)
-        raise TypeError(f"not a boolean expression: {expr!r}")
 
     def _all(self, constraints: tuple[Constraint, ...]) -> int:
         out = self.full
@@ -183,15 +127,6 @@ class Semantics:
 
     def action(self, index: int) -> Action:
         return self.spec.actions[index]
-
-
-def _atom_bits(i: int, n: int) -> int:
-    """The valuations (of ``n`` predicates) in which predicate ``i`` is true."""
-    half = 1 << i
-    block = ((1 << half) - 1) << half  # 2**i zeros, then 2**i ones
-    period = half << 1
-    repeat = ((1 << (1 << n)) - 1) // ((1 << period) - 1)  # 1 every ``period`` bits
-    return block * repeat
 
 
 @lru_cache(maxsize=8)

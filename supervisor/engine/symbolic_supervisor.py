@@ -150,14 +150,6 @@ class SymbolicSupervisor:
         return {part.index: (gi, part.pre, part.during)
                 for gi, (g, _) in enumerate(self.groups) for part in g.actions}
 
-    def _group_of(self, action: int) -> tuple[Group, Node, Boolean, Boolean] | None:
-        hit = self._by_action.get(action)
-        if hit is None:
-            return None
-        gi, pre, during = hit
-        g, ok = self.groups[gi]
-        return g, ok, pre, during
-
     @cached_property
     def _allowed_sets(self) -> dict[tuple[int, Boolean, Boolean], Node]:
         return {}
@@ -182,11 +174,11 @@ class SymbolicSupervisor:
     def successors(self, state: int, action: int) -> tuple[int, ...]:
         """Possible outcomes S(s, a) of an allowed action; raises for a disallowed one."""
         m = self.manager
-        hit = self._group_of(action)
-        if hit is None or not m.holds(self.allowed_bdd(action), state):
+        hit = self._by_action.get(action)
+        if hit is None or not m.holds(self._allowed_of(*hit), state):
             raise UnknownStateError(
                 f"action {action} is not allowed at state {self.spec.format_state(state)}")
-        g = hit[0]
+        g = self.groups[hit[0]][0]
         keep = [n for n in m.order if not self.spec.bit(n) & g.mask]
         return tuple(m.states(g.outcome & m.cube(state, keep)))
 

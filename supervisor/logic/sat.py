@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Iterable, Sequence
-from functools import reduce
-from operator import and_, or_, xor
 from typing import Any
 
 import sympy
@@ -33,6 +31,8 @@ from sympy.logic.boolalg import (
     Xnor,
     Xor,
 )
+
+from supervisor.logic.tables import TruthTable
 
 #: the pysat solver: CaDiCaL 1.9.5 (fast on many small incremental questions)
 SOLVER = "cd19"
@@ -119,71 +119,6 @@ class Clauses:
     def sat(self, exprs: Iterable[Boolean]) -> bool:
         """Whether the conjunction of ``exprs`` has a model."""
         return bool(self._solver.solve(assumptions=[self.literal(e) for e in exprs]))
-
-
-class TruthTable:
-    """Truth tables of formulas over ``names`` as Python integers: bit ``j`` of a table is
-    the formula's value at valuation ``j`` (predicate ``i`` is bit ``i`` of ``j``).
-
-    Spec checks only ask whether conjunctions are empty, which ``&`` of integers answers
-    as fast as numpy at these sizes (2**16 bits are 8 KB), without importing numpy on the
-    paths of ``deds check`` and the control-basis derivation. Every sub-formula's table is
-    cached: specs share sub-formulas across actions.
-    """
-
-    def __init__(self, names: Sequence[str]) -> None:
-        self.names = tuple(names)
-        size = 1 << len(self.names)
-        self.full = (1 << size) - 1
-        self._columns: dict[str, int] = {}
-        for i, name in enumerate(self.names):
-            half = 1 << i  # valuations come in runs of 2**i with bit i clear, then set
-            run = ((1 << half) - 1) << half
-            repeat = self.full // ((1 << (2 * half)) - 1)  # 1 bit every 2**(i+1) positions
-            self._columns[name] = run * repeat
-        self._cache: dict[Boolean, int] = {}
-
-    def __call__(self, expr: Boolean) -> int:
-        hit = self._cache.get(expr)
-        if hit is None:
-            hit = self._cache[expr] = self._eval(expr)
-        return hit
-
-    def _eval(self, e: Boolean) -> int:
-        if isinstance(e, BooleanTrue):
-            return self.full
-        if isinstance(e, BooleanFalse):
-            return 0
-        if isinstance(e, sympy.Symbol):
-            try:
-                return self._columns[e.name]
-            except KeyError:
-                raise ValueError(f"the formula names {e.name!r}, which is not one of the "
-                                 "predicates") from None
-        args = [self(a) for a in e.args]
-        full = self.full
-        if isinstance(e, Not):
-            return full ^ args[0]
-        if isinstance(e, And):
-            return reduce(and_, args)
-        if isinstance(e, Or):
-            return reduce(or_, args)
-        if isinstance(e, Nand):
-            return full ^ reduce(and_, args)
-        if isinstance(e, Nor):
-            return full ^ reduce(or_, args)
-        if isinstance(e, Implies):
-            return (full ^ args[0]) | args[1]
-        if isinstance(e, Xor):
-            return reduce(xor, args)
-        if isinstance(e, Xnor):
-            return full ^ reduce(xor, args)
-        if isinstance(e, Equivalent):  # all equal
-            return reduce(and_, args) | (full ^ reduce(or_, args))
-        if isinstance(e, ITE):
-            c, a, b = args
-            return (c & a) | ((full ^ c) & b)
-        raise ValueError(f"cannot decide a formula with {type(e).__name__}: {e}")
 
 
 #: up to this many predicates, satisfiability is decided by a truth table

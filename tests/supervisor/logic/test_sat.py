@@ -84,7 +84,7 @@ def _value_at(e: sympy.Basic, j: int) -> bool:
 
 @given(formulas)
 def test_truth_table_bits_are_the_formula_values(e: sympy.Basic) -> None:
-    from supervisor.logic.sat import TruthTable
+    from supervisor.logic.tables import TruthTable
 
     table = TruthTable(NAMES)(e)
     assert table >> (1 << len(NAMES)) == 0  # no bit past the last valuation
