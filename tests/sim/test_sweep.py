@@ -166,10 +166,12 @@ def test_kill_9_of_the_sweep_then_again_equals_an_uninterrupted_sweep(tmp_path: 
     proc = subprocess.Popen([sys.executable, "-m", "supervisor", "sweep", str(recipe), "--out",
                              str(out), "--jobs", "2", "--no-progress"], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    # wait until one run is complete and another is past its first checkpoint
+    # wait until one run is complete and another is past its first checkpoint and far
+    # from its end: the first two runs go in step, so when one completes the other is
+    # about to, and a kill then could land after it has completed too (nothing to resume)
     _wait(lambda: any((out / "tiny" / f"seed-{s}" / "summary.json").is_file()
                       for s in range(4))
-          and any(_lines(out / "tiny" / f"seed-{s}" / "log.jsonl") > 120
+          and any(120 < _lines(out / "tiny" / f"seed-{s}" / "log.jsonl") < 250
                   and not (out / "tiny" / f"seed-{s}" / "summary.json").is_file()
                   for s in range(4)))
     proc.send_signal(signal.SIGKILL)
