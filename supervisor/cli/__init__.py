@@ -6,6 +6,8 @@ Exit status: 0 success, 1 a check is false or the spec is unrealizable, 2 bad in
 from __future__ import annotations
 
 import argparse
+import gc
+import importlib
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -290,6 +292,9 @@ def _engine_opt(p: argparse.ArgumentParser) -> None:
                         "'symbolic' extra; see docs/engines.md)")
 
 
+#: what every command that reads a spec imports (see :func:`_settle`)
+SPEC_MODULES = ("supervisor.spec.loader",)
+
 #: each built-in command's line in ``deds --help`` (declared before its parser is built)
 HELP = {
     "check": "parse and validate a spec, print a summary",
@@ -306,7 +311,7 @@ def _add_core_parsers(sub: Commands) -> None:
     p = sub.add_parser("check", help=HELP["check"])
     p.add_argument("spec", help="spec TOML file")
     p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.set_defaults(func=cmd_check)
+    p.set_defaults(func=cmd_check, preload=SPEC_MODULES)
 
     p = sub.add_parser("compile", help=HELP["compile"])
     p.add_argument("spec", help="spec TOML file")
@@ -318,13 +323,14 @@ def _add_core_parsers(sub: Commands) -> None:
     p.add_argument("--max-explain", type=int, default=5, metavar="N",
                    help="explain at most N unrealizable initial states (default 5)")
     _engine_opt(p)
-    p.set_defaults(func=cmd_compile)
+    p.set_defaults(func=cmd_compile, preload=(*SPEC_MODULES, "supervisor.engine.explicit",
+                                              "supervisor.export.serialize"))
 
     p = sub.add_parser("verify", help=HELP["verify"])
     p.add_argument("target", help="spec TOML file (compiled now) or compiled .json")
     p.add_argument("--json", action="store_true", help="machine-readable report")
     _engine_opt(p)
-    p.set_defaults(func=cmd_verify)
+    p.set_defaults(func=cmd_verify, preload=SPEC_MODULES)
 
     p = sub.add_parser("explain", help=HELP["explain"])
     p.add_argument("target", help="spec TOML file or compiled .json")
@@ -333,14 +339,14 @@ def _add_core_parsers(sub: Commands) -> None:
     p.add_argument("-v", "--verbose", action="store_true", help="every action's reason")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     _engine_opt(p)
-    p.set_defaults(func=cmd_explain)
+    p.set_defaults(func=cmd_explain, preload=SPEC_MODULES)
 
     p = sub.add_parser("ctl", help=HELP["ctl"])
     p.add_argument("target", help="spec TOML file or compiled .json")
     p.add_argument("formula", nargs="+", help='CTL formula, e.g. "AG (p1 | p5)"')
     p.add_argument("--json", action="store_true", help="machine-readable output")
     _engine_opt(p)
-    p.set_defaults(func=cmd_ctl)
+    p.set_defaults(func=cmd_ctl, preload=SPEC_MODULES)
 
     p = sub.add_parser("dot", help=HELP["dot"])
     p.add_argument("target", help="spec TOML file or compiled .json")
@@ -354,7 +360,7 @@ def _add_core_parsers(sub: Commands) -> None:
                    help="merge states that agree on these predicates (a readable overview)")
     p.add_argument("--rankdir", default="LR", choices=("LR", "TB", "RL", "BT"))
     _engine_opt(p)
-    p.set_defaults(func=cmd_dot)
+    p.set_defaults(func=cmd_dot, preload=SPEC_MODULES)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -378,12 +384,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, *, program: bool = False) -> int:
+    """Run one ``deds`` command; ``program`` when this process exists only to run it
+    (:func:`entry`), which lets the start-up take the garbage collector's shortcut."""
+    if program:
+        gc.disable()  # while the command's modules load: see _preload
     try:
-        args = parser.parse_args(argv)
+        args = build_parser().parse_args(argv)
+        if program:
+            _preload(args)
     except SystemExit as exc:  # bad usage (2) or --help/--version (0), also when called in-process
         return exc.code if isinstance(exc.code, int) else EXIT_BAD
+    finally:
+        if program:
+            gc.freeze()
+            gc.enable()
     func: Handler = args.func
     try:
         return func(args)
@@ -397,5 +412,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
 
 
+def _preload(args: argparse.Namespace) -> None:
+    """Import the modules the command declared it needs (``preload``) while the collector
+    is off; :func:`main` then freezes them into its permanent generation and turns it on.
+
+    Importing sympy creates a few hundred thousand objects that live until exit; with the
+    collector on, every full collection while they load, every later one and the one at
+    exit traverse them all (about a quarter of ``deds compile``'s start-up: see
+    docs/benchmarks.md). Frozen, they are never traversed; the command's own garbage is
+    collected as usual.
+    """
+    for module in getattr(args, "preload", ()):
+        try:
+            importlib.import_module(module)
+        except ImportError:  # a missing extra: the command itself says what to install
+            return
+
+
+def entry() -> int:
+    """``deds`` as a program: the console script and ``python -m supervisor``."""
+    return main(program=True)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(entry())

@@ -112,7 +112,7 @@ def test_check_does_not_load_numpy() -> None:
     """``deds check`` decides its questions with integer truth tables or the SAT solver and
     reads the engines' limits without importing them: numpy costs 30-70 ms of start-up."""
     code = ("import sys\nfrom supervisor.cli import main\n"
-            "assert main(['check', 'specs/quadruped_small.toml']) == 0\n"
+            "assert main(['check', 'specs/quadruped_small.toml'], program=True) == 0\n"
             "assert 'numpy' not in sys.modules\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT, check=False)

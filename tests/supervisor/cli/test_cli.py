@@ -11,7 +11,7 @@ import pytest
 
 from supervisor.cli import main
 from tests.conftest import requires_dot
-from tests.paths import SPECS
+from tests.paths import ROOT, SPECS
 
 SPEC = str(SPECS / "quadruped_small.toml")
 
@@ -120,3 +120,47 @@ def test_outputs_get_ordinary_permissions(tmp_path: Path,
     current = os.umask(0)
     os.umask(current)
     assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~current
+
+
+def test_the_program_runs_its_command_with_the_imports_frozen_and_the_collector_on() -> None:
+    """``deds`` as a program imports the command's modules with the collector off, freezes
+    them and turns the collector back on before the command runs."""
+    code = ("import gc, sys\nimport supervisor.cli as cli\nseen = {}\n"
+            "def spy(args):\n"
+            "    seen.update(on=gc.isenabled(), frozen=gc.get_freeze_count(),\n"
+            "                sympy='sympy' in sys.modules)\n"
+            "    return 0\n"
+            "cli.cmd_check = spy\n"
+            "sys.argv = ['deds', 'check', 'specs/quadruped_small.toml']\n"
+            "assert cli.entry() == 0\n"
+            "assert seen['on'] and seen['sympy'] and seen['frozen'] > 10_000, seen\n"
+            "class Cycle:\n    pass\n"
+            "c = Cycle(); c.me = c; del c\n"
+            "assert gc.collect() > 0  # the command's own garbage is still collected\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=False)
+    assert out.returncode == 0, out.stderr
+
+
+def test_main_called_in_process_leaves_the_collector_alone(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import gc
+
+    frozen = gc.get_freeze_count()
+    assert run(capsys, "check", SPEC)[0] == 0
+    assert run(capsys, "check", "--no-such-flag")[0] == 2
+    assert gc.isenabled() and gc.get_freeze_count() == frozen
+
+
+@pytest.mark.parametrize("argv", [["check", SPEC], ["compile", SPEC], ["verify", SPEC],
+                                  ["explain", SPEC, "--state", "{}"],
+                                  ["ctl", SPEC, "EF p1"], ["dot", SPEC]])
+def test_every_preloaded_module_exists(argv: list[str]) -> None:
+    """A misspelt ``preload`` would only slow the start-up silently (a missing module is
+    skipped, for the extras): each one must import."""
+    import importlib
+
+    from supervisor.cli import build_parser
+
+    preload = build_parser().parse_args(argv).preload
+    assert preload and all(importlib.import_module(m) for m in preload)
