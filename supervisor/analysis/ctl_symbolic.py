@@ -180,6 +180,10 @@ class SymbolicModelChecker:
         return None
 
     def check(self, f: Formula) -> SymbolicCTLResult:
+        with self.m.budget(f"model-checking {f}"):
+            return self._check(f)
+
+    def _check(self, f: Formula) -> SymbolicCTLResult:
         m, sup = self.m, self.sup
         sat = self.sat(f)
         failing_bdd = sup.initial_bdd & ~sat

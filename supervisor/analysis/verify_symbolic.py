@@ -100,13 +100,14 @@ def verify_symbolic(sup: SymbolicSupervisor, *, max_findings: int = 1000,
 
     ``method`` forces ``"explicit"`` or ``"certificate"``.
     """
+    if method not in (None, "explicit", "certificate"):
+        raise ValueError(f"unknown verification method {method!r}: explicit or certificate")
     small = sup.spec.n <= EXPLICIT_LIMIT and sup.n_allowed <= EXPLICIT_PAIRS
     chosen = method or ("explicit" if small else "certificate")
     if chosen == "explicit":
         return verify(sup.to_explicit(), max_findings=max_findings)
-    if chosen != "certificate":
-        raise ValueError(f"unknown verification method {chosen!r}: explicit or certificate")
-    return certificate_check(sup, max_findings=max_findings)
+    with sup.manager.budget("checking the supervisor's certificate"):
+        return certificate_check(sup, max_findings=max_findings)
 
 
 def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> VerifyReport:

@@ -15,8 +15,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
 import supervisor
+from supervisor.cli.argtypes import size
 from supervisor.cli.plugins import Commands
-from supervisor.engine import ENGINE_NAMES
+from supervisor.engine import (
+    ENGINE_NAMES,
+    default_memory_budget,
+    format_bytes,
+    is_out_of_memory,
+)
 from supervisor.errors import DedsError, SpecError
 from supervisor.fileio import atomic_write_text, refuse_overwriting_inputs
 
@@ -45,7 +51,16 @@ def load_spec_arg(path: str) -> Spec:
     return load_spec(path)
 
 
-def load_supervisor_arg(path: str, engine: str = "explicit") -> Supervisor:
+def engine_arg(args: argparse.Namespace) -> Any:
+    """The engine the command's ``--engine`` and ``--max-memory`` ask for."""
+    if getattr(args, "engine", "explicit") != "symbolic":
+        return getattr(args, "engine", "explicit")
+    from supervisor.engine.symbolic import SymbolicEngine
+
+    return SymbolicEngine(max_memory=getattr(args, "max_memory", None))
+
+
+def load_supervisor_arg(path: str, engine: Any = "explicit") -> Supervisor:
     """A compiled supervisor from a ``.json`` file, or compiled now from a spec.
 
     The symbolic engine's supervisor is converted to the explicit value (bounded: a clear
@@ -56,7 +71,7 @@ def load_supervisor_arg(path: str, engine: str = "explicit") -> Supervisor:
     return as_explicit(load_any(path, engine))
 
 
-def load_any(path: str, engine: str = "explicit") -> Any:
+def load_any(path: str, engine: Any = "explicit") -> Any:
     """Like :func:`load_supervisor_arg`, but a symbolic supervisor stays symbolic."""
     if path.endswith(".json"):
         from supervisor.export.serialize import load_supervisor
@@ -121,7 +136,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     from supervisor.engine.symbolic_supervisor import as_explicit
 
     t0 = time.perf_counter()
-    sup: Any = compile_spec(spec, args.engine)
+    sup: Any = compile_spec(spec, engine_arg(args))
     elapsed = time.perf_counter() - t0
     summary = {**sup.summary(), "compile_seconds": round(elapsed, 6)}
     if args.output:  # a symbolic supervisor is enumerated (with a clear size limit)
@@ -166,7 +181,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
 def cmd_verify(args: argparse.Namespace) -> int:
     from supervisor.analysis.verify import verify
 
-    sup = load_any(args.target, args.engine)
+    sup = load_any(args.target, engine_arg(args))
     if _is_symbolic(sup):  # an independent method: see supervisor/symbolic_verify.py
         from supervisor.analysis.verify_symbolic import verify_symbolic
 
@@ -183,7 +198,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_explain(args: argparse.Namespace) -> int:
     from supervisor.analysis.explain import explain_action, explain_state
 
-    sup = load_any(args.target, args.engine)
+    sup = load_any(args.target, engine_arg(args))
     if _is_symbolic(sup):  # the same answers without truth tables over 2**n valuations
         from supervisor.analysis.explain_symbolic import (
             explain_action_symbolic,
@@ -217,7 +232,7 @@ def cmd_ctl(args: argparse.Namespace) -> int:
     from supervisor.analysis.ctl import ModelChecker
     from supervisor.analysis.ctl_syntax import parse_ctl
 
-    sup = load_any(args.target, args.engine)
+    sup = load_any(args.target, engine_arg(args))
     formulas = [parse_ctl(f, sup.spec.predicate_names) for f in args.formula]
     if not sup.n_states:
         sys.stderr.write(f"deds: {sup.spec.name}: the supervisor is empty (the spec is "
@@ -248,7 +263,7 @@ def cmd_dot(args: argparse.Namespace) -> int:
         refuse_overwriting_inputs(Path(args.output).with_suffix("." + args.render), args.target)
     if args.project is not None and not args.project.replace(",", " ").split():
         raise DedsError("--project needs at least one predicate (e.g. --project p1,p2)")
-    sup = load_any(args.target, args.engine)
+    sup = load_any(args.target, engine_arg(args))
     project = None
     if args.project:
         project = [x for x in args.project.replace(",", " ").split() if x]
@@ -290,6 +305,12 @@ def _engine_opt(p: argparse.ArgumentParser) -> None:
     p.add_argument("--engine", default="explicit", choices=ENGINE_NAMES,
                    help="synthesis engine (default: explicit; symbolic: BDDs, needs the "
                         "'symbolic' extra; see docs/engines.md)")
+    budget = default_memory_budget()
+    p.add_argument("--max-memory", type=size, default=budget, metavar="SIZE",
+                   help="symbolic engine: the memory budget of its BDDs (CUDD), e.g. 4G or "
+                        "500M; past it the command stops with an error naming the stage it "
+                        "reached, exit 2 (default: half this machine's memory"
+                        + (f", {format_bytes(budget)})" if budget else ")"))
 
 
 #: what every command that reads a spec imports (see :func:`_settle`)
@@ -408,6 +429,14 @@ def main(argv: Sequence[str] | None = None, *, program: bool = False) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("deds: interrupted\n")
         return 130
+    except ValueError as exc:  # a BDD operation outside the stages that report their own
+        if not is_out_of_memory(exc):
+            raise
+        budget = getattr(args, "max_memory", None)
+        sys.stderr.write("deds: error: the symbolic engine's BDDs outgrew "
+                         + (f"the memory budget of {format_bytes(budget)} (--max-memory)"
+                            if budget else "the machine's memory") + "\n")
+        return EXIT_BAD
     except BrokenPipeError:
         return EXIT_OK
 

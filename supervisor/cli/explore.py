@@ -38,7 +38,7 @@ def _same(a: Path, b: Path) -> bool:
 
 
 def cmd_explore(args: argparse.Namespace) -> int:
-    from supervisor.cli import load_supervisor_arg
+    from supervisor.cli import engine_arg, load_supervisor_arg
     from supervisor.export.explorer import build_explorer
 
     out = Path(args.output)
@@ -56,7 +56,7 @@ def cmd_explore(args: argparse.Namespace) -> int:
         raise ExploreCliError(f"--min-prob {args.min_prob}: a probability in [0, 1]")
     if args.cycles < 1:
         raise ExploreCliError(f"--cycles {args.cycles}: list at least 1 cycle")
-    sup = load_supervisor_arg(args.target, args.engine)
+    sup = load_supervisor_arg(args.target, engine_arg(args))
     page = build_explorer(sup, ctl=args.ctl, run=args.run, source=args.target,
                           min_prob=args.min_prob, cycle_limit=args.cycles)
     atomic_write_text(out, page)

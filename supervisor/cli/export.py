@@ -43,13 +43,13 @@ def add_parsers(subparsers: Any) -> None:
 
 
 def cmd_export_promela(args: argparse.Namespace) -> int:
-    from supervisor.cli import load_supervisor_arg
+    from supervisor.cli import engine_arg, load_supervisor_arg
     from supervisor.export.promela import parse_ltl, promela_model
 
     if args.output and Path(args.output).resolve() == Path(args.target).resolve():
         raise OutputError(f"refusing to overwrite the input file {args.target} with the "
                           "Promela model; choose another -o path")
-    sup = load_supervisor_arg(args.target, args.engine)
+    sup = load_supervisor_arg(args.target, engine_arg(args))
     if args.ltl is not None:
         parse_ltl(args.ltl, sup.spec.predicate_names)  # bad formulas fail before any work
     model = promela_model(sup, ltl=args.ltl)

@@ -7,6 +7,7 @@ explicit engine enumerates valuations with numpy, the symbolic engine works on B
 
 from __future__ import annotations
 
+import os
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from supervisor.errors import SpecError, did_you_mean
@@ -61,6 +62,30 @@ def engines_for(spec: Spec) -> list[tuple[str, bool, str]]:
     return out
 
 
+def default_memory_budget() -> int | None:
+    """Half of this machine's physical memory in bytes (``None`` where it cannot be read):
+    the budget ``deds`` gives the symbolic engine's BDDs unless told otherwise."""
+    try:
+        pages, size = os.sysconf("SC_PHYS_PAGES"), os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, OSError, ValueError):
+        return None
+    return pages * size // 2 if pages > 0 and size > 0 else None
+
+
+def format_bytes(n: int) -> str:
+    """``n`` bytes for a message: ``1.5 GiB``, ``500.0 MiB``, ``900 bytes``."""
+    for unit, scale in (("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= scale:
+            return f"{n / scale:.1f} {unit}"
+    return f"{n} bytes"
+
+
+def is_out_of_memory(exc: BaseException) -> bool:
+    """Whether ``exc`` is ``dd.cudd`` reporting that CUDD returned no node: an allocation
+    past the manager's memory budget (or the machine's memory)."""
+    return isinstance(exc, ValueError) and "NULL" in str(exc) and "DdNode" in str(exc)
+
+
 def get_engine(name: str = "explicit") -> Engine:
     """The engine registered under ``name``."""
     engines = _engines()
@@ -70,4 +95,5 @@ def get_engine(name: str = "explicit") -> Engine:
     return engines[name]()
 
 
-__all__ = ["ENGINE_LIMITS", "ENGINE_NAMES", "Engine", "engines_for", "get_engine"]
+__all__ = ["ENGINE_LIMITS", "ENGINE_NAMES", "Engine", "default_memory_budget", "engines_for",
+           "format_bytes", "get_engine", "is_out_of_memory"]

@@ -7,7 +7,8 @@ from the control basis, and the values the symbolic engine and its supervisor sh
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,7 +27,8 @@ from sympy.logic.boolalg import (
 )
 
 from supervisor.automaton import RemovalKind
-from supervisor.errors import MissingDependencyError
+from supervisor.engine import format_bytes, is_out_of_memory
+from supervisor.errors import EngineLimitError, MissingDependencyError
 from supervisor.ir import Spec, symbols_of
 
 #: a BDD node of the chosen ``dd`` backend (``dd`` ships no type information)
@@ -162,8 +164,11 @@ class Manager:
     """A BDD manager over a spec's predicates and the translation of formulas into it."""
 
     def __init__(self, spec: Spec, *, prefer: str | None = None, reorder: bool = False,
-                 order: Sequence[str] | None = None) -> None:
+                 order: Sequence[str] | None = None, max_memory: int | None = None) -> None:
+        if max_memory is not None and max_memory <= 0:
+            raise ValueError(f"max_memory must be a number of bytes > 0, not {max_memory!r}")
         self.spec = spec
+        self.max_memory = max_memory
         self.backend, mod = backend(prefer)
         if self.backend == "dd.cudd" and spec.n <= 30:
             # CUDD sizes its tables from this estimate; the default (1 GiB) costs ~10 ms
@@ -177,6 +182,8 @@ class Manager:
         self.bdd.declare(*self.order)
         if self.backend == "dd.cudd":
             self.bdd.configure(reordering=reorder)
+            if max_memory is not None:  # CUDD returns no node past it: see budget()
+                self.bdd.configure(max_memory=max_memory)
         elif reorder:
             self.bdd.configure(reordering=True)
         self.true: Node = self.bdd.true
@@ -184,6 +191,31 @@ class Manager:
         self._and_exists = getattr(mod, "and_exists", None) if self.backend == "dd.cudd" else None
         self._all_vars = set(self.order)
         self._expr: dict[Boolean, Node] = {}
+
+    @contextmanager
+    def budget(self, stage: str) -> Iterator[None]:
+        """Report CUDD running out of the manager's memory budget while ``stage`` runs (say,
+        "building the domain") as an :class:`~supervisor.errors.EngineLimitError` that names
+        the spec, the budget and the stage. (The pure-Python backend has no budget.)"""
+        try:
+            yield
+        except EngineLimitError:
+            raise
+        except ValueError as exc:
+            if not is_out_of_memory(exc):
+                raise
+            spec = self.spec
+            limit = ("its memory budget of " + format_bytes(self.max_memory)
+                     if self.max_memory is not None else "the machine's memory")
+            try:
+                live = f" ({len(self.bdd):,} BDD nodes when it stopped)"
+            except Exception:  # the manager may be past answering
+                live = ""
+            raise EngineLimitError(
+                f"spec {spec.name!r} ({spec.n} predicates, {len(spec.actions):,} actions): the "
+                f"symbolic engine's BDDs outgrew {limit} while {stage}{live}. A larger "
+                "budget (max_memory; deds --max-memory) may get further; docs/engines.md "
+                "says which specs this engine compiles and how their BDDs grow") from None
 
     # -- formulas --------------------------------------------------------------------------
     def expr(self, e: Boolean) -> Node:

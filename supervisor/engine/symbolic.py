@@ -51,14 +51,22 @@ class SymbolicEngine:
     name = "symbolic"
     max_predicates = ENGINE_LIMITS["symbolic"]
 
-    def __init__(self, *, prefer: str | None = None, reorder: bool = False) -> None:
+    def __init__(self, *, prefer: str | None = None, reorder: bool = False,
+                 max_memory: int | None = None) -> None:
+        """``max_memory`` (bytes, CUDD only; ``None``: CUDD's own, no limit) bounds the BDD
+        package's memory: past it synthesis stops with an
+        :class:`~supervisor.errors.EngineLimitError` naming the stage it reached."""
+        if max_memory is not None and max_memory <= 0:
+            raise ValueError(f"max_memory must be a number of bytes > 0, not {max_memory!r}")
         self.prefer = prefer
         self.reorder = reorder
+        self.max_memory = max_memory
 
     def synthesize(self, spec: Spec) -> Any:
         """The :class:`~supervisor.engine.symbolic_supervisor.SymbolicSupervisor` of ``spec``."""
         start = time.perf_counter()
-        sup = Synthesis(spec, Manager(spec, prefer=self.prefer, reorder=self.reorder)).run()
+        mgr = Manager(spec, prefer=self.prefer, reorder=self.reorder, max_memory=self.max_memory)
+        sup = Synthesis(spec, mgr).run()
         object.__setattr__(sup, "elapsed", time.perf_counter() - start)
         return sup
 
@@ -69,13 +77,16 @@ class Synthesis:
     def __init__(self, spec: Spec, mgr: Manager) -> None:
         self.spec = spec
         self.m = mgr
-        self.domain = mgr.all_of(c.expr for c in spec.domain)
-        self.safe = mgr.all_of(c.expr for c in spec.safety)
-        self.legal = self.domain & self.safe
-        self.unsafe_domain = self.domain & ~self.safe
+        with mgr.budget(f"building the domain from its {len(spec.domain)} constraints"):
+            self.domain = mgr.all_of(c.expr for c in spec.domain)
+        with mgr.budget("building the safety constraints"):
+            self.safe = mgr.all_of(c.expr for c in spec.safety)
+            self.legal = self.domain & self.safe
+            self.unsafe_domain = self.domain & ~self.safe
         self._ts: dict[tuple[int, Boolean], Node] = {}
         self._allowed_at: tuple[Node, list[tuple[Group, Node]]] | None = None
-        self.groups = self._groups()
+        with mgr.budget(f"grouping the {len(spec.actions):,} actions by frame and outcome"):
+            self.groups = self._groups()
 
     # -- the actions -----------------------------------------------------------------------
     def transients_ok(self, frame: tuple[str, ...], mask: int, during: Boolean) -> Node:
@@ -198,22 +209,25 @@ class Synthesis:
 
         spec, m = self.spec, self.m
         rounds: list[Round] = []
-        x = self.safe_set(self.legal, rounds)
-        if spec.marked is not None:
-            marked = m.expr(spec.marked)
-            while True:
-                co = self.coreachable(x, marked)
-                blocked = x & ~co
-                if blocked == m.false:
-                    break
-                rounds.append(Round(len(rounds) + 1, "blocking", blocked))
-                x = self.safe_set(co, rounds)
-        init = self.domain & m.expr(spec.initial if spec.initial is not None else TRUE)
-        if spec.initial is None:
-            init &= self.safe
-        start = init & x
-        allowed = self.allowed_groups(x)
-        reach = self.reachable(start, allowed, bound=x)
+        with m.budget(f"computing the greatest fixpoint over {len(self.groups):,} action "
+                      "groups"):
+            x = self.safe_set(self.legal, rounds)
+            if spec.marked is not None:
+                marked = m.expr(spec.marked)
+                while True:
+                    co = self.coreachable(x, marked)
+                    blocked = x & ~co
+                    if blocked == m.false:
+                        break
+                    rounds.append(Round(len(rounds) + 1, "blocking", blocked))
+                    x = self.safe_set(co, rounds)
+        with m.budget("computing the reachable states"):
+            init = self.domain & m.expr(spec.initial if spec.initial is not None else TRUE)
+            if spec.initial is None:
+                init &= self.safe
+            start = init & x
+            allowed = self.allowed_groups(x)
+            reach = self.reachable(start, allowed, bound=x)
         return SymbolicSupervisor(
             spec=spec, manager=m, states_bdd=reach, initial_bdd=start, safe_bdd=x,
             legal_bdd=self.legal, domain_bdd=self.domain, safety_bdd=self.safe,

@@ -92,6 +92,10 @@ class SymbolicSupervisor:
     @cached_property
     def n_allowed(self) -> int:
         """Number of allowed (state, action) pairs, counted per distinct (pre, during)."""
+        with self.manager.budget("counting the allowed (state, action) pairs"):
+            return self._count_allowed()
+
+    def _count_allowed(self) -> int:
         total = 0
         counted: dict[Node, int] = {}  # many actions' allowed sets are the same BDD
         for gi, (g, _) in enumerate(self.groups):

@@ -164,3 +164,26 @@ def test_check_says_which_engines_can_compile_a_spec(tmp_path: Path) -> None:
     assert not engines["explicit"]["can_compile"]
     assert "30 predicates" in engines["explicit"]["note"]
     assert "symbolic" in engines
+
+
+def test_the_symbolic_engine_past_its_memory_budget_is_a_clear_error() -> None:
+    """No NULL-pointer traceback from dd, no swapping machine: exit 2 with the budget and
+    the stage (CUDD only)."""
+    from supervisor.engine.bdd import backend
+
+    try:
+        backend("dd.cudd")
+    except Exception:
+        pytest.skip("the memory budget is CUDD's (dd.cudd)")
+    out = deds("compile", "specs/radial/radial6.toml", "--engine", "symbolic",
+               "--max-memory", "1M")
+    assert_bad_input(out, "radial6", "memory budget of 1.0 MiB", "while building the domain")
+    out = deds("ctl", "specs/radial/radial6.toml", "--engine", "symbolic",
+               "--max-memory", "2G", "EF p1")
+    assert out.returncode == 0, out.stderr
+
+
+@pytest.mark.parametrize("value", ["0", "-1G", "lots", "4X", ""])
+def test_a_bad_memory_budget_is_a_usage_error(value: str) -> None:
+    assert_bad_input(deds("compile", SMALL, f"--max-memory={value}"), "--max-memory",
+                     "(e.g. 4G, 500M)")

@@ -218,3 +218,39 @@ def test_counts_past_two_to_the_fifty_are_exact() -> None:
     for prefer in ("dd.cudd", "dd.autoref"):
         assert _wide_counts(spec, prefer) == (2**60 - 1, 1, 2**59, 2**59, 5 * 2**57,
                                                3 * 2**57)
+
+
+def _cudd_or_skip() -> None:
+    from supervisor.engine.bdd import backend
+
+    try:
+        backend("dd.cudd")
+    except Exception:
+        pytest.skip("the memory budget is CUDD's (dd.cudd); this dd has only dd.autoref")
+
+
+def test_a_memory_budget_stops_synthesis_with_the_stage_it_reached() -> None:
+    """CUDD past its budget returns no node; the engine reports the spec, the budget and the
+    stage instead of dd's NULL-pointer ValueError, and the same spec compiles within a
+    budget it fits (radial6's BDDs peak at about 45,000 nodes)."""
+    from supervisor import load_spec
+    from supervisor.engine.symbolic import SymbolicEngine
+    from supervisor.errors import EngineLimitError
+    from tests.paths import SPECS
+
+    _cudd_or_skip()
+    spec = load_spec(SPECS / "radial" / "radial6.toml")
+    with pytest.raises(EngineLimitError) as err:
+        SymbolicEngine(max_memory=1 << 20).synthesize(spec)
+    text = str(err.value)
+    assert "'radial6'" in text and "1.0 MiB" in text and "while building the domain" in text
+    sup = SymbolicEngine(max_memory=256 << 20).synthesize(spec)
+    assert sup.n_states == SymbolicEngine().synthesize(spec).n_states
+
+
+def test_a_budget_must_be_positive() -> None:
+    from supervisor.engine.symbolic import SymbolicEngine
+
+    for bad in (0, -1):
+        with pytest.raises(ValueError, match="max_memory"):
+            SymbolicEngine(max_memory=bad)
