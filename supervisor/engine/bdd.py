@@ -7,6 +7,7 @@ from the control basis, and the values the symbolic engine and its supervisor sh
 from __future__ import annotations
 
 import itertools
+import warnings
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -170,10 +171,14 @@ class Manager:
         self.spec = spec
         self.max_memory = max_memory
         self.backend, mod = backend(prefer)
-        if self.backend == "dd.cudd" and spec.n <= 30:
-            # CUDD sizes its tables from this estimate; the default (1 GiB) costs ~10 ms
-            # per manager, which dominates small specs
-            self.bdd: Any = mod.BDD(memory_estimate=1 << 26)
+        if self.backend == "dd.cudd":
+            # CUDD sizes its tables from this estimate: the default (1 GiB) costs ~10 ms
+            # per manager, which dominates small specs, and a budget below it would be
+            # spent on the empty tables
+            estimate = (1 << 26) if spec.n <= 30 else (1 << 30)
+            if max_memory is not None:
+                estimate = min(estimate, max_memory)
+            self.bdd: Any = mod.BDD(memory_estimate=estimate)
         else:
             self.bdd = mod.BDD()
         self.order = tuple(order) if order is not None else variable_order(spec)
@@ -208,7 +213,11 @@ class Manager:
             limit = ("its memory budget of " + format_bytes(self.max_memory)
                      if self.max_memory is not None else "the machine's memory")
             try:
-                live = f" ({len(self.bdd):,} BDD nodes when it stopped)"
+                with warnings.catch_warnings():  # dd notes that "mem" is in bytes now
+                    warnings.simplefilter("ignore")
+                    mem = self.bdd.statistics(exact_node_count=False).get("mem", 0)
+                live = (f" ({len(self.bdd):,} BDD nodes and {format_bytes(int(mem))} in "
+                        "CUDD's tables when it stopped)")
             except Exception:  # the manager may be past answering
                 live = ""
             raise EngineLimitError(
