@@ -10,6 +10,8 @@ from __future__ import annotations
 import atexit
 import os
 import shutil
+import subprocess
+import sys
 import tempfile
 
 import pytest
@@ -36,3 +38,11 @@ requires_dot = pytest.mark.skipif(
     shutil.which("dot") is None,
     reason="Graphviz 'dot' binary not installed (apt-get install graphviz)",
 )
+
+
+def assert_python_ok(code: str) -> None:
+    """Run ``code`` in a fresh interpreter at the repository root; it must exit 0."""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                         check=False)
+    assert out.returncode == 0, out.stderr

@@ -11,6 +11,7 @@ from typing import Any
 
 import pytest
 
+from tests.conftest import assert_python_ok
 from tests.paths import ROOT, SPECS
 
 SMALL = str(SPECS / "quadruped_small.toml")
@@ -103,9 +104,7 @@ def test_version_and_help_start_without_the_expression_library() -> None:
             "    assert main(argv) == 0\n"
             "heavy = [m for m in ('sympy', 'numpy', 'networkx') if m in sys.modules]\n"
             "assert not heavy, heavy\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=ROOT, check=False)
-    assert out.returncode == 0, out.stderr
+    assert_python_ok(code)
 
 
 def test_check_does_not_load_numpy() -> None:
@@ -114,9 +113,7 @@ def test_check_does_not_load_numpy() -> None:
     code = ("import sys\nfrom supervisor.cli import main\n"
             "assert main(['check', 'specs/quadruped_small.toml'], program=True) == 0\n"
             "assert 'numpy' not in sys.modules\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=ROOT, check=False)
-    assert out.returncode == 0, out.stderr
+    assert_python_ok(code)
 
 
 def test_toml_syntax_errors_have_file_line_column_and_a_caret(tmp_path: Path) -> None:

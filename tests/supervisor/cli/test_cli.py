@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from supervisor.cli import main
-from tests.conftest import requires_dot
-from tests.paths import ROOT, SPECS
+from tests.conftest import assert_python_ok, requires_dot
+from tests.paths import SPECS
 
 SPEC = str(SPECS / "quadruped_small.toml")
 
@@ -137,9 +137,7 @@ def test_the_program_runs_its_command_with_the_imports_frozen_and_the_collector_
             "class Cycle:\n    pass\n"
             "c = Cycle(); c.me = c; del c\n"
             "assert gc.collect() > 0  # the command's own garbage is still collected\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=ROOT, check=False)
-    assert out.returncode == 0, out.stderr
+    assert_python_ok(code)
 
 
 def test_main_called_in_process_leaves_the_collector_alone(
