@@ -19,6 +19,7 @@ Two methods, chosen by size:
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable
 
 import sympy
 from sympy.logic.boolalg import (
@@ -95,10 +96,12 @@ class _Formulas:
 
 
 def verify_symbolic(sup: SymbolicSupervisor, *, max_findings: int = 1000,
-                    method: str | None = None) -> VerifyReport:
+                    method: str | None = None,
+                    progress: Callable[[str, int, int], None] | None = None) -> VerifyReport:
     """Verify ``sup``: explicitly for small specs, by :func:`certificate_check` otherwise.
 
-    ``method`` forces ``"explicit"`` or ``"certificate"``.
+    ``method`` forces ``"explicit"`` or ``"certificate"``; ``progress(stage, done, total)``
+    hears how far the certificate check is.
     """
     if method not in (None, "explicit", "certificate"):
         raise ValueError(f"unknown verification method {method!r}: explicit or certificate")
@@ -107,10 +110,12 @@ def verify_symbolic(sup: SymbolicSupervisor, *, max_findings: int = 1000,
     if chosen == "explicit":
         return verify(sup.to_explicit(), max_findings=max_findings)
     with sup.manager.budget("checking the supervisor's certificate"):
-        return certificate_check(sup, max_findings=max_findings)
+        return certificate_check(sup, max_findings=max_findings, progress=progress)
 
 
-def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> VerifyReport:
+def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000,
+                      progress: Callable[[str, int, int], None] | None = None
+                      ) -> VerifyReport:
     """Check the conditions of docs/semantics.md on the claimed sets, as BDD identities."""
     spec, m = sup.spec, sup.manager
     b = m.bdd
@@ -168,6 +173,8 @@ def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000) -> V
     per_effect: dict[tuple[int, Boolean], tuple[list[str], Node, Node, Node, Node]] = {}
     per_during: dict[tuple[int, Boolean], Node] = {}
     for a, action in enumerate(spec.actions):
+        if progress is not None and a % 64 == 0:
+            progress("certificate check", a, len(spec.actions))
         mask = spec.modifies_mask(action)
         key = (mask, action.pre, action.during, action.effect)
         if key in seen:

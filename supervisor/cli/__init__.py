@@ -52,12 +52,25 @@ def load_spec_arg(path: str) -> Spec:
 
 
 def engine_arg(args: argparse.Namespace) -> Any:
-    """The engine the command's ``--engine`` and ``--max-memory`` ask for."""
+    """The engine the command's ``--engine``, ``--max-memory`` and ``--no-progress`` ask
+    for."""
     if getattr(args, "engine", "explicit") != "symbolic":
         return getattr(args, "engine", "explicit")
     from supervisor.engine.symbolic import SymbolicEngine
 
-    return SymbolicEngine(max_memory=getattr(args, "max_memory", None))
+    return SymbolicEngine(max_memory=getattr(args, "max_memory", None),
+                          progress=progress_arg(args))
+
+
+def progress_arg(args: argparse.Namespace) -> Any:
+    """The command's stage progress on the terminal (one per command)."""
+    p = getattr(args, "_progress", None)
+    if p is None:
+        from supervisor.cli.progress import StageProgress
+
+        p = StageProgress(not getattr(args, "no_progress", True) and sys.stderr.isatty())
+        args._progress = p
+    return p
 
 
 def load_supervisor_arg(path: str, engine: Any = "explicit") -> Supervisor:
@@ -138,6 +151,9 @@ def cmd_compile(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     sup: Any = compile_spec(spec, engine_arg(args))
     elapsed = time.perf_counter() - t0
+    if _is_symbolic(sup):
+        sup.count_allowed(progress_arg(args))
+        progress_arg(args).close()
     summary = {**sup.summary(), "compile_seconds": round(elapsed, 6)}
     if args.output:  # a symbolic supervisor is enumerated (with a clear size limit)
         atomic_write_text(args.output, dumps(supervisor_to_dict(as_explicit(sup),
@@ -185,7 +201,9 @@ def cmd_verify(args: argparse.Namespace) -> int:
     if _is_symbolic(sup):  # an independent method: see supervisor/symbolic_verify.py
         from supervisor.analysis.verify_symbolic import verify_symbolic
 
-        report = verify_symbolic(sup)
+        sup.count_allowed(progress_arg(args))
+        report = verify_symbolic(sup, progress=progress_arg(args))
+        progress_arg(args).close()
     else:
         report = verify(sup)
     if args.json:
@@ -306,6 +324,9 @@ def _engine_opt(p: argparse.ArgumentParser) -> None:
                    help="synthesis engine (default: explicit; symbolic: BDDs, needs the "
                         "'symbolic' extra; see docs/engines.md)")
     budget = default_memory_budget()
+    p.add_argument("--no-progress", action="store_true",
+                   help="symbolic engine: no progress of its long stages on the terminal "
+                        "(there is none when stderr is not a terminal)")
     p.add_argument("--max-memory", type=size, default=budget, metavar="SIZE",
                    help="symbolic engine: the memory budget of its BDDs (CUDD), e.g. 4G or "
                         "500M; past it the command stops with an error naming the stage it "

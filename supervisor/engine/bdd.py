@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import itertools
 import warnings
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
@@ -271,7 +271,8 @@ class Manager:
             return self.bdd.ite(*parts)
         raise TypeError(f"not a boolean expression: {e!r}")
 
-    def all_of(self, exprs: Iterable[Boolean]) -> Node:
+    def all_of(self, exprs: Iterable[Boolean],
+               on_step: Callable[[int, int], None] | None = None) -> Node:
         """The conjunction of ``exprs``, built bottom-up: the formulas are split into
         :func:`conjuncts` and conjoined in order of their top variable, lowest first, so
         each partial conjunction constrains a bottom part of the order (radial7's domain:
@@ -287,8 +288,10 @@ class Manager:
                     parts.append((-bdd.level_of_var(u.var), len(parts), u))
         parts.sort(key=lambda t: (t[0], t[1]))
         out = true
-        for _, _, u in parts:
+        for k, (_, _, u) in enumerate(parts, start=1):
             out &= u
+            if on_step is not None:
+                on_step(k, len(parts))
         return out
 
     def meets(self, u: Node, v: Node) -> bool:

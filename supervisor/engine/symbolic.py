@@ -24,7 +24,7 @@ predicates of one control-basis resource binding next to each other
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from sympy.logic.boolalg import (
@@ -44,6 +44,13 @@ from supervisor.engine.bdd import (
 )
 from supervisor.ir import TRUE, Spec
 
+#: ``progress(stage, done, total)``: where a long synthesis is (``total`` 0: not known ahead)
+ProgressFn = Callable[[str, int, int], None]
+
+
+def _silent(stage: str, done: int, total: int) -> None:
+    return None
+
 
 class SymbolicEngine:
     """Symbolic synthesis over BDDs (``dd``); no limit on predicates but the BDDs' size."""
@@ -52,21 +59,23 @@ class SymbolicEngine:
     max_predicates = ENGINE_LIMITS["symbolic"]
 
     def __init__(self, *, prefer: str | None = None, reorder: bool = False,
-                 max_memory: int | None = None) -> None:
+                 max_memory: int | None = None, progress: ProgressFn | None = None) -> None:
         """``max_memory`` (bytes, CUDD only; ``None``: CUDD's own, no limit) bounds the BDD
         package's memory: past it synthesis stops with an
-        :class:`~supervisor.errors.EngineLimitError` naming the stage it reached."""
+        :class:`~supervisor.errors.EngineLimitError` naming the stage it reached.
+        ``progress`` is told each stage's progress (the command line draws it)."""
         if max_memory is not None and max_memory <= 0:
             raise ValueError(f"max_memory must be a number of bytes > 0, not {max_memory!r}")
         self.prefer = prefer
         self.reorder = reorder
         self.max_memory = max_memory
+        self.progress = progress
 
     def synthesize(self, spec: Spec) -> Any:
         """The :class:`~supervisor.engine.symbolic_supervisor.SymbolicSupervisor` of ``spec``."""
         start = time.perf_counter()
         mgr = Manager(spec, prefer=self.prefer, reorder=self.reorder, max_memory=self.max_memory)
-        sup = Synthesis(spec, mgr).run()
+        sup = Synthesis(spec, mgr, self.progress).run()
         object.__setattr__(sup, "elapsed", time.perf_counter() - start)
         return sup
 
@@ -74,11 +83,13 @@ class SymbolicEngine:
 class Synthesis:
     """One run of the fixpoint over a manager (see the module docstring)."""
 
-    def __init__(self, spec: Spec, mgr: Manager) -> None:
+    def __init__(self, spec: Spec, mgr: Manager, progress: ProgressFn | None = None) -> None:
         self.spec = spec
         self.m = mgr
+        self.progress = progress or _silent
         with mgr.budget(f"building the domain from its {len(spec.domain)} constraints"):
-            self.domain = mgr.all_of(c.expr for c in spec.domain)
+            self.domain = mgr.all_of((c.expr for c in spec.domain),
+                                     lambda k, n: self.progress("domain", k, n))
         with mgr.budget("building the safety constraints"):
             self.safe = mgr.all_of(c.expr for c in spec.safety)
             self.legal = self.domain & self.safe
@@ -105,7 +116,8 @@ class Synthesis:
         for i, a in enumerate(spec.actions):
             by_key.setdefault((spec.modifies_mask(a), a.effect), []).append(i)
         groups: list[Group] = []
-        for (mask, effect), members in by_key.items():
+        for k, ((mask, effect), members) in enumerate(by_key.items()):
+            self.progress("action groups", k, len(by_key))
             frame = tuple(n for n in m.order if spec.bit(n) & mask)
             outcome = self.domain & m.expr(effect)
             # ∃F. outcome and the transient verdicts are functions of the predicates
@@ -132,6 +144,7 @@ class Synthesis:
                 cand |= base & any_pre
             if m.meets(self.legal, cand):
                 groups.append(Group(frame, mask, outcome, cand, tuple(parts)))
+        self.progress("action groups", len(by_key), len(by_key))
         return tuple(groups)
 
     def leaves(self, g: Group, x: Node) -> Node:
@@ -147,8 +160,14 @@ class Synthesis:
     def safe_set(self, x: Node, rounds: list[Round]) -> Node:
         """Greatest subset of ``x`` in which every state has an allowed action."""
         m = self.m
+        n = len(self.groups)
         while True:
-            oks = [(g, self.allowed_in(g, x)) for g in self.groups]
+            stage = f"fixpoint round {len(rounds) + 1}"
+            oks = []
+            for k, g in enumerate(self.groups):
+                self.progress(stage, k, n)
+                oks.append((g, self.allowed_in(g, x)))
+            self.progress(stage, n, n)
             # the states of x without an allowed action: x with each group's allowed set
             # taken away until nothing is left (usually after a few groups), never the
             # union of the allowed sets, a BDD far larger than x where x is small
@@ -192,7 +211,10 @@ class Synthesis:
         safe set: an allowed action's outcomes lie in it)."""
         m = self.m
         reach = start
+        step = 0
         while True:
+            step += 1
+            self.progress("reachable states", step, 0)
             new = reach
             for g, ok in allowed:
                 src = m.and_exist(g.frame, new, ok)
@@ -203,6 +225,16 @@ class Synthesis:
             if new == reach:
                 return reach
             reach = new
+
+    def _restricted(self, allowed: Sequence[tuple[Group, Node]],
+                    reach: Node) -> tuple[tuple[Group, Node], ...]:
+        """Each group's allowed set within the reachable states."""
+        out = []
+        for k, (g, ok) in enumerate(allowed):
+            self.progress("allowed sets within the reachable states", k, len(allowed))
+            out.append((g, ok & reach))
+        self.progress("allowed sets within the reachable states", len(allowed), len(allowed))
+        return tuple(out)
 
     def run(self) -> Any:
         from supervisor.engine.symbolic_supervisor import SymbolicSupervisor
@@ -228,11 +260,13 @@ class Synthesis:
             start = init & x
             allowed = self.allowed_groups(x)
             reach = self.reachable(start, allowed, bound=x)
+        with m.budget("restricting the allowed sets to the reachable states"):
+            groups = self._restricted(allowed, reach)
         return SymbolicSupervisor(
             spec=spec, manager=m, states_bdd=reach, initial_bdd=start, safe_bdd=x,
             legal_bdd=self.legal, domain_bdd=self.domain, safety_bdd=self.safe,
             unrealizable_bdd=init & ~x,
-            groups=tuple((g, ok & reach) for g, ok in allowed),
+            groups=groups,
             rounds=tuple(rounds), transients=dict(self._ts))
 
 

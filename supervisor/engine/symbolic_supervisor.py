@@ -9,7 +9,7 @@ which refuses past a size limit and says how big the result would be.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
@@ -92,13 +92,24 @@ class SymbolicSupervisor:
     @cached_property
     def n_allowed(self) -> int:
         """Number of allowed (state, action) pairs, counted per distinct (pre, during)."""
-        with self.manager.budget("counting the allowed (state, action) pairs"):
-            return self._count_allowed()
+        return self.count_allowed()
 
-    def _count_allowed(self) -> int:
+    def count_allowed(self, progress: Callable[[str, int, int], None] | None = None) -> int:
+        """:attr:`n_allowed`, telling ``progress("allowed pairs", done, total)`` per action
+        group on the way (and keeping the count for :attr:`n_allowed`)."""
+        if "n_allowed" in self.__dict__:
+            return int(self.__dict__["n_allowed"])
+        with self.manager.budget("counting the allowed (state, action) pairs"):
+            total = self._count_allowed(progress)
+        self.__dict__["n_allowed"] = total
+        return total
+
+    def _count_allowed(self, progress: Callable[[str, int, int], None] | None) -> int:
         total = 0
         counted: dict[Node, int] = {}  # many actions' allowed sets are the same BDD
         for gi, (g, _) in enumerate(self.groups):
+            if progress is not None:
+                progress("allowed pairs", gi, len(self.groups))
             mult: dict[tuple[Boolean, Boolean], int] = {}
             for part in g.actions:
                 key = (part.pre, part.during)
@@ -109,6 +120,8 @@ class SymbolicSupervisor:
                 if c is None:
                     c = counted[u] = self.manager.count(u)
                 total += k * c
+        if progress is not None:
+            progress("allowed pairs", len(self.groups), len(self.groups))
         return total
 
     @property

@@ -162,3 +162,32 @@ def test_every_preloaded_module_exists(argv: list[str]) -> None:
 
     preload = build_parser().parse_args(argv).preload
     assert preload and all(importlib.import_module(m) for m in preload)
+
+
+def test_stage_progress_draws_a_line_per_stage_only_when_enabled() -> None:
+    import io
+
+    from supervisor.cli.progress import StageProgress
+
+    out = io.StringIO()
+    p = StageProgress(True, out, use_tqdm=False, delay=0.0)
+    for k in range(4):
+        p("domain", k, 3)
+    p("reachable states", 1, 0)
+    p.close()
+    assert out.getvalue() == "deds: domain (3)\ndeds: reachable states\n"
+    quiet = io.StringIO()
+    q = StageProgress(False, quiet, use_tqdm=False, delay=0.0)
+    q("domain", 1, 3)
+    late = io.StringIO()
+    r = StageProgress(True, late, use_tqdm=False, delay=3600.0)  # nothing is slow enough
+    r("domain", 1, 3)
+    assert quiet.getvalue() == late.getvalue() == ""
+
+
+def test_a_symbolic_compile_into_a_pipe_prints_no_progress() -> None:
+    pytest.importorskip("dd")
+    out = subprocess.run([sys.executable, "-m", "supervisor", "compile",
+                          str(SPECS / "radial" / "radial5.toml"), "--engine", "symbolic"],
+                         capture_output=True, text=True, check=False)
+    assert out.returncode == 0 and out.stderr == "", out.stderr

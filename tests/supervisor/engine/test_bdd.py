@@ -254,3 +254,28 @@ def test_a_budget_must_be_positive() -> None:
     for bad in (0, -1):
         with pytest.raises(ValueError, match="max_memory"):
             SymbolicEngine(max_memory=bad)
+
+
+def test_progress_reports_every_stage_in_order_and_changes_nothing() -> None:
+    """The stages a long synthesis reports, each ending at its total, and the same
+    supervisor as without a listener."""
+    from supervisor import load_spec
+    from supervisor.engine.symbolic import SymbolicEngine
+    from tests.paths import SPECS
+
+    spec = load_spec(SPECS / "radial" / "radial6.toml")
+    calls: list[tuple[str, int, int]] = []
+    sup = SymbolicEngine(progress=lambda *c: calls.append(c)).synthesize(spec)
+    plain = SymbolicEngine().synthesize(spec)
+    stages = list(dict.fromkeys(c[0] for c in calls))
+    assert stages == ["domain", "action groups", "fixpoint round 1", "reachable states",
+                      "allowed sets within the reachable states"]
+    for stage in stages:
+        mine = [c for c in calls if c[0] == stage]
+        assert all(0 <= d <= t for _, d, t in mine if t)
+        if mine[-1][2]:
+            assert mine[-1][1] == mine[-1][2], stage
+    pairs: list[tuple[str, int, int]] = []
+    assert sup.count_allowed(lambda *c: pairs.append(c)) == plain.n_allowed == sup.n_allowed
+    assert pairs[-1] == ("allowed pairs", len(sup.groups), len(sup.groups))
+    assert (sup.n_states, sup.n_initial) == (plain.n_states, plain.n_initial)
