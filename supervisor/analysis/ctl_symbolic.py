@@ -13,6 +13,7 @@ the backward layers of the fixpoint: one concrete state is picked per layer.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from supervisor.analysis.ctl import Step
@@ -61,11 +62,16 @@ class SymbolicCTLResult:
 class SymbolicModelChecker:
     """Fixpoint CTL checker over one symbolic supervisor's closed loop."""
 
-    def __init__(self, sup: SymbolicSupervisor) -> None:
+    def __init__(self, sup: SymbolicSupervisor,
+                 progress: Callable[[str, int, int], None] | None = None) -> None:
+        """``progress(stage, done, 0)`` hears each pre-image computed (the fixpoints' steps)."""
         self.sup = sup
         self.m = sup.manager
         self.states = sup.states_bdd
         self._memo: dict[Formula, Node] = {}
+        self.progress = progress
+        self._stage = ""
+        self._images = 0
 
     def sat(self, f: Formula) -> Node:
         """The supervised states satisfying ``f`` (a BDD)."""
@@ -117,6 +123,9 @@ class SymbolicModelChecker:
         raise AssertionError(f"unknown CTL operator {op}")
 
     def ex(self, y: Node) -> Node:
+        if self.progress is not None:
+            self._images += 1
+            self.progress(self._stage, self._images, 0)
         return self.sup.pre_image(y) & self.states
 
     def eu_layers(self, x: Node, y: Node) -> list[Node]:
@@ -180,6 +189,7 @@ class SymbolicModelChecker:
         return None
 
     def check(self, f: Formula) -> SymbolicCTLResult:
+        self._stage, self._images = f"checking {f} (pre-images)", 0
         with self.m.budget(f"model-checking {f}"):
             return self._check(f)
 

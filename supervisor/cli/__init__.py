@@ -261,10 +261,11 @@ def cmd_ctl(args: argparse.Namespace) -> int:
     if _is_symbolic(sup):  # fixpoints over BDDs, used automatically
         from supervisor.analysis.ctl_symbolic import SymbolicModelChecker
 
-        mc = SymbolicModelChecker(sup)
+        mc = SymbolicModelChecker(sup, progress_arg(args))
     else:
         mc = ModelChecker(sup)
     results = [mc.check(f) for f in formulas]
+    progress_arg(args).close()
     if args.json:
         _json([r.to_dict(sup) for r in results])
     else:

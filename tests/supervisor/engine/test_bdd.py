@@ -279,3 +279,21 @@ def test_progress_reports_every_stage_in_order_and_changes_nothing() -> None:
     assert sup.count_allowed(lambda *c: pairs.append(c)) == plain.n_allowed == sup.n_allowed
     assert pairs[-1] == ("allowed pairs", len(sup.groups), len(sup.groups))
     assert (sup.n_states, sup.n_initial) == (plain.n_states, plain.n_initial)
+
+
+def test_ctl_progress_counts_the_pre_images_and_changes_no_answer() -> None:
+    from supervisor import load_spec
+    from supervisor.analysis.ctl_symbolic import SymbolicModelChecker
+    from supervisor.analysis.ctl_syntax import parse_ctl
+    from supervisor.engine.symbolic import SymbolicEngine
+    from tests.paths import SPECS
+
+    spec = load_spec(SPECS / "quadruped.toml")
+    sup = SymbolicEngine().synthesize(spec)
+    f = parse_ctl("AG EF (p1 & p6)", spec.predicate_names)
+    calls: list[tuple[str, int, int]] = []
+    got = SymbolicModelChecker(sup, lambda *c: calls.append(c)).check(f)
+    plain = SymbolicModelChecker(sup).check(f)
+    assert got == plain
+    assert calls and [c[1] for c in calls] == list(range(1, len(calls) + 1))
+    assert {c[0] for c in calls} == {f"checking {f} (pre-images)"}
