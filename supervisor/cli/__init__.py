@@ -134,7 +134,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_compile(args: argparse.Namespace) -> int:
     from supervisor import compile_spec
-    from supervisor.export.serialize import dumps, spec_to_dict, supervisor_to_dict
+    from supervisor.export.serialize import dumps, spec_to_dict, supervisor_json
 
     refuse_overwriting_inputs(args.output, args.spec)
     spec = load_spec_arg(args.spec)
@@ -156,9 +156,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
         progress_arg(args).close()
     summary = {**sup.summary(), "compile_seconds": round(elapsed, 6)}
     if args.output:  # a symbolic supervisor is enumerated (with a clear size limit)
-        atomic_write_text(args.output, dumps(supervisor_to_dict(as_explicit(sup),
-                                                                args.successors),
-                                             compact=args.successors))
+        atomic_write_text(args.output, supervisor_json(as_explicit(sup), args.successors))
     if args.json:
         _json(summary if not args.output else {**summary, "output": args.output})
     else:

@@ -131,21 +131,51 @@ def supervisor_to_dict(sup: Supervisor, successors: bool = False) -> dict[str, A
 
     edges = (sup.edges if successors
              else tuple(tuple((a, ()) for a in sup.allowed(s)) for s in sup.states))
+    return _document(sup, [{
+        "state": s, "true": list(spec.true_in(s)), "initial": s in init,
+        "allowed": [entry(a, ts) for a, ts in e],
+    } for s, e in zip(sup.states, edges, strict=True)])
+
+
+def _document(sup: Supervisor, states: Any) -> dict[str, Any]:
+    spec = sup.spec
     return {
         "format": SUPERVISOR_FORMAT,
         "version": VERSION,
         "ir": spec_to_dict(spec),
         "summary": sup.summary(),
         "predicates": list(spec.predicate_names),
-        "states": [{
-            "state": s, "true": list(spec.true_in(s)), "initial": s in init,
-            "allowed": [entry(a, ts) for a, ts in e],
-        } for s, e in zip(sup.states, edges, strict=True)],
+        "states": states,
         "removed": [{"state": r.state, "true": list(spec.true_in(r.state)), "rank": r.rank,
                      "kind": r.kind} for r in sup.removed],
         "unrealizable": [{"state": s, "true": list(spec.true_in(s))} for s in sup.unrealizable],
         "counts": {"legal": sup.legal_count, "safe": sup.safe_count},
     }
+
+
+class _Lines(tuple[str, ...]):
+    """A list already encoded, one JSON value per line (see :func:`supervisor_json`)."""
+
+
+def supervisor_json(sup: Supervisor, successors: bool = False) -> str:
+    """``dumps(supervisor_to_dict(sup, successors), compact=successors)``, faster.
+
+    Without the successor sets, each state's line is put together from its parts (every
+    action's ``{"action": …, "index": …}`` is encoded once, not once per state that allows
+    it) instead of building a dictionary per state and encoding it: the quadruped's 1.7 MB
+    take about a tenth of the time. The text is the same (tests compare the two).
+    """
+    if successors:
+        return dumps(supervisor_to_dict(sup, True), compact=True)
+    spec = sup.spec
+    init = set(sup.initial)
+    entry = [_line({"action": a.name, "index": i}) for i, a in enumerate(spec.actions)]
+    lines = _Lines(
+        f'{{"state": {s}, "true": {_line(list(spec.true_in(s)))}, '
+        f'"initial": {"true" if s in init else "false"}, '
+        f'"allowed": [{", ".join([entry[a] for a in sup.allowed(s)])}]}}'
+        for s in sup.states)
+    return dumps(_document(sup, lines))
 
 
 def supervisor_from_dict(data: Any, where: str = "supervisor") -> Supervisor:
@@ -273,7 +303,10 @@ def _line(value: Any) -> str:
 
 def _layout(value: Any, level: int, out: list[str]) -> None:
     pad = " " * (level + 1)
-    if isinstance(value, dict) and value:
+    if isinstance(value, _Lines):
+        out.append("[" + ",".join("\n" + pad + x for x in value) + "\n" + " " * level + "]"
+                   if value else "[]")
+    elif isinstance(value, dict) and value:
         out.append("{")
         for i, (key, item) in enumerate(value.items()):
             name = key if isinstance(key, str) else next(iter(json.loads(_line({key: 0}))))

@@ -18,8 +18,11 @@ from supervisor.export.serialize import (
     spec_from_dict,
     spec_to_dict,
     supervisor_from_dict,
+    supervisor_json,
     supervisor_to_dict,
 )
+from supervisor.ir import Spec
+from supervisor.testing.strategies import specs
 from tests.paths import SPECS
 
 SPEC = SPECS / "quadruped_small.toml"
@@ -61,6 +64,20 @@ def test_a_state_is_one_line_and_a_scalar_list_stays_on_its_line() -> None:
     assert len(states) == len(sup.states)
     assert [json.loads(x.rstrip(","))["state"] for x in states] == list(sup.states)
     assert '  "modifies": [' not in "\n".join(lines)  # lists of names are not spread out
+
+
+@given(specs())
+def test_the_fast_writer_writes_the_same_text_as_the_generic_one(spec: Spec) -> None:
+    """``deds compile -o``'s writer against the dictionary and the readable layout (and
+    the compact one with the successor sets), character for character."""
+    sup = compile_spec(spec, validate=False)
+    assert supervisor_json(sup) == dumps(supervisor_to_dict(sup))
+    assert supervisor_json(sup, True) == dumps(supervisor_to_dict(sup, True), compact=True)
+
+
+def test_the_fast_writer_on_the_paper_spec() -> None:
+    sup = compile_spec(load_spec(SPECS / "quadruped.toml"))
+    assert supervisor_json(sup) == dumps(supervisor_to_dict(sup))
 
 
 def test_json_is_deterministic() -> None:
