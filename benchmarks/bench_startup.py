@@ -1,9 +1,10 @@
 """Start-up time of the ``deds`` command: cold processes, median of N, and what each imports.
 
-Each row runs ``python -m supervisor ARGS`` as a new process (the console script's path)
-and reports the median wall time; ``heaviest imports`` are the three largest cumulative
-entries of ``python -X importtime`` for the same command. Run on an idle machine: the
-load average is printed with the table.
+Each row runs the installed ``deds`` console script as a new process, as a user's shell
+does (``python -m supervisor ARGS`` where no console script of this checkout is
+installed; the table says which), and reports the median wall time; ``heaviest imports``
+are the three largest cumulative entries of ``python -X importtime`` for the same
+command. Run on an idle machine: the load average is printed with the table.
 
     python -m benchmarks.bench_startup            # 7 runs per row
 """
@@ -14,6 +15,7 @@ import os
 import statistics
 import subprocess
 import sys
+import sysconfig
 import tempfile
 import time
 from dataclasses import dataclass
@@ -38,8 +40,22 @@ class Row:
     sympy_imported: bool
 
 
+def deds_command() -> tuple[list[str], str]:
+    """How to run ``deds``: the console script pip installed, when it runs this checkout's
+    ``supervisor``, else ``python -m supervisor``; and a label for the table."""
+    script = Path(sysconfig.get_path("scripts")) / "deds"
+    if script.is_file() and os.access(script, os.X_OK):
+        where = subprocess.run([sys.executable, "-c", "import supervisor; "
+                                "print(supervisor.__file__)"], capture_output=True,
+                               text=True, cwd=tempfile.gettempdir(), env=ENV, check=False)
+        if Path(where.stdout.strip()).resolve() == ROOT / "supervisor" / "__init__.py":
+            return [str(script)], "the installed `deds` console script"
+    return [sys.executable, "-m", "supervisor"], "`python -m supervisor` (no console script " \
+                                                 "of this checkout is installed)"
+
+
 def _imports(args: list[str], env: dict[str, str] = ENV) -> tuple[str, bool]:
-    out = subprocess.run([sys.executable, "-X", "importtime", "-m", "supervisor", *args],
+    out = subprocess.run([sys.executable, "-X", "importtime", *_PY_ARGS, *args],
                          capture_output=True, text=True, cwd=ROOT, env=env, check=False)
     rows = []
     for line in out.stderr.splitlines():
@@ -54,13 +70,12 @@ def _imports(args: list[str], env: dict[str, str] = ENV) -> tuple[str, bool]:
 
 
 def _time(args: list[str], repeats: int, env: dict[str, str] = ENV) -> list[float]:
-    subprocess.run([sys.executable, "-m", "supervisor", *args], capture_output=True,
+    subprocess.run([*_CMD, *args], capture_output=True,
                    cwd=ROOT, env=env, check=False)  # fills the entry-point cache (if on)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "supervisor", *args], capture_output=True,
-                       cwd=ROOT, env=env, check=False)
+        subprocess.run([*_CMD, *args], capture_output=True, cwd=ROOT, env=env, check=False)
         times.append(1000 * (time.perf_counter() - t0))
     return times
 
@@ -77,7 +92,16 @@ def _baseline(repeats: int) -> Row:
                round(min(times), 1), 0, "", False)
 
 
+_CMD: list[str] = []  # set by run(): the command that starts deds
+_PY_ARGS: list[str] = []  # the same after "python -X importtime"
+_LABEL = ""
+
+
 def run(quick: bool) -> list[Row]:
+    global _LABEL
+    cmd, _LABEL = deds_command()
+    _CMD[:] = cmd
+    _PY_ARGS[:] = cmd[1:] if cmd[0] == sys.executable else cmd
     repeats = 3 if quick else 7
     out = Path(tempfile.mkdtemp()) / "q.json"
     cases = [("--version", ["--version"]), ("--help", ["--help"]),
@@ -101,7 +125,8 @@ def run(quick: bool) -> list[Row]:
 
 def table(rows: list[Row]) -> str:
     load = os.getloadavg()[0]
-    lines = [f"load average {load:.2f}, {os.cpu_count()} cpus; median of cold processes",
+    lines = [f"load average {load:.2f}, {os.cpu_count()} cpus; median of cold processes "
+             f"of {_LABEL or deds_command()[1]}",
              "", "| command | median (ms) | min (ms) | target (ms) | sympy | heaviest imports |",
              "| --- | ---: | ---: | ---: | --- | --- |"]
     lines += [f"| `{r.command}` | {r.median_ms:.0f} | {r.min_ms:.0f} | "
