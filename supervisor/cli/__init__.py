@@ -58,8 +58,8 @@ def engine_arg(args: argparse.Namespace) -> Any:
         return getattr(args, "engine", "explicit")
     from supervisor.engine.symbolic import SymbolicEngine
 
-    return SymbolicEngine(max_memory=getattr(args, "max_memory", None),
-                          progress=progress_arg(args))
+    budget = args.max_memory if hasattr(args, "max_memory") else default_memory_budget()
+    return SymbolicEngine(max_memory=budget, progress=progress_arg(args))
 
 
 def progress_arg(args: argparse.Namespace) -> Any:
