@@ -92,7 +92,11 @@ def load_any(path: str, engine: Any = "explicit") -> Any:
         return load_supervisor(path)
     from supervisor import compile_spec
 
-    return compile_spec(load_spec_arg(path), engine)
+    sup = compile_spec(load_spec_arg(path), engine)
+    close = getattr(getattr(engine, "progress", None), "close", None)
+    if close is not None:  # the synthesis' last bar, before the command prints its answer
+        close()
+    return sup
 
 
 def _is_symbolic(sup: object) -> bool:
