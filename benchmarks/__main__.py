@@ -22,7 +22,7 @@ from supervisor.fileio import atomic_write_text
 ROOT = Path(__file__).resolve().parents[1]
 
 # (section title, module, extra args for full, extra args for quick, what it measures)
-SECTIONS = [
+SECTIONS: list[tuple[str, str, list[str], list[str], str]] = [
     ("Start-up", "benchmarks/bench_startup.py", [], ["--quick"],
      "cold `deds --version`, `--help`, `check` and `compile`, and what each imports"),
     ("Toolkit on the paper's spec", "benchmarks/bench_core.py", [], ["--quick"],

@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import functools
 import statistics
 import subprocess
 import sys
@@ -61,12 +62,13 @@ def run(quick: bool = False) -> list[Timing]:
             continue
         spec = load_spec(path)
         sup = compile_spec(spec)
-        rows.append(timed(f"load {name}", lambda p=path: load_spec(p), repeats,
+        rows.append(timed(f"load {name}", functools.partial(load_spec, path), repeats,
                           "parse TOML + expressions + validation"))
-        rows.append(timed(f"compile {name}", lambda s=spec: compile_spec(s), repeats,
+        rows.append(timed(f"compile {name}", functools.partial(compile_spec, spec), repeats,
                           f"{len(spec.actions)} actions, {sup.n_states} states, "
                           f"{sup.n_allowed} allowed pairs"))
-        rows.append(timed(f"verify {name}", lambda s=spec: verify(compile_spec(s)),
+        rows.append(timed(f"verify {name}",
+                          functools.partial(lambda s: verify(compile_spec(s)), spec),
                           max(3, repeats // 3), "independent checker, includes a compile"))
         rows.append(cold_cli(path, 3 if quick else 7))
     for legs in (4, 5, 6, 8):

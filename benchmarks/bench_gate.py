@@ -76,7 +76,7 @@ def run(quick: bool = False) -> list[Cost]:
     states = rng.choice(np.asarray(sup.states), size=20_000 if quick else 200_000).tolist()
     repeats = 3 if quick else 7
     steps = 500 if quick else 3000
-    return [_gate_lookup(gate, states, repeats),  # type: ignore[arg-type]
+    return [_gate_lookup(gate, states, repeats),
             _learner(gate, sup, steps, repeats, 0),
             _learner(gate, sup, steps // 5, repeats, 3)]
 

@@ -167,13 +167,13 @@ def main(argv: list[str] | None = None) -> int:
         aw = spread([float(x["activations_per_s_wall"]) for x in d])
         ac = spread([float(x["activations_per_s_cpu"]) for x in d])
         sw = spread([float(x["steps_per_s_wall"]) for x in d])
-        acts = f"{runs[0].activations:5d}" if runs[0].activations else f"{'-':>5s}"
+        acts_txt = f"{runs[0].activations:5d}" if runs[0].activations else f"{'-':>5s}"
         per = f"{float(d[0]['steps_per_activation']):9.0f}" if runs[0].activations else \
             f"{'-':>9s}"
         rate = f"{aw[0]:6.1f} ({aw[1]:.1f}-{aw[2]:.1f})" if runs[0].activations else \
             f"{'-':>19s}"
-        cpu = f"{ac[0]:9.1f}" if runs[0].activations else f"{'-':>9s}"
-        print(f"{name:18s} {acts} {per} {rate:>19s} {cpu} "
+        cpu_txt = f"{ac[0]:9.1f}" if runs[0].activations else f"{'-':>9s}"
+        print(f"{name:18s} {acts_txt} {per} {rate:>19s} {cpu_txt} "
               f"{f'{sw[0]:7.0f} ({sw[1]:.0f}-{sw[2]:.0f})':>21s}")
     return 0
 

@@ -204,7 +204,7 @@ def _dump_modifies() -> None:
                              if not line.startswith("modifies ="))
         return dump_spec
     _wrap(loader, "dump_spec", make)
-    supervisor.dump_spec = loader.dump_spec  # type: ignore[attr-defined]
+    supervisor.dump_spec = loader.dump_spec
 
 
 @mutant("json-drops-removed", "supervisor JSON omits the last removed state")
@@ -276,22 +276,26 @@ def _ctl_eg() -> None:
         for comp in nx.strongly_connected_components(g):
             if len(comp) > 1:
                 core |= comp
-        return self._eu(x, core)
+        out: set[int] = self._eu(x, core)
+        return out
     _wrap(ModelChecker, "_eg", lambda orig: _eg)
 
 
 # -- loader ---------------------------------------------------------------------------------
 @mutant("loader-leaks-typeerror", "a wrong value type escapes as TypeError, not SpecError")
 def _loader_type() -> None:
-    from supervisor.spec import loader
+    from supervisor.spec import loader, sections, source
+    from supervisor.spec.controlbasis import schema
 
     def make(orig: Any) -> Any:
-        def _string(ctx: Any, key: str, value: object) -> str:
+        def string(ctx: Any, key: str, value: object) -> str:
             if not isinstance(value, str):
                 raise TypeError(f"{key}: not a string")
-            return orig(ctx, key, value)
-        return _string
-    _wrap(loader, "_string", make)
+            return str(orig(ctx, key, value))
+        return string
+    # the readers import ``string`` by name: each module's binding is replaced
+    for module in (source, loader, sections, schema):
+        _wrap(module, "string", make)
 
 
 @mutant("parser-hangs", "the tokenizer loops forever on '=>' instead of rejecting it")

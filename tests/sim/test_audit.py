@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+from typing import Any
 
 import pytest
 
@@ -85,11 +86,11 @@ def test_sticky_audit_repeats_actions_and_reports_the_reach() -> None:
     picked: list[int] = []
     real_step = env.step
 
-    def step(a: int):  # type: ignore[no-untyped-def]
+    def step(a: int) -> Any:
         picked.append(a)
         return real_step(a)
 
-    env.step = step  # type: ignore[method-assign]
+    env.step = step  # type: ignore[method-assign,assignment]
     rep = run_audit(SPEC, Everything(SPEC), steps=40, seed=3, env=env, stick=0.9)
     repeats = sum(a == b for a, b in itertools.pairwise(picked))
     assert repeats >= 20 and rep.stick == 0.9  # uniform choice among ~30 would repeat ~1

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from sim.env_config import EnvConfig
+from sim.env_kinds import EnvKind
 from sim.runs import load_run, make_env, resolve_spec, run_feature, run_task
 from supervisor.learning import LearnConfig, run_trial
 from supervisor.learning.evaluation import read_evaluations
@@ -16,7 +17,7 @@ from supervisor.learning.gate import Gate
 from supervisor.learning.rundir import load_checkpoint_arrays
 
 
-def _trial(out: Path, kind: str, eval_every: int) -> str:
+def _trial(out: Path, kind: EnvKind, eval_every: int) -> str:
     ec = EnvConfig(kind=kind, spec=resolve_spec(None))
     spec, sup = load_run(ec)
     cfg = LearnConfig(task="turn", steps=120, explore_until=80, method="q", seed=4, q0=2.0,
@@ -34,7 +35,8 @@ def _trial(out: Path, kind: str, eval_every: int) -> str:
 
 
 @pytest.mark.parametrize("kind", ["pybullet", "kinematic"])
-def test_evaluations_leave_the_physics_trial_bit_identical(tmp_path: Path, kind: str) -> None:
+def test_evaluations_leave_the_physics_trial_bit_identical(tmp_path: Path,
+                                                           kind: EnvKind) -> None:
     assert _trial(tmp_path / "plain", kind, 0) == _trial(tmp_path / "scored", kind, 40)
     evals = read_evaluations(tmp_path / "scored")
     assert [(e.t, e.policy) for e in evals] == [(0, "random"), (0, "greedy"), (40, "greedy"),

@@ -120,7 +120,7 @@ def _gait_per_activation(gait: Gait, backend: str, foot_speed: float = ControlPa
                          physics: PhysicsParams | None = None) -> GaitReport:
     control = ControlParams(foot_speed=foot_speed,
                             options=MotionOptions(yaw_servo_gain=yaw_servo_gain))
-    env = QuadrupedDedsEnv(backend=backend, control=control,  # type: ignore[arg-type]
+    env = QuadrupedDedsEnv(backend=backend, control=control,
                            physics=physics)
     try:
         rep = run_gait(gait, 3, env=env)

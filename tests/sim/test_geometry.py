@@ -37,7 +37,8 @@ _coord = st.floats(-0.3, 0.3, allow_nan=False)
 
 @given(st.lists(st.tuples(_coord, _coord), min_size=3, max_size=3),
        st.floats(-1e-3, 1e-3))
-def test_triangle_hull_is_the_general_chain(pts: list, bend: float) -> None:
+def test_triangle_hull_is_the_general_chain(pts: list[tuple[float, float]],
+                                             bend: float) -> None:
     from sim.geometry import _monotone_chain
 
     near = [pts[0], pts[1], ((pts[0][0] + pts[1][0]) / 2 + bend * 1e-12,
@@ -46,7 +47,7 @@ def test_triangle_hull_is_the_general_chain(pts: list, bend: float) -> None:
         assert convex_hull(ps) == _monotone_chain(sorted(set(ps))) or len(set(ps)) < 3
 
 
-def _margin_reference(p: tuple, support: list) -> float:
+def _margin_reference(p: tuple[float, float], support: list[tuple[float, float]]) -> float:
     """stability_margin as defined: every hull edge through _segment_distance."""
     from sim.geometry import _segment_distance
 
@@ -61,5 +62,6 @@ def _margin_reference(p: tuple, support: list) -> float:
 
 
 @given(st.tuples(_coord, _coord), st.lists(st.tuples(_coord, _coord), min_size=3, max_size=6))
-def test_margin_is_its_definition_bit_for_bit(p: tuple, pts: list) -> None:
+def test_margin_is_its_definition_bit_for_bit(p: tuple[float, float],
+                                              pts: list[tuple[float, float]]) -> None:
     assert stability_margin(p, pts) == _margin_reference(p, pts)

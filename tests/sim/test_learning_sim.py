@@ -114,7 +114,7 @@ def test_learn_on_an_action_set_with_a_weight(tmp_path: Path,
     assert "did you mean 'walk_rotation'" in capsys.readouterr().err
     assert main([*argv[:-1], str(tmp_path / "y"), "--weight", "walk_rotation"]) == 2
     # the CLI's choices are the library's sets
-    learn = build_parser()._subparsers._group_actions[0].choices["learn"]  # type: ignore[union-attr]
+    learn = build_parser()._subparsers._group_actions[0].choices["learn"]  # type: ignore[union-attr,index]
     acts = next(a for a in learn._actions if a.dest == "actions")
     assert tuple(acts.choices) == NAMES
 
@@ -200,7 +200,7 @@ def test_replay_renders_the_greedy_gait_with_the_runs_motion(
 
     class Recording(real):  # type: ignore[misc, valid-type]
         def __init__(self, *a: object, **kw: object) -> None:
-            super().__init__(*a, **kw)  # type: ignore[arg-type]
+            super().__init__(*a, **kw)
             built.append(self.control.foot_speed)
             built.append(self.control.yaw_servo_gain)
 

@@ -168,8 +168,8 @@ def test_only_control_basis_predicates_are_accepted() -> None:
 @given(st.floats(-0.08, 0.08), st.floats(-0.08, 0.08), st.floats(-0.4, 0.4),
        st.lists(st.floats(-0.002, 0.012), min_size=4, max_size=4),
        st.lists(st.booleans(), min_size=4, max_size=4), st.integers(0, 2**10 - 1))
-def test_state_is_every_rule_of_holds(dx: float, dy: float, dphi: float, lift: list,
-                                      contact: list, previous: int) -> None:
+def test_state_is_every_rule_of_holds(dx: float, dy: float, dphi: float, lift: list[float],
+                                      contact: list[bool], previous: int) -> None:
     """The one-pass bitmask equals :func:`holds` rule by rule, with and without history."""
     ref = Reference.neutral(P)
     ref.x, ref.y, ref.phi = dx, dy, dphi

@@ -204,7 +204,8 @@ _POSE_AND_FEET = (
 
 
 @given(_JOINTS4)
-def test_com_body_is_exactly_the_sum_over_the_link_centres(joints: list) -> None:
+def test_com_body_is_exactly_the_sum_over_the_link_centres(
+        joints: list[tuple[float, float, float]]) -> None:
     # the written-out sums must keep the link-by-link order: trajectories depend on the bits
     assert com_body(P, tuple(joints)) == com_body_of_links(P, tuple(joints))
 
@@ -256,7 +257,8 @@ _foot = st.tuples(st.floats(-0.35, 0.35), st.floats(-0.35, 0.35), st.floats(-0.2
 
 
 @given(st.integers(0, 3), _foot)
-def test_written_out_ik_is_leg_ik_bit_for_bit(leg: int, foot: tuple) -> None:
+def test_written_out_ik_is_leg_ik_bit_for_bit(leg: int,
+                                              foot: tuple[float, float, float]) -> None:
     from sim.kinematics import _leg_ik_xyz
 
     try:
@@ -270,7 +272,7 @@ def test_written_out_ik_is_leg_ik_bit_for_bit(leg: int, foot: tuple) -> None:
 
 @given(*_POSE_AND_FEET)
 def test_written_out_reach_violations_are_reach_violations(
-    x: float, y: float, phi: float, feet: list
+    x: float, y: float, phi: float, feet: list[tuple[float, float]]
 ) -> None:
     from sim.motion import foot_violations
 
@@ -282,7 +284,8 @@ def test_written_out_reach_violations_are_reach_violations(
     assert foot_violations(reach, P, ref.feet, x, y, phi) == want
 
     class Wider(Reach):  # a subclass keeps its own region
-        def violations(self, p: RobotParams, leg: int, xy: tuple) -> tuple[float, float]:
+        def violations(self, p: RobotParams, leg: int,
+                       xy: tuple[float, float]) -> tuple[float, float]:
             return (float(leg), 1.0)
 
     assert foot_violations(Wider(), P, ref.feet, x, y, phi) == [0.0, 1.0, 1.0, 1.0,
@@ -291,7 +294,7 @@ def test_written_out_reach_violations_are_reach_violations(
 
 @given(*_POSE_AND_FEET)
 def test_cached_com_is_the_frame_change_of_com_body(
-    x: float, y: float, phi: float, feet: list
+    x: float, y: float, phi: float, feet: list[tuple[float, float]]
 ) -> None:
     ref = Reference(P, x, y, phi, [[fx, fy, P.foot_height()] for fx, fy in feet])
     try:
@@ -322,7 +325,7 @@ def test_com_at_another_body_pose_is_that_pose_com(dx: float, dy: float, dphi: f
 
 
 @given(_JOINTS4)
-def test_com_body_xy_is_com_body_without_z(joints: list) -> None:
+def test_com_body_xy_is_com_body_without_z(joints: list[tuple[float, float, float]]) -> None:
     from sim.robot import com_body_xy
 
     assert com_body_xy(P, tuple(joints)) == com_body(P, tuple(joints))[:2]

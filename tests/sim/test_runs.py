@@ -7,9 +7,11 @@ import dataclasses
 import pytest
 
 from sim.control_params import ControlParams, MotionOptions
-from sim.env_config import EnvConfig, EnvConfigError
+from sim.env_config import EnvConfig
+from sim.errors import EnvConfigError
 from sim.kinematics import Reach
-from sim.runs import control_params, default_spec_path, run_spec
+from sim.runs import control_params, run_spec
+from sim.spec import default_spec_path
 from supervisor import compile_spec, load_spec
 from supervisor.learning import RunError
 from tests.paths import SPECS

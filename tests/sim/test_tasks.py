@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from sim.tasks import TaskError, TaskWeights, reward, task
+from sim.errors import TaskError
+from sim.tasks import TaskWeights, reward, task
 from supervisor.learning import StepMeasures
 
 
@@ -23,7 +24,8 @@ def test_a_task_object_is_its_reward_with_its_weights() -> None:
     walk = task("walk", {"walk_rotation": 60.0})
     assert walk.reward(m) == pytest.approx(100 * 0.03 - 60 * 0.2)
     assert walk.progress_and_error(m) == (0.03, 0.2)
-    assert task("turn").progress_and_error(m) == (-0.2, pytest.approx((0.03**2 + 0.01**2) ** 0.5))
+    progress, error = task("turn").progress_and_error(m)
+    assert progress == -0.2 and error == pytest.approx((0.03**2 + 0.01**2) ** 0.5)
 
 
 def test_unknown_task_and_weight_names_get_a_hint() -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import sympy
@@ -20,7 +21,7 @@ from supervisor.ir import Spec
 from tests.supervisor.reference import truth
 
 
-def tree_eval(tree: tuple, valuation: dict[str, bool]) -> bool:
+def tree_eval(tree: tuple[Any, ...], valuation: dict[str, bool]) -> bool:
     """Plain Python evaluation of a :data:`supervisor.testing.strategies.ExprTree`."""
     op = tree[0]
     if op == "var":

@@ -25,6 +25,7 @@ import sys
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pydot
 import pytest
@@ -83,7 +84,8 @@ _skip_in_ci = pytest.mark.skipif(
 
 def slow(test: Callable[..., None]) -> Callable[..., None]:
     """Mark a heavier variant ``slow`` and skip it in CI unless the deep profile is on."""
-    return pytest.mark.slow(_skip_in_ci(test))
+    marked: Callable[..., None] = pytest.mark.slow(_skip_in_ci(test))
+    return marked
 
 # tiny specs: the exhaustive oracles stay fast
 tiny_specs = specs(max_predicates=4, max_actions=4, marked=None, docs=False)
@@ -462,9 +464,9 @@ def test_p7_dot_parses_back_to_the_same_graph(spec: Spec) -> None:
         assert (states[f"s{s}"].get_attributes().get("peripheries") == "2") == (
             s in sup.initial)
     edges: dict[tuple[str, str], list[str]] = {}
-    entry = set()
+    entry: set[str] = set()
     for e in g.get_edges():
-        src, dst = e.get_source(), e.get_destination()
+        src, dst = str(e.get_source()), str(e.get_destination())
         if src.startswith("init"):
             entry.add(dst)
             continue
@@ -484,12 +486,13 @@ def parse_dot(text: str) -> tuple[dict[str, dict[str, str]], dict[tuple[str, str
     graphs = pydot.graph_from_dot_data(text)
     assert graphs is not None and len(graphs) == 1
     g = graphs[0]
-    nodes = {n.get_name(): n.get_attributes() for n in g.get_nodes()
-             if n.get_name().startswith("s") and n.get_name()[1:].isdigit()}
+    nodes = {n.get_name(): {k: str(v) for k, v in n.get_attributes().items()}
+             for n in g.get_nodes() if n.get_name().startswith("s")
+             and n.get_name()[1:].isdigit()}
     edges: dict[tuple[str, str], list[str]] = {}
-    entry = set()
+    entry: set[str] = set()
     for e in g.get_edges():
-        src, dst = e.get_source(), e.get_destination()
+        src, dst = str(e.get_source()), str(e.get_destination())
         if src.startswith("init"):
             entry.add(dst)
             continue
@@ -517,11 +520,12 @@ def test_p7_projected_dot_is_the_quotient(data: st.DataObject) -> None:
     assert edges == {k: sorted(v) for k, v in expected.items()}
 
 
-def _graphviz_json(text: str) -> dict:
+def _graphviz_json(text: str) -> dict[str, Any]:
     run = subprocess.run(["dot", "-Tjson"], input=text, capture_output=True, text=True,
                          timeout=60, check=False)
     assert run.returncode == 0, run.stderr
-    return json.loads(run.stdout, strict=False)  # graphviz writes raw control characters
+    out: dict[str, Any] = json.loads(run.stdout, strict=False)  # raw control characters
+    return out
 
 
 @requires_dot
@@ -592,13 +596,15 @@ def kripke(draw: st.DrawFn) -> Supervisor:
 
 
 CTL_UNARY = ("EX", "AX", "EF", "AF", "EG", "AG")
+#: a CTL formula as a nested tuple: ("atom", name), ("true",), (op, sub[, sub])
+Tree = tuple[Any, ...]
 
 
-def ctl_trees(names: tuple[str, ...]) -> st.SearchStrategy[tuple]:
+def ctl_trees(names: tuple[str, ...]) -> st.SearchStrategy[Tree]:
     leaves = st.one_of(st.sampled_from(names).map(lambda n: ("atom", n)),
                        st.sampled_from(("true", "false")).map(lambda c: (c,)))
 
-    def extend(sub: st.SearchStrategy[tuple]) -> st.SearchStrategy[tuple]:
+    def extend(sub: st.SearchStrategy[Tree]) -> st.SearchStrategy[Tree]:
         return st.one_of(
             st.tuples(st.sampled_from(("~", *CTL_UNARY)), sub),
             st.tuples(st.sampled_from(("&", "|", "^", "->", "<->", "EU", "AU")), sub, sub))
@@ -606,12 +612,12 @@ def ctl_trees(names: tuple[str, ...]) -> st.SearchStrategy[tuple]:
     return st.recursive(leaves, extend, max_leaves=5)
 
 
-def ctl_text(t: tuple) -> str:
+def ctl_text(t: Tree) -> str:
     op = t[0]
     if op == "atom":
-        return t[1]
+        return str(t[1])
     if op in ("true", "false"):
-        return op
+        return str(op)
     if op == "~" or op in CTL_UNARY:
         return f"{op} ({ctl_text(t[1])})"
     if op in ("EU", "AU"):
@@ -638,15 +644,15 @@ class PathOracle:
             for rest in self.paths(t, length - 1):
                 yield (s, *rest)
 
-    def sat(self, t: tuple) -> set[int]:
+    def sat(self, t: Tree) -> set[int]:
         return {s for s in self.states if self.holds(t, s)}
 
-    def holds(self, t: tuple, s: int) -> bool:
+    def holds(self, t: Tree, s: int) -> bool:
         op, h = t[0], self.horizon
         if op == "atom":
             return bool(s & self.bits[t[1]])
         if op in ("true", "false"):
-            return op == "true"
+            return bool(op == "true")
         if op == "~":
             return not self.holds(t[1], s)
         if op in ("&", "|", "^", "->", "<->"):
@@ -683,7 +689,7 @@ class PathOracle:
         raise AssertionError(op)
 
 
-def check_path(sup: Supervisor, path: tuple, loop: int | None) -> None:
+def check_path(sup: Supervisor, path: tuple[Any, ...], loop: int | None) -> None:
     succ = {s: {t for _, ts in e for t in ts} for s, e in zip(sup.states, sup.edges,
                                                                strict=True)}
     for a, b in itertools.pairwise(path):
@@ -726,11 +732,11 @@ def test_p8_ctl_formula_printing_round_trip(data: st.DataObject) -> None:
     assert flat(parse_ctl(str(f), names)) == flat(f)
 
 
-def flat(f: Formula) -> tuple:
+def flat(f: Formula) -> Tree:
     """A CTL tree with chains of the associative ``& | ^`` flattened (the printer writes
     ``p & (q & r)`` as ``p & q & r``, which parses left-nested: equal up to this)."""
     if f.op in ("&", "|", "^"):
-        parts: list[tuple] = []
+        parts: list[Tree] = []
         for a in f.args:
             fa = flat(a)
             parts.extend(fa[1:] if fa[0] == f.op else [fa])
@@ -785,8 +791,9 @@ class GatedRun(RuleBasedStateMachine):
         a = data.draw(st.sampled_from(allowed), label="action")
         outcomes = sorted(self.brute.outcomes(self.state, a))
         assert outcomes, "allowed action without outcome"
-        self.state = min(outcomes, key=lambda t: (len(self.sup.allowed(t))  # type: ignore
-                                                  if self.sup.is_supervised(t) else -1, t))
+        sup = self.sup
+        self.state = min(outcomes, key=lambda t: (len(sup.allowed(t))
+                                                  if sup.is_supervised(t) else -1, t))
 
     @invariant()
     def inside_the_safe_set(self) -> None:

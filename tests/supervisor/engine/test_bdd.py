@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from sympy.logic.boolalg import Boolean
 
 from supervisor import compile_spec
 from supervisor.ir import Spec
@@ -27,7 +28,7 @@ NAMES = ("a", "b", "c", "d")
 
 
 @given(st.lists(expressions(NAMES, max_leaves=10), min_size=1, max_size=4))
-def test_conjuncts_are_equivalent_to_the_formula(exprs: list) -> None:
+def test_conjuncts_are_equivalent_to_the_formula(exprs: list[Boolean]) -> None:
     """Every truth-table row: the formulas hold iff all their conjuncts do."""
     from supervisor.engine.bdd import conjuncts
 
@@ -129,10 +130,11 @@ modifies = ["y"]
 [[actions]]
 name = "stay"
 ''')
-    from supervisor.engine.symbolic_supervisor import as_explicit
+    from supervisor.engine.symbolic_supervisor import SymbolicSupervisor, as_explicit
 
     exp = compile_spec(spec, "explicit")
     sym = compile_spec(spec, "symbolic")
+    assert isinstance(sym, SymbolicSupervisor)
     assert not exp.realizable and not sym.realizable
     assert_same(exp, as_explicit(sym))
     x = spec.bit("x")

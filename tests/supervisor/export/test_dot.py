@@ -35,8 +35,18 @@ modifies = ["b"]
 
 
 def _parsed(text: str) -> pydot.Dot:
-    (graph,) = pydot.graph_from_dot_data(text)
+    graphs = pydot.graph_from_dot_data(text)
+    assert graphs is not None, "pydot could not parse the DOT text"
+    (graph,) = graphs
     return graph
+
+
+def _src(e: pydot.Edge) -> str:
+    return str(e.get_source())
+
+
+def _dst(e: pydot.Edge) -> str:
+    return str(e.get_destination())
 
 
 MEDIUM = SPEC.read_text()
@@ -51,8 +61,7 @@ def test_dot_nodes_and_edges_match_the_automaton(text: str) -> None:
     nodes = {n.get_name() for n in g.get_nodes()} - {"node", "edge", "graph"}
     state_nodes = {n for n in nodes if n.startswith("s")}
     assert state_nodes == {f"s{s}" for s in sup.states}
-    edges = Counter((e.get_source(), e.get_destination()) for e in g.get_edges()
-                    if e.get_source().startswith("s"))
+    edges = Counter((_src(e), _dst(e)) for e in g.get_edges() if _src(e).startswith("s"))
     expected = {(f"s{s}", f"s{t}") for s, _, t in sup.transitions()}
     assert set(edges) == expected and all(c == 1 for c in edges.values())
 
@@ -61,7 +70,7 @@ def test_parallel_actions_are_merged_and_labels_escaped() -> None:
     sup = compile_spec(loads_spec(SMALL))
     text = supervisor_dot(sup, max_listed=1)
     g = _parsed(text)
-    labels = [e.get_label() for e in g.get_edges() if e.get_source() == "s0"]
+    labels = [e.get("label") for e in g.get_edges() if _src(e) == "s0"]
     assert '"2 actions"' in labels  # set_a and set_a_too both lead {} -> {a}
     init_nodes = [n for n in g.get_nodes() if n.get_name() == "s0"]
     assert init_nodes and init_nodes[0].get("peripheries") == "2"
@@ -72,8 +81,7 @@ def test_projection_is_the_quotient_automaton() -> None:
     keep = ("p1", "p2", "p3", "p4", "p5")
     mask = sup.spec.mask(keep)
     g = _parsed(supervisor_dot(sup, project=keep))
-    got = {(e.get_source(), e.get_destination()) for e in g.get_edges()
-           if e.get_source().startswith("s")}
+    got = {(_src(e), _dst(e)) for e in g.get_edges() if _src(e).startswith("s")}
     assert got == {(f"s{s & mask}", f"s{t & mask}") for s, _, t in sup.transitions()}
     nodes = {n.get_name() for n in g.get_nodes() if n.get_name().startswith("s")}
     assert nodes == {f"s{s & mask}" for s in sup.states}

@@ -247,8 +247,10 @@ def test_removed_states_show_the_reasons_explain_gives(driver: Any, tmp_path: Pa
     assert len(driver.find_elements(By.CSS_SELECTOR, ".node")) == sup.n_states
     for s in listed:
         driver.find_element(By.CSS_SELECTOR, f'#removed-states li[data-state="{s}"]').click()
-        WebDriverWait(driver, 10).until(
-            lambda d, s=s: d.find_element(By.ID, "panel").get_attribute("data-state") == str(s))
+        def panel_shows(d: Any, s: int = s) -> bool:
+            return bool(d.find_element(By.ID, "panel").get_attribute("data-state") == str(s))
+
+        WebDriverWait(driver, 10).until(panel_shows)
         exp = explain_state(sup, s)
         assert driver.find_element(By.ID, "status-text").text == exp.text.splitlines()[0]
         driver.find_element(By.CSS_SELECTOR, "#removed-all summary").click()

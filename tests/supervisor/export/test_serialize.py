@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import given
@@ -51,7 +52,8 @@ _JSON = st.recursive(
 
 
 @given(st.dictionaries(st.text(), _JSON, max_size=5))
-def test_the_readable_layout_is_the_same_json_as_the_json_module_writes(data: dict) -> None:
+def test_the_readable_layout_is_the_same_json_as_the_json_module_writes(
+        data: dict[str, Any]) -> None:
     assert json.loads(dumps(data)) == json.loads(json.dumps(data))
     assert json.loads(dumps(data, compact=True)) == json.loads(json.dumps(data))
 

@@ -36,6 +36,7 @@ from supervisor.learning import (
     run_trial,
 )
 from supervisor.learning.abstract_env import AbstractDedsEnv
+from supervisor.learning.config import Memory
 from supervisor.learning.fsm import build_fsm, cycles, fsm_dot
 from supervisor.learning.gate import Gate
 from supervisor.learning.model_score import learning_speed, policy_score
@@ -411,7 +412,7 @@ def test_memory_keys_round_trip_and_the_gate_answers_for_the_deds_state(memory: 
 
 @pytest.mark.parametrize("memory", ["state", "action"])
 def test_memory_learns_a_cycle_no_memoryless_policy_can_follow(tmp_path: Path,
-                                                                memory: str) -> None:
+                                                                memory: Memory) -> None:
     # oracle: every deterministic memoryless policy, by brute force, vs the best cycle
     from supervisor.learning.memory import learner_key, remembered_of
 
@@ -421,7 +422,8 @@ def test_memory_learns_a_cycle_no_memoryless_policy_can_follow(tmp_path: Path,
     best = _mean_reward(lambda s, prev: {2: 1, 4: 3}.get(s, 2 if prev == 1 else 0))
     assert memoryless < 0.0 < best
     final = {}
-    for mem in ("none", memory):
+    mems: tuple[Memory, ...] = ("none", memory)
+    for mem in mems:
         cfg = LearnConfig(task="turn", steps=1500, explore_until=1000, method="q", seed=0,
                           memory=mem, q0=2.0, checkpoint_every=500, snapshot_every=100)
         summary = run_trial(tmp_path / mem, cfg, Gate(sup, 4), _HubEnv(), task=task(cfg.task))
@@ -472,7 +474,8 @@ def test_model_optimal_policy_is_the_brute_force_optimum() -> None:
 def test_a_stall_is_the_tail_of_activations_that_changed_nothing() -> None:
     from supervisor.learning.summary import is_still, still_tail
 
-    def row(s: int, s2: int, fwd: float = 0.0, lat: float = 0.0, rot: float = 0.0) -> dict:
+    def row(s: int, s2: int, fwd: float = 0.0, lat: float = 0.0,
+            rot: float = 0.0) -> dict[str, Any]:
         return {"s": s, "s2": s2, "fwd": fwd, "lat": lat, "rot": rot}
 
     moving = [row(1, 2), row(2, 2, fwd=0.01), row(2, 2, rot=0.1), row(2, 2, lat=-0.001)]

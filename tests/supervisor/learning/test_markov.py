@@ -94,7 +94,7 @@ def test_a_run_on_the_abstract_env_is_markov(tmp_path: Path) -> None:
     run_trial(tmp_path / "run", cfg, Gate(sup, n), AbstractDedsEnv(sup, n, sup.initial[0]),
               task=task("turn"), feature=feature("none"))
     for outcome in ("state", "reward"):
-        res = markov_test([str(tmp_path / "run")], outcome=outcome,  # type: ignore[arg-type]
+        res = markov_test([str(tmp_path / "run")], outcome=outcome,
                           permutations=100)
         assert res.tested_groups > 0 and res.markov, res
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import sympy
 from hypothesis import given
@@ -18,12 +19,13 @@ OPS = (sympy.And, sympy.Or, sympy.Implies, sympy.Xor, sympy.Equivalent, Nand, No
 LEAVES = [*SYMS, *(sympy.Not(s) for s in SYMS), sympy.true, sympy.false]
 
 
-def _build(t: tuple[object, ...]) -> sympy.Basic:
+def _build(t: tuple[Any, ...]) -> sympy.Basic:
     op, a, b, c = t
     if op == "ite":
         return sympy.ITE(a, b, c)
-    return op(a, b, c) if op in (sympy.And, sympy.Or, sympy.Xor, sympy.Equivalent) \
-        else op(a, b)  # type: ignore[operator]
+    out: sympy.Basic = (op(a, b, c) if op in (sympy.And, sympy.Or, sympy.Xor, sympy.Equivalent)
+                        else op(a, b))
+    return out
 
 
 formulas = st.recursive(

@@ -24,7 +24,9 @@ IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 def text_frame(action: dict[str, object]) -> set[str]:
-    names: set[str] = set(action.get("modifies", []))  # type: ignore[arg-type]
+    modifies = action.get("modifies", [])
+    assert isinstance(modifies, list)
+    names: set[str] = {str(n) for n in modifies}
     for key in ("during", "effect"):
         text = action.get(key)
         if isinstance(text, str):

@@ -18,6 +18,7 @@ from supervisor.spec.validate import validate_spec
 from supervisor.testing.strategies import (
     RESERVED,
     STYLES,
+    RunStep,
     allowed_pairs,
     expression_texts,
     expression_trees,
@@ -160,7 +161,7 @@ def test_legal_states(state: int) -> None:
 
 
 @given(runs(SUP, max_steps=15))
-def test_runs_follow_the_supervisor(run: tuple) -> None:
+def test_runs_follow_the_supervisor(run: tuple[RunStep, ...]) -> None:
     """The docs' example: a gated run never leaves the supervisor."""
     assert run[0].state in SUP.initial
     for step, nxt in itertools.pairwise(run):
