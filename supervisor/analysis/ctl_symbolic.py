@@ -13,12 +13,11 @@ the backward layers of the fixpoint: one concrete state is picked per layer.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 from supervisor.analysis.ctl import Step
 from supervisor.analysis.ctl_syntax import Formula, parse_ctl
-from supervisor.engine.bdd import Node
+from supervisor.engine.bdd import Node, ProgressFn
 from supervisor.engine.symbolic_supervisor import SymbolicSupervisor
 
 
@@ -63,7 +62,7 @@ class SymbolicModelChecker:
     """Fixpoint CTL checker over one symbolic supervisor's closed loop."""
 
     def __init__(self, sup: SymbolicSupervisor,
-                 progress: Callable[[str, int, int], None] | None = None) -> None:
+                 progress: ProgressFn | None = None) -> None:
         """``progress(stage, done, 0)`` hears each pre-image computed (the fixpoints' steps)."""
         self.sup = sup
         self.m = sup.manager

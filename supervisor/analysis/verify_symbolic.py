@@ -19,7 +19,6 @@ Two methods, chosen by size:
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Callable
 
 import sympy
 from sympy.logic.boolalg import (
@@ -36,7 +35,7 @@ from sympy.logic.boolalg import (
 )
 
 from supervisor.analysis.verify import Finding, VerifyReport, verify
-from supervisor.engine.bdd import Node
+from supervisor.engine.bdd import Node, ProgressFn
 from supervisor.engine.symbolic_supervisor import SymbolicSupervisor
 from supervisor.ir import TRUE
 
@@ -97,7 +96,7 @@ class _Formulas:
 
 def verify_symbolic(sup: SymbolicSupervisor, *, max_findings: int = 1000,
                     method: str | None = None,
-                    progress: Callable[[str, int, int], None] | None = None) -> VerifyReport:
+                    progress: ProgressFn | None = None) -> VerifyReport:
     """Verify ``sup``: explicitly for small specs, by :func:`certificate_check` otherwise.
 
     ``method`` forces ``"explicit"`` or ``"certificate"``; ``progress(stage, done, total)``
@@ -114,7 +113,7 @@ def verify_symbolic(sup: SymbolicSupervisor, *, max_findings: int = 1000,
 
 
 def certificate_check(sup: SymbolicSupervisor, *, max_findings: int = 1000,
-                      progress: Callable[[str, int, int], None] | None = None
+                      progress: ProgressFn | None = None
                       ) -> VerifyReport:
     """Check the conditions of docs/semantics.md on the claimed sets, as BDD identities."""
     spec, m = sup.spec, sup.manager

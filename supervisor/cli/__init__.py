@@ -337,7 +337,7 @@ def _engine_opt(p: argparse.ArgumentParser) -> None:
                         + (f", {format_bytes(budget)})" if budget else ")"))
 
 
-#: what every command that reads a spec imports (see :func:`_settle`)
+#: what every command that reads a spec imports (see :func:`_preload`)
 SPEC_MODULES = ("supervisor.spec.loader",)
 
 #: each built-in command's line in ``deds --help`` (declared before its parser is built)

@@ -11,7 +11,7 @@ import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import sympy
 from sympy.logic.boolalg import (
@@ -34,6 +34,25 @@ from supervisor.ir import Spec, symbols_of
 
 #: a BDD node of the chosen ``dd`` backend (``dd`` ships no type information)
 Node = Any
+
+#: ``progress(stage, done, total)``: where a long symbolic computation is (``total`` 0: not
+#: known ahead); the command line draws it (supervisor.cli.progress)
+ProgressFn = Callable[[str, int, int], None]
+
+_T = TypeVar("_T")
+
+
+def progress_steps(progress: ProgressFn | None, stage: str,
+                   items: Sequence[_T]) -> Iterator[_T]:
+    """``items`` one by one, telling ``progress`` how many are done before each and when
+    all are."""
+    n = len(items)
+    for k, item in enumerate(items):
+        if progress is not None:
+            progress(stage, k, n)
+        yield item
+    if progress is not None:
+        progress(stage, n, n)
 
 
 BACKENDS = ("dd.cudd", "dd.autoref")

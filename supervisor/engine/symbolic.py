@@ -24,7 +24,7 @@ predicates of one control-basis resource binding next to each other
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from sympy.logic.boolalg import (
@@ -38,18 +38,13 @@ from supervisor.engine.bdd import (
     Group,
     Manager,
     Node,
+    ProgressFn,
     Round,
     backend,
+    progress_steps,
     variable_order,
 )
 from supervisor.ir import TRUE, Spec
-
-#: ``progress(stage, done, total)``: where a long synthesis is (``total`` 0: not known ahead)
-ProgressFn = Callable[[str, int, int], None]
-
-
-def _silent(stage: str, done: int, total: int) -> None:
-    return None
 
 
 class SymbolicEngine:
@@ -86,10 +81,10 @@ class Synthesis:
     def __init__(self, spec: Spec, mgr: Manager, progress: ProgressFn | None = None) -> None:
         self.spec = spec
         self.m = mgr
-        self.progress = progress or _silent
+        self.progress = progress
         with mgr.budget(f"building the domain from its {len(spec.domain)} constraints"):
-            self.domain = mgr.all_of((c.expr for c in spec.domain),
-                                     lambda k, n: self.progress("domain", k, n))
+            self.domain = mgr.all_of((c.expr for c in spec.domain), None if progress is None
+                                     else lambda k, n: progress("domain", k, n))
         with mgr.budget("building the safety constraints"):
             self.safe = mgr.all_of(c.expr for c in spec.safety)
             self.legal = self.domain & self.safe
@@ -116,8 +111,8 @@ class Synthesis:
         for i, a in enumerate(spec.actions):
             by_key.setdefault((spec.modifies_mask(a), a.effect), []).append(i)
         groups: list[Group] = []
-        for k, ((mask, effect), members) in enumerate(by_key.items()):
-            self.progress("action groups", k, len(by_key))
+        for (mask, effect), members in progress_steps(self.progress, "action groups",
+                                                      list(by_key.items())):
             frame = tuple(n for n in m.order if spec.bit(n) & mask)
             outcome = self.domain & m.expr(effect)
             # ∃F. outcome and the transient verdicts are functions of the predicates
@@ -144,7 +139,6 @@ class Synthesis:
                 cand |= base & any_pre
             if m.meets(self.legal, cand):
                 groups.append(Group(frame, mask, outcome, cand, tuple(parts)))
-        self.progress("action groups", len(by_key), len(by_key))
         return tuple(groups)
 
     def leaves(self, g: Group, x: Node) -> Node:
@@ -160,14 +154,9 @@ class Synthesis:
     def safe_set(self, x: Node, rounds: list[Round]) -> Node:
         """Greatest subset of ``x`` in which every state has an allowed action."""
         m = self.m
-        n = len(self.groups)
         while True:
-            stage = f"fixpoint round {len(rounds) + 1}"
-            oks = []
-            for k, g in enumerate(self.groups):
-                self.progress(stage, k, n)
-                oks.append((g, self.allowed_in(g, x)))
-            self.progress(stage, n, n)
+            oks = [(g, self.allowed_in(g, x)) for g in progress_steps(
+                self.progress, f"fixpoint round {len(rounds) + 1}", self.groups)]
             # the states of x without an allowed action: x with each group's allowed set
             # taken away until nothing is left (usually after a few groups), never the
             # union of the allowed sets, a BDD far larger than x where x is small
@@ -214,7 +203,8 @@ class Synthesis:
         step = 0
         while True:
             step += 1
-            self.progress("reachable states", step, 0)
+            if self.progress is not None:
+                self.progress("reachable states", step, 0)
             new = reach
             for g, ok in allowed:
                 src = m.and_exist(g.frame, new, ok)
@@ -229,12 +219,8 @@ class Synthesis:
     def _restricted(self, allowed: Sequence[tuple[Group, Node]],
                     reach: Node) -> tuple[tuple[Group, Node], ...]:
         """Each group's allowed set within the reachable states."""
-        out = []
-        for k, (g, ok) in enumerate(allowed):
-            self.progress("allowed sets within the reachable states", k, len(allowed))
-            out.append((g, ok & reach))
-        self.progress("allowed sets within the reachable states", len(allowed), len(allowed))
-        return tuple(out)
+        return tuple((g, ok & reach) for g, ok in progress_steps(
+            self.progress, "allowed sets within the reachable states", allowed))
 
     def run(self) -> Any:
         from supervisor.engine.symbolic_supervisor import SymbolicSupervisor

@@ -9,7 +9,7 @@ which refuses past a size limit and says how big the result would be.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 from sympy.logic.boolalg import Boolean
 
 from supervisor.automaton import Removal, Supervisor
-from supervisor.engine.bdd import Group, Manager, Node, Round
+from supervisor.engine.bdd import Group, Manager, Node, ProgressFn, Round, progress_steps
 from supervisor.errors import EngineLimitError, UnknownStateError
 from supervisor.ir import Spec
 
@@ -94,7 +94,7 @@ class SymbolicSupervisor:
         """Number of allowed (state, action) pairs, counted per distinct (pre, during)."""
         return self.count_allowed()
 
-    def count_allowed(self, progress: Callable[[str, int, int], None] | None = None) -> int:
+    def count_allowed(self, progress: ProgressFn | None = None) -> int:
         """:attr:`n_allowed`, telling ``progress("allowed pairs", done, total)`` per action
         group on the way (and keeping the count for :attr:`n_allowed`)."""
         if "n_allowed" in self.__dict__:
@@ -104,12 +104,11 @@ class SymbolicSupervisor:
         self.__dict__["n_allowed"] = total
         return total
 
-    def _count_allowed(self, progress: Callable[[str, int, int], None] | None) -> int:
+    def _count_allowed(self, progress: ProgressFn | None) -> int:
         total = 0
         counted: dict[Node, int] = {}  # many actions' allowed sets are the same BDD
-        for gi, (g, _) in enumerate(self.groups):
-            if progress is not None:
-                progress("allowed pairs", gi, len(self.groups))
+        for gi, (g, _) in progress_steps(progress, "allowed pairs",
+                                         list(enumerate(self.groups))):
             mult: dict[tuple[Boolean, Boolean], int] = {}
             for part in g.actions:
                 key = (part.pre, part.during)
@@ -120,8 +119,6 @@ class SymbolicSupervisor:
                 if c is None:
                     c = counted[u] = self.manager.count(u)
                 total += k * c
-        if progress is not None:
-            progress("allowed pairs", len(self.groups), len(self.groups))
         return total
 
     @property
