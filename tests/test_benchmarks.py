@@ -117,3 +117,51 @@ def test_beam_search_finds_what_brute_force_finds_and_its_sequence_replays() -> 
     env.close()
     assert moved == pytest.approx(found.forward, abs=1e-12)
     assert len(found.best_per_depth) == 2 and found.best_per_depth[-1] == found.forward
+
+
+def test_memoryless_beam_search_keeps_one_action_per_state() -> None:
+    """walk_trials search --memoryless against an exhaustive search of the three-activation
+    sequences that a policy of the DEDS state can produce (a state met twice gets the same
+    action), and its longer best sequence replayed: every state it visits repeats the
+    policy's action for it."""
+    from benchmarks.experiments.walk_trials import beam_search
+    from sim import QuadrupedDedsEnv
+    from sim.action_sets import action_subset
+    from supervisor import compile_spec
+
+    spec = action_subset(load_spec(ROOT / "specs/quadruped.toml"), "straight")
+    sup = compile_spec(spec)
+    env = QuadrupedDedsEnv(spec=spec, backend="kinematic", task="walk")
+    env.reset(seed=0)
+    score: dict[tuple[int, ...], float] = {}
+    excluded = 0
+
+    def extend(seq: tuple[int, ...], states: tuple[int, ...], fwd: float) -> None:
+        nonlocal excluded
+        if len(seq) == 3:
+            score[seq] = fwd
+            return
+        saved = env.save_state()
+        for a in sup.allowed(states[-1]):
+            earlier = [seq[k] for k, s in enumerate(states[:-1]) if s == states[-1]]
+            if earlier and earlier[0] != a:
+                excluded += 1  # no policy of the state does this
+                continue
+            env.restore_state(saved)
+            info = env.step(int(a))[4]
+            extend((*seq, int(a)), (*states, env.state), fwd + info["translation_body"][0])
+
+    extend((), (env.state,), 0.0)
+    assert excluded > 0  # the constraint binds on these sequences
+    found = beam_search(spec, 3, 1000, rotation_weight=0.0, memoryless=True)
+    assert found.forward == pytest.approx(max(score.values()), abs=1e-12)
+    assert score[found.actions] == pytest.approx(found.forward, abs=1e-12)
+
+    longer = beam_search(spec, 8, 20, memoryless=True)
+    env.reset(seed=0)
+    taken: dict[int, int] = {}
+    for a in longer.actions:
+        assert taken.setdefault(env.state, a) == a
+        env.step(a)
+    env.close()
+    assert tuple(taken.items()) == longer.policy

@@ -53,10 +53,15 @@ there (whether the exploration ever tried the gait).
 activations from a reset (``save_state`` / ``restore_state``): the ``--width`` best
 configurations by forward displacement (rotation punished by ``--rotation-weight`` per rad)
 are expanded by every allowed action, ``--depth`` times; it prints the best displacement
-per depth and the best sequence.
+per depth and the best sequence. With ``--memoryless`` each configuration carries a policy
+of the predicate state alone: a state it has been in before must repeat that state's action,
+so what it finds is a gait the paper's learner can represent (one action per DEDS state);
+it prints the policy too.
 
     python -m benchmarks.experiments.walk_trials search --actions shift-reset --depth 32 \
         --width 80 --backend kinematic
+    python -m benchmarks.experiments.walk_trials search --actions walk --depth 64 \
+        --width 40 --memoryless
 
 ``table``: a markdown row per run directory (``deds learn`` or ``run``): greedy progress
 and error per activation (walk: forward, |rotation|; turn: rotation, translation), the
@@ -269,13 +274,21 @@ class Beam:
     rotation: float  # its summed |rotation|, rad
     best_per_depth: tuple[float, ...]  # forward displacement of the best at each depth, m
     activations: int  # activations simulated
+    #: memoryless search: the best sequence's policy, (DEDS state, action) in first-visit
+    #: order; empty otherwise
+    policy: tuple[tuple[int, int], ...] = ()
 
 
 def beam_search(spec: Spec, depth: int, width: int, *, backend: str = "kinematic",
-                rotation_weight: float = 0.05, seed: int = 0) -> Beam:
+                rotation_weight: float = 0.05, seed: int = 0,
+                memoryless: bool = False) -> Beam:
     """The ``width`` best configurations (forward displacement − ``rotation_weight`` ×
     |rotation|), each expanded by every action the supervisor allows, ``depth`` times; one
-    configuration is kept per (DEDS state, displacement rounded to 0.1 mm)."""
+    configuration is kept per (DEDS state, displacement rounded to 0.1 mm).
+
+    ``memoryless``: a configuration in a DEDS state its sequence has been in before is
+    expanded only by the action taken there then, so every sequence found is the path of a
+    deterministic policy of the predicate state alone (the paper's learner's policies)."""
     from sim import QuadrupedDedsEnv
     from sim.env import EnvState
 
@@ -284,16 +297,19 @@ def beam_search(spec: Spec, depth: int, width: int, *, backend: str = "kinematic
     sup = compile_spec(spec)
     env = QuadrupedDedsEnv(spec=spec, backend=backend, task="walk")
     env.reset(seed=seed)
-    beam: list[tuple[float, float, tuple[int, ...], EnvState]] = [
-        (0.0, 0.0, (), env.save_state())]
+    Config = tuple[float, float, tuple[int, ...], dict[int, int], EnvState]
+    beam: list[Config] = [(0.0, 0.0, (), {}, env.save_state())]
     best: list[float] = []
     n = 0
     try:
         for _ in range(depth):
-            found = []
-            for fwd, rot, seq, saved in beam:
+            found: list[tuple[float, float, tuple[int, ...], dict[int, int], int,
+                              EnvState]] = []
+            for fwd, rot, seq, policy, saved in beam:
                 env.restore_state(saved)
-                for a in sup.allowed(env.state):
+                s = env.state
+                fixed = policy.get(s) if memoryless else None
+                for a in sup.allowed(s) if fixed is None else (fixed,):
                     env.restore_state(saved)
                     _, _, terminated, _, info = env.step(int(a))
                     n += 1
@@ -301,36 +317,44 @@ def beam_search(spec: Spec, depth: int, width: int, *, backend: str = "kinematic
                         continue
                     found.append((fwd + info["translation_body"][0],
                                   rot + abs(info["rotation"]), (*seq, int(a)),
+                                  policy if not memoryless or fixed is not None
+                                  else {**policy, s: int(a)},
                                   env.state, env.save_state()))
             if not found:
                 break
             found.sort(key=lambda c: -(c[0] - rotation_weight * c[1]))
             seen: set[tuple[int, float]] = set()
             beam = []
-            for f, r, seq, state, saved in found:
+            for f, r, seq, policy, state, saved in found:
                 key = (state, round(f, 4))
                 if key not in seen:
                     seen.add(key)
-                    beam.append((f, r, seq, saved))
+                    beam.append((f, r, seq, policy, saved))
                     if len(beam) == width:
                         break
             best.append(beam[0][0])
     finally:
         env.close()
-    f, r, seq, _ = beam[0]
-    return Beam(seq, f, r, tuple(best), n)
+    f, r, seq, policy, _ = beam[0]
+    return Beam(seq, f, r, tuple(best), n, tuple(policy.items()))
 
 
 def cmd_search(args: argparse.Namespace) -> int:
     spec = action_set(args.spec, args.actions)
     res = beam_search(spec, args.depth, args.width, backend=args.backend,
-                      rotation_weight=args.rotation_weight, seed=args.seed)
-    print(f"{spec.name}: {len(spec.actions)} actions, beam width {args.width}, "
+                      rotation_weight=args.rotation_weight, seed=args.seed,
+                      memoryless=args.memoryless)
+    kind = "memoryless policies" if args.memoryless else "sequences"
+    print(f"{spec.name}: {len(spec.actions)} actions, beam width {args.width} over {kind}, "
           f"{res.activations:,} activations simulated ({args.backend})")
     for k, f in enumerate(res.best_per_depth, start=1):
         print(f"depth {k:3d}: best {1000 * f:8.1f} mm forward ({1000 * f / k:6.2f} mm per "
               "activation)")
     print("best sequence: " + " ; ".join(spec.actions[a].name for a in res.actions))
+    if args.memoryless:
+        print(f"its policy ({len(res.policy)} states, in the order first visited):")
+        for s, a in res.policy:
+            print(f"  {spec.format_state(s)} -> {spec.actions[a].name}")
     return 0
 
 
@@ -672,6 +696,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="metres of forward displacement one radian of |rotation| costs")
     se.add_argument("--backend", default="kinematic", choices=("pybullet", "kinematic"))
     se.add_argument("--seed", type=int, default=0)
+    se.add_argument("--memoryless", action="store_true",
+                    help="search deterministic policies of the DEDS state alone: a state "
+                    "visited before repeats its action")
     tb = sub.add_parser("table", help="a markdown row of greedy measures per run directory")
     tb.add_argument("runs", nargs="+")
     args = ap.parse_args(argv)
