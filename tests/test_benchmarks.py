@@ -165,3 +165,27 @@ def test_memoryless_beam_search_keeps_one_action_per_state() -> None:
         env.step(a)
     env.close()
     assert tuple(taken.items()) == longer.policy
+
+
+def test_policy_search_scores_what_executing_its_policy_gives_and_never_gets_worse() -> None:
+    """walk_trials policy-search from the committed walking policy: its reported forward
+    progress and rotation are what ``execute_policy`` (a separate executor) measures for the
+    policy it returns, every accepted change raised the score, and the result scores at
+    least the start."""
+    from benchmarks.experiments.walk_trials import execute_policy, policy_search
+
+    text = json.loads((ROOT / "docs/results/walk-predicate-policy.json").read_text())
+    spec_path = str(ROOT / "specs/quadruped.toml")
+    spec = load_spec(spec_path)
+    index = {a.name: i for i, a in enumerate(spec.actions)}
+    start = {spec.parse_state(k): index[v] for k, v in text.items()}
+    res = policy_search(spec_path, steps=60, sweeps=1, states=1, start=start)
+    assert list(res.history) == sorted(res.history) and len(set(res.history)) == len(
+        res.history)
+    assert res.score >= res.history[0] and res.score == res.history[-1]
+    assert res.evaluations > 1
+    policy = {spec.format_state(s): spec.actions[a].name for s, a in res.policy}
+    run = execute_policy(policy, spec_path, backend="kinematic", steps=60, seed=0)
+    assert run.forward == pytest.approx(res.forward, abs=1e-12)
+    assert run.rotation == pytest.approx(res.rotation, abs=1e-12)
+    assert res.score == pytest.approx(res.forward - 0.05 * res.rotation, abs=1e-12)

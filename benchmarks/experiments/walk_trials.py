@@ -63,6 +63,18 @@ it prints the policy too.
     python -m benchmarks.experiments.walk_trials search --actions walk --depth 64 \
         --width 40 --memoryless
 
+``policy-search``: a hill climb over policies of the DEDS state alone, each scored by
+executing it from a reset (``--steps`` activations per rollout, one per ``--seeds`` seed,
+the second half scored as ``policy`` does; uniform allowed actions where the policy has
+none): each sweep tries every other allowed action in the ``--states`` most visited states
+and keeps what raises the score. It starts from ``--start FILE`` (``policy --write`` or
+``search --memoryless --write``) or from the empty policy, and ``--write`` saves the best.
+A local search: it improves a policy that walks, and it says nothing about policies far
+from its start.
+
+    python -m benchmarks.experiments.walk_trials policy-search --actions walk \
+        --start docs/results/walk-predicate-policy.json --sweeps 1 --states 10
+
 ``table``: a markdown row per run directory (``deds learn`` or ``run``): greedy progress
 and error per activation (walk: forward, |rotation|; turn: rotation, translation), the
 greedy path (net yaw, net displacement: the library's ``runner.body_path``), falls and
@@ -340,6 +352,8 @@ def beam_search(spec: Spec, depth: int, width: int, *, backend: str = "kinematic
 
 
 def cmd_search(args: argparse.Namespace) -> int:
+    if args.write is not None and not args.memoryless:
+        raise SystemExit("--write saves the policy of a --memoryless search")
     spec = action_set(args.spec, args.actions)
     res = beam_search(spec, args.depth, args.width, backend=args.backend,
                       rotation_weight=args.rotation_weight, seed=args.seed,
@@ -355,7 +369,20 @@ def cmd_search(args: argparse.Namespace) -> int:
         print(f"its policy ({len(res.policy)} states, in the order first visited):")
         for s, a in res.policy:
             print(f"  {spec.format_state(s)} -> {spec.actions[a].name}")
+    if args.write is not None:
+        write_policy({spec.format_state(s): spec.actions[a].name for s, a in res.policy},
+                     args.write)
+        print(f"wrote {args.write}")
     return 0
+
+
+def write_policy(policy: Mapping[str, str], path: str | Path) -> None:
+    """Save a policy (state as text → action name) as JSON, atomically."""
+    import json
+
+    tmp = Path(str(path) + ".tmp")
+    tmp.write_text(json.dumps(dict(policy), indent=1, ensure_ascii=False) + "\n")
+    tmp.replace(path)
 
 
 def greedy_policy(run: str) -> dict[str, str]:
@@ -443,6 +470,148 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
                      fallback, falls, tuple(done), dot)
 
 
+@dataclass(frozen=True)
+class PolicySearch:
+    """A hill climb's best policy of the DEDS state and how it was found."""
+
+    policy: tuple[tuple[int, int], ...]  # (DEDS state, action), most visited state first
+    score: float  # mean over the seeds of forward − rotation_weight × |rotation|, m / act.
+    forward: float  # mean over the seeds, m per activation (second half of each rollout)
+    rotation: float  # mean over the seeds, |rad| per activation (second half)
+    history: tuple[float, ...]  # the score after each accepted change, from the start
+    evaluations: int  # rollouts run
+    activations: int  # activations simulated
+
+
+def policy_search(spec_path: str, actions: str = "paper", *, steps: int = 400,
+                  seeds: tuple[int, ...] = (0,), sweeps: int = 2, states: int = 24,
+                  backend: str = "kinematic", rotation_weight: float = 0.05,
+                  start: Mapping[int, int] | None = None) -> PolicySearch:
+    """A hill climb over deterministic policies of the DEDS state alone, scored by executing
+    them: each rollout runs ``steps`` activations from a reset with seed ``s`` for every
+    ``s`` in ``seeds``, taking the policy's action where it has one that is allowed and a
+    uniform allowed action (from ``numpy.random.default_rng(s)``) elsewhere, as
+    ``execute_policy`` does; the score is the mean over the seeds of the second half's
+    forward progress minus ``rotation_weight`` × |rotation| per activation. Each sweep tries,
+    in the ``states`` states the current best policy visits most, every other allowed action,
+    and keeps a change that raises the score; it stops after ``sweeps`` sweeps or a sweep
+    without a change. A local optimum: what it finds bounds from below what a policy of the
+    predicate state can walk."""
+    import collections
+
+    import numpy as np
+
+    if steps < 2 or sweeps < 0 or states < 1 or not seeds:
+        raise ValueError("need steps >= 2, sweeps >= 0, states >= 1 and at least one seed")
+    spec = action_set(spec_path, actions)
+    sup = compile_spec(spec)
+    allowed_of: dict[int, tuple[int, ...]] = {}
+    env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
+                        spec=spec_path)
+    env = robot_env(env_cfg, spec, backend=backend, task="walk")
+    n_rollouts = n_acts = 0
+
+    def evaluate(pi: Mapping[int, int]) -> tuple[float, float, float, collections.Counter[int]]:
+        nonlocal n_rollouts, n_acts
+        visits: collections.Counter[int] = collections.Counter()
+        fwds, rots = [], []
+        for seed in seeds:
+            rng = np.random.default_rng(seed)
+            env.reset(seed=seed)
+            fwd: list[float] = []
+            rot: list[float] = []
+            for _ in range(steps):
+                st = env.state
+                allowed = allowed_of.get(st)
+                if allowed is None:
+                    allowed = allowed_of[st] = tuple(int(a) for a in sup.allowed(st))
+                a = pi.get(st)
+                if a is None or a not in allowed:
+                    a = int(allowed[int(rng.integers(len(allowed)))])
+                visits[st] += 1
+                _, _, terminated, _, info = env.step(a)
+                fwd.append(info["translation_body"][0])
+                rot.append(abs(info["rotation"]))
+                if terminated:
+                    break
+            n_rollouts += 1
+            n_acts += len(fwd)
+            half = len(fwd) // 2
+            fwds.append(statistics.fmean(fwd[half:]))
+            rots.append(statistics.fmean(rot[half:]))
+        f, r = statistics.fmean(fwds), statistics.fmean(rots)
+        return f - rotation_weight * r, f, r, visits
+
+    try:
+        pi: dict[int, int] = dict(start or {})
+        score, fwd, rot, visits = evaluate(pi)
+        history = [score]
+        for _ in range(sweeps):
+            changed = False
+            for st, _count in visits.most_common(states):
+                for a in allowed_of[st]:
+                    if pi.get(st) == a:
+                        continue
+                    cand = {**pi, st: a}
+                    sc, f, r, v = evaluate(cand)
+                    if sc > score + 1e-12:
+                        pi, score, fwd, rot = cand, sc, f, r
+                        history.append(score)
+                        changed = True
+                        new_visits = v
+                if changed:
+                    visits = new_visits
+            if not changed:
+                break
+    finally:
+        env.close()
+    order = {st: k for k, (st, _c) in enumerate(visits.most_common())}
+    ranked = sorted(pi.items(), key=lambda kv: order.get(kv[0], len(order)))
+    return PolicySearch(tuple(ranked), score, fwd, rot, tuple(history), n_rollouts, n_acts)
+
+
+def cmd_policy_search(args: argparse.Namespace) -> int:
+    """Hill-climb a policy of the DEDS state by executing it (``policy_search``)."""
+    import json
+
+    spec = action_set(args.spec, args.actions)
+    start: dict[int, int] | None = None
+    if args.start is not None:
+        index = {a.name: i for i, a in enumerate(spec.actions)}
+        try:
+            text = json.loads(Path(args.start).read_text())
+        except (OSError, ValueError) as exc:
+            raise SystemExit(f"{args.start}: not a policy file: {exc}") from None
+        if not isinstance(text, dict):
+            raise SystemExit(f"{args.start}: a policy is a JSON object (state -> action)")
+        unknown = sorted(set(map(str, text.values())) - set(index))
+        if unknown:
+            raise SystemExit(f"{args.start}: actions not in the searched spec: "
+                             f"{', '.join(unknown)}")
+        try:
+            start = {spec.parse_state(str(k)): index[str(v)] for k, v in text.items()}
+        except (KeyError, ValueError) as exc:
+            raise SystemExit(f"{args.start}: {exc}") from None
+    res = policy_search(args.spec, args.actions, steps=args.steps,
+                        seeds=tuple(args.seeds), sweeps=args.sweeps, states=args.states,
+                        backend=args.backend, rotation_weight=args.rotation_weight,
+                        start=start)
+    print(f"{spec.name}: {len(spec.actions)} actions; {res.evaluations:,} rollouts of "
+          f"{args.steps} activations from reset seeds {', '.join(map(str, args.seeds))} "
+          f"({res.activations:,} activations, {args.backend})")
+    print("score per accepted change (mm per activation): "
+          + " → ".join(f"{1000 * h:.2f}" for h in res.history))
+    print(f"best: forward {1000 * res.forward:.2f} mm, |rotation| {res.rotation:.4f} rad per "
+          f"activation (second halves), a policy of {len(res.policy)} states:")
+    for st, a in res.policy:
+        print(f"  {spec.format_state(st)} -> {spec.actions[a].name}")
+    if args.write is not None:
+        write_policy({spec.format_state(st): spec.actions[a].name for st, a in res.policy},
+                     args.write)
+        print(f"wrote {args.write}")
+    return 0
+
+
 def cmd_policy(args: argparse.Namespace) -> int:
     """Execute a policy of the DEDS state alone (from a run's greedy phase or a file)."""
     import json
@@ -454,9 +623,7 @@ def cmd_policy(args: argparse.Namespace) -> int:
     else:
         policy = greedy_policy(args.run)
     if args.write is not None:
-        tmp = Path(str(args.write) + ".tmp")
-        tmp.write_text(json.dumps(policy, indent=1, ensure_ascii=False) + "\n")
-        tmp.replace(args.write)
+        write_policy(policy, args.write)
     try:
         r = execute_policy(policy, args.spec, backend=args.backend, steps=args.steps,
                            seed=args.seed, servo_gain=args.servo_gain)
@@ -699,12 +866,34 @@ def main(argv: list[str] | None = None) -> int:
     se.add_argument("--memoryless", action="store_true",
                     help="search deterministic policies of the DEDS state alone: a state "
                     "visited before repeats its action")
+    se.add_argument("--write", default=None, metavar="FILE",
+                    help="save the --memoryless search's policy (JSON, as policy --write "
+                    "does; policy-search --start reads it)")
+    ps = sub.add_parser("policy-search", help="hill-climb a policy of the DEDS state by "
+                        "executing it")
+    ps.add_argument("--spec", default=default_spec_path())
+    ps.add_argument("--actions", default="paper", choices=("paper", *ACTION_SETS))
+    ps.add_argument("--steps", type=int, default=400, help="activations per rollout "
+                    "(default 400; scored on the second half)")
+    ps.add_argument("--seeds", type=int, nargs="+", default=[0], metavar="S",
+                    help="reset seeds of the rollouts (default 0); the score is their mean")
+    ps.add_argument("--sweeps", type=int, default=2, help="sweeps (default 2)")
+    ps.add_argument("--states", type=int, default=24,
+                    help="states tried per sweep, the most visited first (default 24)")
+    ps.add_argument("--rotation-weight", type=float, default=0.05, metavar="W",
+                    help="metres of forward progress one radian of |rotation| costs")
+    ps.add_argument("--backend", default="kinematic", choices=("pybullet", "kinematic"))
+    ps.add_argument("--start", default=None, metavar="FILE",
+                    help="start from a policy saved with policy --write (JSON)")
+    ps.add_argument("--write", default=None, metavar="FILE",
+                    help="save the best policy (JSON, as policy --write does)")
     tb = sub.add_parser("table", help="a markdown row of greedy measures per run directory")
     tb.add_argument("runs", nargs="+")
     args = ap.parse_args(argv)
     return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle,
             "policy": cmd_policy, "noops": cmd_noops, "coverage": cmd_coverage,
-            "search": cmd_search, "table": cmd_table}[args.cmd](args)
+            "search": cmd_search, "policy-search": cmd_policy_search,
+            "table": cmd_table}[args.cmd](args)
 
 
 if __name__ == "__main__":
