@@ -367,13 +367,18 @@ def cmd_search(args: argparse.Namespace) -> int:
     print("best sequence: " + " ; ".join(spec.actions[a].name for a in res.actions))
     if args.memoryless:
         print(f"its policy ({len(res.policy)} states, in the order first visited):")
-        for s, a in res.policy:
-            print(f"  {spec.format_state(s)} -> {spec.actions[a].name}")
-    if args.write is not None:
-        write_policy({spec.format_state(s): spec.actions[a].name for s, a in res.policy},
-                     args.write)
-        print(f"wrote {args.write}")
+        report_policy(spec, res.policy, args.write)
     return 0
+
+
+def report_policy(spec: Spec, policy: tuple[tuple[int, int], ...],
+                  write: str | None) -> None:
+    """Print a policy of (DEDS state, action) pairs a line each; save it to ``write``."""
+    for s, a in policy:
+        print(f"  {spec.format_state(s)} -> {spec.actions[a].name}")
+    if write is not None:
+        write_policy({spec.format_state(s): spec.actions[a].name for s, a in policy}, write)
+        print(f"wrote {write}")
 
 
 def write_policy(policy: Mapping[str, str], path: str | Path) -> None:
@@ -603,12 +608,7 @@ def cmd_policy_search(args: argparse.Namespace) -> int:
           + " → ".join(f"{1000 * h:.2f}" for h in res.history))
     print(f"best: forward {1000 * res.forward:.2f} mm, |rotation| {res.rotation:.4f} rad per "
           f"activation (second halves), a policy of {len(res.policy)} states:")
-    for st, a in res.policy:
-        print(f"  {spec.format_state(st)} -> {spec.actions[a].name}")
-    if args.write is not None:
-        write_policy({spec.format_state(st): spec.actions[a].name for st, a in res.policy},
-                     args.write)
-        print(f"wrote {args.write}")
+    report_policy(spec, res.policy, args.write)
     return 0
 
 
