@@ -189,3 +189,32 @@ def test_policy_search_scores_what_executing_its_policy_gives_and_never_gets_wor
     assert run.forward == pytest.approx(res.forward, abs=1e-12)
     assert run.rotation == pytest.approx(res.rotation, abs=1e-12)
     assert res.score == pytest.approx(res.forward - 0.05 * res.rotation, abs=1e-12)
+
+
+@pytest.mark.parametrize("reach", [None, 0.2])
+def test_cycle_prints_what_running_the_gait_measures(reach: float | None) -> None:
+    """walk_trials cycle (with and without --placement-reach) against run_gait called on
+    the same cycle directly: one line per cycle, the same forward displacement."""
+    from sim import QuadrupedDedsEnv
+    from sim.control_params import ControlParams, MotionOptions
+    from sim.gaits import STRAIGHT_WALK_GAIT, Gait, run_gait
+    from sim.kinematics import Reach
+
+    names = STRAIGHT_WALK_GAIT.cycle
+    extra = [] if reach is None else ["--placement-reach", str(reach)]
+    res = subprocess.run([sys.executable, "-m", "benchmarks.experiments.walk_trials", "cycle",
+                          "--backend", "kinematic", "--cycles", "2", *extra, ",".join(names)],
+                         capture_output=True, text=True, cwd=ROOT, check=False, timeout=300)
+    assert res.returncode == 0, res.stderr
+    lines = [ln for ln in res.stdout.splitlines() if ln.startswith("cycle ")]
+    printed = [float(ln.split("forward")[1].split("mm")[0]) for ln in lines]
+    control = (ControlParams() if reach is None
+               else ControlParams(options=MotionOptions(placement_reach=Reach(r_max=reach))))
+    env = QuadrupedDedsEnv(load_spec(ROOT / "specs/quadruped.toml"), task="walk",
+                           backend="kinematic", control=control)
+    try:
+        rep = run_gait(Gait("cycle", prelude=(), cycle=names), 2, env=env, seed=0)
+    finally:
+        env.close()
+    assert printed == pytest.approx([round(1000 * c.forward, 1) for c in rep.cycles], abs=0.051)
+    assert len(printed) == 2 and "falls 0" in res.stdout

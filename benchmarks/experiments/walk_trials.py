@@ -265,8 +265,9 @@ def cmd_cycle(args: argparse.Namespace) -> int:
     gait = Gait("cycle", prelude=(), cycle=tuple(n.strip() for n in args.actions.split(",")))
     env = QuadrupedDedsEnv(load_spec(args.spec), task="walk", backend=args.backend,
                            control=control_of(
-                               {} if args.placement_reach is None
-                               else {"placement_reach": args.placement_reach}))
+                               {"spec": args.spec} if args.placement_reach is None
+                               else {"spec": args.spec,
+                                     "placement_reach": args.placement_reach}))
     rep = run_gait(gait, args.cycles, env=env, seed=args.seed)
     env.close()
     for k, c in enumerate(rep.cycles, start=1):
