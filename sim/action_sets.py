@@ -13,7 +13,10 @@ kinds of binding they keep (docs/results.md, "Walking"):
 * ``restricted``: every primitive, and every composite with ``Φ2[φ|0123]`` subordinate to a
   contact controller;
 * ``shift-reset``: no foot placement - body shifts (plain or with ``Φ2[φ|0123]``
-  subordinate), returns to posture and the rotation of all legs.
+  subordinate), returns to posture and the rotation of all legs;
+* ``crawl``: the plain shifts onto a triangle and the single legs' posture controllers
+  (``Φ2[l|l]``), the actions of the crawl under stride goals (docs/results.md, "A crawl of
+  the predicate state").
 """
 
 from __future__ import annotations
@@ -74,6 +77,10 @@ def keeps_restricted(a: Action) -> bool:
             and _turn_all(a.bindings[1]))
 
 
+def keeps_crawl(a: Action) -> bool:
+    return _one(a, _shift, _return)
+
+
 def keeps_shift_reset(a: Action) -> bool:
     if len(a.bindings) == 2:
         return _shift(a.bindings[0], triangle=False) and _turn_all(a.bindings[1])
@@ -86,6 +93,7 @@ ACTION_SETS: dict[str, Callable[[Action], bool]] = {
     "straight": keeps_straight,
     "restricted": keeps_restricted,
     "shift-reset": keeps_shift_reset,
+    "crawl": keeps_crawl,
 }
 NAMES: tuple[str, ...] = ("paper", *ACTION_SETS)
 

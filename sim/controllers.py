@@ -26,12 +26,14 @@ gradient (restricted to the coordinates that can currently move).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from sim.geometry import stability_margin
 from sim.kinematics import Reference
 from sim.robot import N_LEGS, RobotParams, leg_ik_gradient
 from supervisor.ir import Action, Binding
@@ -108,12 +110,62 @@ class Output:
 
 
 @dataclass(frozen=True)
+class Goals:
+    """Where two of the basis's controllers converge (None: the paper's objectives).
+
+    ``stride`` = (front, rear), m: a single leg's posture controller ``Φ2[l|l]`` places its
+    foot at the leg's neutral place moved forward by that much in the body frame (legs 0
+    and 1 are the front legs), and its predicate means the foot stands there (within
+    ``Thresholds.stride_tol``); ``Φ2[φ|l]`` turns the body towards the same goal.
+    ``shift_margin``, m: a body shift onto a three-leg stance ``Φ1[xy|S]`` converges as
+    soon as the COM is inside S with this margin, instead of at S's centroid. Together
+    they make a crawl a policy of the predicate state alone (docs/results.md, "A crawl of
+    the predicate state").
+    """
+
+    stride: tuple[float, float] | None = None
+    shift_margin: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.stride is not None:
+            if len(self.stride) != 2 or not all(
+                    isinstance(d, (int, float)) and 0.0 <= d <= 0.12 for d in self.stride):
+                raise ValueError(
+                    f"stride must be two forward offsets (front, rear) in [0, 0.12] m, "
+                    f"not {self.stride!r}")
+            object.__setattr__(self, "stride", (float(self.stride[0]), float(self.stride[1])))
+        if self.shift_margin is not None and not 0.0 < self.shift_margin <= 0.06:
+            raise ValueError(
+                f"shift_margin must be in (0, 0.06] m, not {self.shift_margin!r}")
+
+    def stride_of(self, leg: int) -> float | None:
+        """Leg ``leg``'s forward offset, or None without strides."""
+        if self.stride is None:
+            return None
+        return self.stride[0] if leg in FRONT_LEGS else self.stride[1]
+
+
+#: the paper's objectives
+PAPER_GOALS = Goals()
+#: legs 0 and 1 point forward (+x in the body frame)
+FRONT_LEGS: tuple[int, ...] = (0, 1)
+
+
+@dataclass(frozen=True)
 class Controller:
-    """A bound controller: ``controller`` ∈ {contact, posture} on input legs, one output."""
+    """A bound controller: ``controller`` ∈ {contact, posture} on input legs, one output.
+
+    ``stride`` (a single leg's posture controller) and ``shift_margin`` (a body shift onto
+    three legs) are set from :class:`Goals` by :func:`controllers_of`; ``stride_hold``: a
+    turn towards a stride goal does nothing while the foot is this close to it (the
+    predicate's hold threshold: a converged controller stays converged)."""
 
     controller: str
     legs: tuple[int, ...]
     output: Output
+    stride: float | None = None
+    shift_margin: float | None = None
+    stride_hold: float = 0.0
 
     @classmethod
     def from_binding(cls, b: Binding) -> Controller:
@@ -164,11 +216,24 @@ def _parse_legs(inputs: Iterable[str]) -> tuple[int, ...]:
     return tuple(sorted(legs))
 
 
-def controllers_of(action: Action) -> tuple[Controller, ...]:
-    """The action's controllers, dominant first; raises ValueError when it has none."""
+def with_goals(c: Controller, goals: Goals, stride_hold: float = 0.0) -> Controller:
+    """``c`` with the goal :class:`Goals` gives its kind of binding (unchanged for others)."""
+    if c.controller == POSTURE and len(c.legs) == 1 and goals.stride is not None:
+        # its predicate is the foot at its foothold
+        return dataclasses.replace(c, stride=goals.stride_of(c.legs[0]), stride_hold=stride_hold)
+    if c.controller == CONTACT and len(c.legs) == 3 and c.output.kind == "xy":
+        return dataclasses.replace(c, shift_margin=goals.shift_margin)
+    return c
+
+
+def controllers_of(action: Action, goals: Goals = PAPER_GOALS,
+                   stride_hold: float = 0.0) -> tuple[Controller, ...]:
+    """The action's controllers, dominant first; raises ValueError when it has none.
+    ``goals`` and ``stride_hold``: see :class:`Goals` and :class:`Controller`."""
     if not action.bindings:
         raise ValueError(f"action {action.name!r} has no controller bindings")
-    ctrls = tuple(Controller.from_binding(b) for b in action.bindings)
+    ctrls = tuple(with_goals(Controller.from_binding(b), goals, stride_hold)
+                  for b in action.bindings)
     seen: set[int] = set()
     for c in ctrls:
         if seen & set(c.output.coords):
@@ -201,8 +266,19 @@ def contact_objective_xy(
     return 0.5 * ((com_xy[0] - gx) ** 2 + (com_xy[1] - gy) ** 2)
 
 
+def stride_target(ref: Reference, leg: int, stride: float) -> tuple[float, float]:
+    """World position of leg ``leg``'s stride foothold (its neutral place, ``stride`` m
+    forward in the body frame)."""
+    bx, by, _ = ref.params.neutral_foot_body(leg)
+    return ref.body_to_world((bx + stride, by))
+
+
 def objective(ref: Reference, ctrl: Controller) -> float:
     """The controller's objective evaluated on the model (reference) configuration."""
+    if ctrl.stride is not None:
+        tx, ty = stride_target(ref, ctrl.legs[0], ctrl.stride)
+        f = ref.feet[ctrl.legs[0]]
+        return 0.5 * ((f[0] - tx) ** 2 + (f[1] - ty) ** 2)
     if ctrl.controller == CONTACT:
         return contact_objective_xy(
             ref.com_xy(), [(ref.feet[i][0], ref.feet[i][1]) for i in ctrl.legs]
@@ -310,9 +386,42 @@ def posture_direction(ref: Reference, ctrl: Controller) -> Direction:
     return Direction(g, step)
 
 
+def stride_direction(ref: Reference, ctrl: Controller, stride: float) -> Direction:
+    """Gradient of ``½ |f_l − t_l|²`` (t_l the stride foothold, fixed in the body frame: it
+    moves with the body and turns with it about the COM) and the Gauss–Newton step on the
+    output: the foot onto the foothold, or the body's turn that brings the foothold
+    nearest the foot."""
+    leg = ctrl.legs[0]
+    tx, ty = stride_target(ref, leg, stride)
+    f = ref.feet[leg]
+    ex, ey = f[0] - tx, f[1] - ty
+    cx, cy = ref.com_xy()
+    jx, jy = ty - cy, -(tx - cx)  # d(f − t)/dφ = −dt/dφ, dt/dφ = ẑ × (t − c)
+    g = np.zeros(N_COORDS)
+    step = np.zeros(N_COORDS)
+    a, b = LEG_IDX[leg]
+    g[a], g[b] = ex, ey
+    g[0], g[1] = -ex, -ey
+    g[PHI_IDX] = ex * jx + ey * jy
+    if ctrl.output.kind == "leg":
+        step[a], step[b] = -ex, -ey
+    elif ctrl.output.kind == "phi" and math.hypot(ex, ey) > ctrl.stride_hold:
+        jj = jx * jx + jy * jy
+        if jj > 1e-12:
+            step[PHI_IDX] = -g[PHI_IDX] / jj
+    return Direction(g, step)
+
+
 def direction(ref: Reference, ctrl: Controller) -> Direction:
+    if ctrl.stride is not None:
+        return stride_direction(ref, ctrl, ctrl.stride)
     if ctrl.controller == CONTACT:
-        return contact_direction(ref, ctrl)
+        d = contact_direction(ref, ctrl)
+        if ctrl.shift_margin is not None and stability_margin(
+                ref.com_xy(), [(ref.feet[i][0], ref.feet[i][1]) for i in ctrl.legs]
+        ) >= ctrl.shift_margin:
+            return Direction(d.gradient, np.zeros(N_COORDS))  # converged: stable with margin
+        return d
     return posture_direction(ref, ctrl)
 
 

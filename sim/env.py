@@ -20,7 +20,7 @@ from gymnasium import spaces
 from sim.activation import ActivationResult, run_activation
 from sim.backend import Backend, KinematicBackend
 from sim.control_params import ControlParams
-from sim.controllers import Controller, controllers_of
+from sim.controllers import PAPER_GOALS, Controller, Goals, controllers_of
 from sim.errors import DisallowedActionError
 from sim.geometry import wrap_angle
 from sim.kinematics import Measurement, Reference
@@ -88,9 +88,9 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
     """Gymnasium environment of the quadruped's DEDS.
 
     Parameters are grouped in frozen dataclasses (robot geometry, physics, control,
-    thresholds). ``spec`` defaults to :func:`sim.spec.catalogue` (the quadruped's actions,
-    constraint-free); any spec whose predicates and actions follow the control-basis
-    conventions is accepted.
+    thresholds, the controllers' :class:`~sim.controllers.Goals`). ``spec`` defaults to
+    :func:`sim.spec.catalogue` (the quadruped's actions, constraint-free); any spec whose
+    predicates and actions follow the control-basis conventions is accepted.
     ``backend="kinematic"`` swaps PyBullet for the ideal rigid robot (fast, for planning).
     ``task`` selects the reward (:func:`sim.tasks.reward`): ``"none"`` (0), ``"turn"`` or
     ``"walk"`` (forward progress minus rotation), as in the paper.
@@ -106,6 +106,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         physics: PhysicsParams | None = None,
         control: ControlParams | None = None,
         thresholds: Thresholds | None = None,
+        goals: Goals | None = None,
         task: str = "none",
         init_noise: float = 0.0,
         max_steps: int | None = None,
@@ -135,9 +136,12 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         self.max_steps = max_steps
         self.backend_kind = backend
         self.render_mode = render_mode
-        self.evaluator = PredicateEvaluator(self.spec_.predicates, self.robot, self.thresholds)
+        self.goals = goals or PAPER_GOALS
+        self.evaluator = PredicateEvaluator(self.spec_.predicates, self.robot, self.thresholds,
+                                            self.goals)
         self.controllers: tuple[tuple[Controller, ...], ...] = tuple(
-            controllers_of(a) for a in self.spec_.actions
+            controllers_of(a, self.goals, th.stride_tol * th.posture_hold)
+            for a in self.spec_.actions
         )
         #: per action, the bitmask of the predicates it may change (its frame)
         self.frames: tuple[int, ...] = tuple(

@@ -19,6 +19,7 @@ from supervisor.errors import did_you_mean
 
 if TYPE_CHECKING:
     from sim.control_params import ControlParams
+    from sim.controllers import Goals
     from sim.physics import PhysicsParams
 
 
@@ -36,7 +37,9 @@ class EnvConfig:
     ``placement_reach`` (r_max of the region a swing may place a foot in) and
     ``viable_margin``. ``servo_gain`` (PyBullet only): the joint servos' stiffness
     (``PhysicsParams.position_gain``; 0.3 reproduces runs made before the servos were
-    softened). ``world_seed`` and ``delay``: the abstract env's.
+    softened). Controller goals (robots only, :class:`sim.controllers.Goals`): ``stride``
+    (front, rear forward offsets of the single-leg posture goals, m) and ``shift_margin``
+    (m). ``world_seed`` and ``delay``: the abstract env's.
     """
 
     spec: str
@@ -49,6 +52,8 @@ class EnvConfig:
     placement_reach: float | None = None
     viable_margin: float | None = None
     servo_gain: float | None = None
+    stride: tuple[float, float] | None = None
+    shift_margin: float | None = None
     world_seed: int = 1234
     delay: float = 0.0
 
@@ -58,14 +63,16 @@ class EnvConfig:
                                  f"the kinds are {', '.join(ENV_KINDS)}")
         motion = {"lift_guard": self.lift_guard, "swing_speed": self.swing_speed,
                   "yaw_servo_gain": self.yaw_servo_gain,
-                  "placement_reach": self.placement_reach, "viable_margin": self.viable_margin}
+                  "placement_reach": self.placement_reach, "viable_margin": self.viable_margin,
+                  "stride": self.stride, "shift_margin": self.shift_margin}
         if self.kind == "abstract":
             set_ = [k for k, v in motion.items() if v is not None]
             if set_:
-                raise EnvConfigError(f"{', '.join(set_)} need a robot (env kind pybullet or "
+                verb = "needs" if len(set_) == 1 else "need"
+                raise EnvConfigError(f"{', '.join(set_)} {verb} a robot (env kind pybullet or "
                                      "kinematic), not the abstract env")
         for k in ("swing_speed", "placement_reach"):
-            v = motion[k]
+            v = getattr(self, k)
             if v is not None and not (math.isfinite(v) and v > 0):
                 raise EnvConfigError(f"{k} must be a number > 0, not {v!r}")
         if self.servo_gain is not None:
@@ -79,6 +86,7 @@ class EnvConfig:
         if not (math.isfinite(self.delay) and self.delay >= 0):
             raise EnvConfigError(f"delay must be >= 0 (s), not {self.delay!r}")
         if self.kind != "abstract":
+            self.goals()  # Goals holds the rules for valid controller goals
             self.control_params()  # ControlParams holds the rules for valid motion settings
 
     @classmethod
@@ -91,6 +99,11 @@ class EnvConfig:
         if "spec" not in d:
             raise EnvConfigError("the env config has no 'spec'")
         kw = dict(d)
+        if kw.get("stride") is not None:
+            st = kw["stride"]
+            if not isinstance(st, (list, tuple)):
+                raise EnvConfigError(f"stride must be a list [front, rear] (m), not {st!r}")
+            kw["stride"] = tuple(st)
         if kw.get("action_names") is not None:
             kw["action_names"] = tuple(str(a) for a in kw["action_names"])
         return cls(**kw)
@@ -99,10 +112,10 @@ class EnvConfig:
         """The set fields, in the order the CLI has always written them."""
         out: dict[str, Any] = {"kind": self.kind, "spec": self.spec}
         for k in ("lift_guard", "swing_speed", "yaw_servo_gain", "placement_reach",
-                  "viable_margin", "servo_gain"):
+                  "viable_margin", "servo_gain", "stride", "shift_margin"):
             v = getattr(self, k)
             if v is not None:
-                out[k] = v
+                out[k] = list(v) if k == "stride" else v
         if self.kind == "abstract":
             out["world_seed"] = self.world_seed
             if self.delay:
@@ -136,6 +149,17 @@ class EnvConfig:
             opts["viable_margin"] = float(self.viable_margin)
         try:
             return ControlParams(options=MotionOptions(**opts), **kw)
+        except ValueError as exc:
+            raise EnvConfigError(str(exc)) from None
+
+    def goals(self) -> Goals | None:
+        """The controller ``Goals`` these options ask for (None: the paper's)."""
+        if self.stride is None and self.shift_margin is None:
+            return None
+        from sim.controllers import Goals
+
+        try:
+            return Goals(stride=self.stride, shift_margin=self.shift_margin)
         except ValueError as exc:
             raise EnvConfigError(str(exc)) from None
 

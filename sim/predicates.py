@@ -4,7 +4,9 @@
   inside the convex hull of S's feet with a margin of at least ``Thresholds.contact_margin``
   (three legs; ``contact_margin_all`` for four).
 * ``p(posture, L)``: ``Σ_{l∈L} ½ (q_l − q*)ᵀ W (q_l − q*)`` (measured joint angles) is at
-  most ``posture_tol_leg`` for one leg, ``posture_tol_all`` for several.
+  most ``posture_tol_leg`` for one leg, ``posture_tol_all`` for several. With stride goals
+  (:class:`sim.controllers.Goals`) a single leg's instead means: its foot is on the ground
+  within ``stride_tol`` of its stride foothold.
 
 Both are Schmitt triggers (hold thresholds while true), see :class:`Thresholds`.
 
@@ -13,10 +15,11 @@ Predicates never look at the commanded reference, only at the measurement.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from sim.controllers import CONTACT, POSTURE, _parse_legs, posture_cost
+from sim.controllers import CONTACT, PAPER_GOALS, POSTURE, Goals, _parse_legs, posture_cost
 from sim.geometry import stability_margin
 from sim.kinematics import Measurement
 from sim.robot import RobotParams
@@ -56,6 +59,10 @@ class Thresholds:
         p(posture, L) to become true.
     posture_hold
         factor on the posture tolerances while a posture predicate holds.
+    stride_tol
+        with stride goals (:class:`sim.controllers.Goals`), max. distance (m) of a foot on
+        the ground from its stride foothold for its single-leg posture predicate to become
+        true (while it holds: ``stride_tol * posture_hold``).
     frame_drift
         at the end of an activation, a three-leg stance the action does not drive (not in
         its frame: no foot of the stance moves and the body does not translate) becomes
@@ -82,6 +89,7 @@ class Thresholds:
     posture_tol_leg: float = 0.02
     posture_tol_all: float = 0.05
     posture_hold: float = 1.5
+    stride_tol: float = 0.01
     frame_drift: float = 0.001
     tilt_max: float = 0.10
     com_outside_tol: float = 0.005
@@ -109,6 +117,8 @@ class Thresholds:
                              f"{self.frame_drift}")
         if self.posture_hold < 1.0:
             raise ValueError(f"Thresholds: posture_hold must be >= 1, got {self.posture_hold}")
+        if not self.stride_tol > 0.0:
+            raise ValueError(f"Thresholds: stride_tol must be > 0 (m), got {self.stride_tol}")
 
 
 @dataclass(frozen=True)
@@ -141,10 +151,24 @@ def posture_of(params: RobotParams, m: Measurement, legs: Sequence[int]) -> floa
     return sum(posture_cost(params, m.joints[leg]) for leg in legs)
 
 
+def stride_error(params: RobotParams, m: Measurement, leg: int, stride: float) -> float:
+    """Distance (m) of leg ``leg``'s measured foot from its stride foothold."""
+    c, s = math.cos(m.yaw), math.sin(m.yaw)
+    dx, dy = m.feet[leg][0] - m.body[0], m.feet[leg][1] - m.body[1]
+    nx, ny, _ = params.neutral_foot_body(leg)
+    return math.hypot(c * dx + s * dy - nx - stride, -s * dx + c * dy - ny)
+
+
 def holds(
-    rule: PredicateRule, m: Measurement, params: RobotParams, th: Thresholds, was: bool = False
+    rule: PredicateRule, m: Measurement, params: RobotParams, th: Thresholds, was: bool = False,
+    goals: Goals = PAPER_GOALS,
 ) -> bool:
     """The predicate's value on ``m``; ``was`` is its previous value (hysteresis)."""
+    stride = goals.stride_of(rule.legs[0]) if rule.controller == POSTURE else None
+    if stride is not None and len(rule.legs) == 1:
+        tol = th.stride_tol * th.posture_hold if was else th.stride_tol
+        leg = rule.legs[0]
+        return m.contacts[leg] and stride_error(params, m, leg, stride) <= tol
     if rule.controller == CONTACT:
         if was:
             lift = params.foot_height() + th.contact_height_hold
@@ -165,12 +189,22 @@ class PredicateEvaluator:
     """Evaluates a spec's predicates (in declaration order) on measurements."""
 
     def __init__(
-        self, predicates: Sequence[Predicate], params: RobotParams, thresholds: Thresholds
+        self, predicates: Sequence[Predicate], params: RobotParams, thresholds: Thresholds,
+        goals: Goals = PAPER_GOALS,
     ) -> None:
         self.rules = tuple(PredicateRule.from_predicate(p) for p in predicates)
         self.params = params
         self.thresholds = thresholds
+        self.goals = goals
         th = thresholds
+        #: with stride goals, the single-leg posture rules: (bit, leg, stride, strict, hold)
+        self._stride: tuple[tuple[int, int, float, float, float], ...] = tuple(
+            (i, r.legs[0], d, th.stride_tol, th.stride_tol * th.posture_hold)
+            for i, r in enumerate(self.rules)
+            if r.controller == POSTURE and len(r.legs) == 1
+            for d in (goals.stride_of(r.legs[0]),) if d is not None
+        )
+        strided = {i for i, *_ in self._stride}
         # per rule, what :meth:`state` needs (the thresholds exactly as :func:`holds` forms
         # them): contact (legs, strict margin, hold margin), posture (legs, strict, hold)
         self._contact: tuple[tuple[int, tuple[int, ...], float, float], ...] = tuple(
@@ -180,7 +214,7 @@ class PredicateEvaluator:
         )
         self._posture: tuple[tuple[int, tuple[int, ...], float, float], ...] = tuple(
             (i, r.legs, tol, tol * th.posture_hold)
-            for i, r in enumerate(self.rules) if r.controller != CONTACT
+            for i, r in enumerate(self.rules) if r.controller != CONTACT and i not in strided
             for tol in (th.posture_tol_leg if len(r.legs) == 1 else th.posture_tol_all,)
         )
 
@@ -192,7 +226,7 @@ class PredicateEvaluator:
         """Predicate values; ``previous`` is the state at the previous tick (``None``: no
         history, strict thresholds)."""
         prev = 0 if previous is None else previous
-        return tuple(holds(r, m, self.params, self.thresholds, bool(prev >> i & 1))
+        return tuple(holds(r, m, self.params, self.thresholds, bool(prev >> i & 1), self.goals)
                      for i, r in enumerate(self.rules))
 
     def state(self, m: Measurement, previous: int | None = None) -> int:
@@ -230,6 +264,10 @@ class PredicateEvaluator:
                     total += c
                 if total <= (hold if prev >> i & 1 else strict):
                     out |= 1 << i
+        for i, leg, d, strict, hold in self._stride:
+            if contacts[leg] and stride_error(self.params, m, leg, d) <= (
+                    hold if prev >> i & 1 else strict):
+                out |= 1 << i
         return out
 
 

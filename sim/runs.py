@@ -76,12 +76,12 @@ def make_env(env_cfg: EnvConfig, spec: Spec, sup: Supervisor, supervised: bool) 
 
 
 def robot_env(env_cfg: EnvConfig, spec: Spec, backend: str = "pybullet", **kwargs: Any) -> Any:
-    """The run's robot: a ``QuadrupedDedsEnv`` with the motion and the joint servos its env
-    config asks for (``kwargs``: the env's other arguments, e.g. ``task``)."""
+    """The run's robot: a ``QuadrupedDedsEnv`` with the motion, the controller goals and the
+    joint servos its env config asks for (``kwargs``: the env's other arguments, e.g. ``task``)."""
     from sim.env import QuadrupedDedsEnv
 
     return QuadrupedDedsEnv(spec=spec, backend=backend,
-                            control=control_params(env_cfg),
+                            control=control_params(env_cfg), goals=env_cfg.goals(),
                             physics=env_cfg.physics_params(), **kwargs)
 
 

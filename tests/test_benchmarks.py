@@ -56,6 +56,39 @@ def test_the_committed_walking_policy_of_the_predicate_state_walks() -> None:
     assert rand.fallbacks == rand.activations and abs(rand.forward) < 0.002
 
 
+def test_the_committed_crawl_policy_walks_with_its_controller_goals() -> None:
+    """docs/results/crawl-predicate-policy.json (seven DEDS states, no memory) walks the
+    ideal robot by the walking criterion, straight and almost without uniform fallbacks,
+    under the goals it was written for (--stride 0.04,0.08 --shift-margin 0.02); under the
+    paper's goals the same policy does not."""
+    from benchmarks.experiments.walk_trials import execute_policy
+
+    policy = json.loads((ROOT / "docs/results/crawl-predicate-policy.json").read_text())
+    spec = str(ROOT / "specs/quadruped.toml")
+    walk = execute_policy(policy, spec, backend="kinematic", steps=300, stride=(0.04, 0.08),
+                          shift_margin=0.02)
+    assert walk.falls == 0 and walk.forward >= 0.005 and walk.rotation < 0.001
+    assert walk.fallbacks <= 2
+    paper = execute_policy(policy, spec, backend="kinematic", steps=300)
+    assert paper.forward < 0.002
+
+
+def test_model_radius_of_the_policys_own_data_is_the_policy() -> None:
+    """walk_trials radius: from the crawl policy's own activations (epsilon 0) every state of
+    the model has the one action the policy took there, so value iteration returns the
+    policy on those states (oracle: the policy file) and its execution walks like the
+    policy; from uniform data (epsilon 1) the model's optimum does not walk."""
+    from benchmarks.experiments.walk_trials import model_radius
+
+    policy = json.loads((ROOT / "docs/results/crawl-predicate-policy.json").read_text())
+    own, uniform = model_radius(policy, str(ROOT / "specs/quadruped.toml"), actions="crawl",
+                                epsilons=(0.0, 1.0), steps=1500, eval_steps=300,
+                                stride=(0.04, 0.08), shift_margin=0.02)
+    assert own.epsilon == 0.0 and own.states >= 5 and own.agree == own.states
+    assert own.forward >= 0.005
+    assert uniform.agree < uniform.states and uniform.forward < 0.005
+
+
 def test_exploration_coverage_counts_what_the_log_holds(tmp_path: Path) -> None:
     """walk_trials coverage against a direct count of a real (short) trial's log.jsonl."""
     from benchmarks.experiments.walk_trials import exploration_coverage

@@ -95,10 +95,12 @@ from pathlib import Path
 
 from sim.action_sets import ACTION_SETS, action_subset
 from sim.control_params import ControlParams
+from sim.controllers import Goals
 from sim.env_config import EnvConfig
 from sim.runs import control_params, robot_env, run_task
 from sim.spec import default_spec_path
 from supervisor import compile_spec, load_spec
+from supervisor.cli.argtypes import stride_pair
 from supervisor.ir import Spec
 
 
@@ -267,7 +269,8 @@ def cmd_cycle(args: argparse.Namespace) -> int:
                            control=control_of(
                                {"spec": args.spec} if args.placement_reach is None
                                else {"spec": args.spec,
-                                     "placement_reach": args.placement_reach}))
+                                     "placement_reach": args.placement_reach}),
+                           goals=_goals(args.stride, args.shift_margin))
     rep = run_gait(gait, args.cycles, env=env, seed=args.seed)
     env.close()
     for k, c in enumerate(rep.cycles, start=1):
@@ -421,10 +424,15 @@ class PolicyRun:
 
 
 def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = "pybullet",
-                   steps: int = 600, seed: int = 0,
-                   servo_gain: float | None = None) -> PolicyRun:
+                   steps: int = 600, seed: int = 0, servo_gain: float | None = None,
+                   stride: tuple[float, float] | None = None,
+                   shift_margin: float | None = None, epsilon: float = 0.0) -> PolicyRun:
     """Execute ``policy`` (state as text → action name) on the robot from a reset; a state
-    it does not know, or whose action is not allowed there, gets a seeded uniform choice."""
+    it does not know, or whose action is not allowed there, gets a seeded uniform choice,
+    and so does every activation with probability ``epsilon`` (a perturbation: does the
+    policy find its gait again?). ``stride`` and ``shift_margin``: the controllers' goals
+    (:class:`sim.controllers.Goals`). ``fallbacks`` counts the uniform choices of both
+    kinds."""
     import numpy as np
 
     from supervisor.learning.fsm import build_fsm, fsm_dot, most_likely_cycle
@@ -438,7 +446,8 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
         raise ValueError(f"actions not in {spec_path}: {', '.join(unknown)}")
     pi = {spec.parse_state(k): index[v] for k, v in policy.items()}
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
-                        spec=spec_path, servo_gain=servo_gain)
+                        spec=spec_path, servo_gain=servo_gain, stride=stride,
+                        shift_margin=shift_margin)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
@@ -452,7 +461,7 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
             s = env.state
             allowed = tuple(sup.allowed(s))
             a = pi.get(s)
-            if a is None or a not in allowed:
+            if a is None or a not in allowed or (epsilon > 0.0 and rng.random() < epsilon):
                 a = int(allowed[int(rng.integers(len(allowed)))])
                 fallback += 1
             _, _, terminated, _, info = env.step(a)
@@ -576,6 +585,114 @@ def policy_search(spec_path: str, actions: str = "paper", *, steps: int = 400,
     return PolicySearch(tuple(ranked), score, fwd, rot, tuple(history), n_rollouts, n_acts)
 
 
+@dataclass(frozen=True)
+class RadiusRow:
+    """The model of one perturbation level and what its optimal policy does."""
+
+    epsilon: float  # the data: the policy, a uniform allowed action with this probability
+    states: int  # DEDS states of the model-optimal policy
+    agree: int  # of the policy's states, those where the model's optimum picks its action
+    forward: float  # m per activation, the model-optimal policy executed from a reset
+    rotation: float  # |rad| per activation
+
+
+def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "paper",
+                 epsilons: tuple[float, ...] = (0.0, 0.1, 0.3, 1.0), steps: int = 4000,
+                 eval_steps: int = 600, seed: int = 0, backend: str = "kinematic",
+                 stride: tuple[float, float] | None = None, shift_margin: float | None = None,
+                 gamma: float = 0.95, min_count: int = 5) -> list[RadiusRow]:
+    """How far from a walking policy's own distribution the predicate model still says walk.
+
+    Per ``epsilon``: ``steps`` activations of ``policy`` from a reset, each replaced by a
+    uniform allowed action with probability ``epsilon``; the transition model of those
+    activations (counts and walking rewards); value iteration on it (``gamma``, pairs
+    tried ``min_count`` times); that policy executed from a reset for ``eval_steps``
+    activations (second half measured). A Markov abstraction gives the same answer at every
+    ``epsilon``; the learner's exploration is the large-``epsilon`` end."""
+    import numpy as np
+
+    from supervisor.learning.model_score import model_optimal_policy
+    from supervisor.learning.transitions import TransitionModel
+
+    spec = action_set(spec_path, actions)
+    sup = compile_spec(spec)
+    index = {a.name: i for i, a in enumerate(spec.actions)}
+    unknown = sorted(set(policy.values()) - set(index))
+    if unknown:
+        raise ValueError(f"actions not in {spec.name}: {', '.join(unknown)}")
+    pi = {spec.parse_state(k): index[v] for k, v in policy.items()}
+    env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
+                        spec=spec_path, stride=stride, shift_margin=shift_margin)
+    env = robot_env(env_cfg, spec, backend=backend, task="walk")
+
+    def act(rng: np.random.Generator, table: Mapping[int, int], eps: float) -> int:
+        allowed = tuple(sup.allowed(env.state))
+        a = table.get(env.state)
+        if a is None or a not in allowed or (eps > 0.0 and rng.random() < eps):
+            a = int(allowed[int(rng.integers(len(allowed)))])
+        return a
+
+    rows: list[RadiusRow] = []
+    try:
+        for eps in epsilons:
+            rng = np.random.default_rng(seed)
+            env.reset(seed=seed)
+            model = TransitionModel()
+            for _ in range(steps):
+                s = env.state
+                a = act(rng, pi, eps)
+                _, r, terminated, _, _ = env.step(a)
+                model.observe(s, a, env.state, float(r))
+                if terminated:
+                    env.reset(seed=seed)
+            best = model_optimal_policy(model, gamma, min_count)
+            rng = np.random.default_rng(seed)
+            env.reset(seed=seed)
+            fwd: list[float] = []
+            rot: list[float] = []
+            for _ in range(eval_steps):
+                _, _, terminated, _, info = env.step(act(rng, best, 0.0))
+                fwd.append(info["translation_body"][0])
+                rot.append(abs(info["rotation"]))
+                if terminated:
+                    break
+            half = len(fwd) // 2
+            rows.append(RadiusRow(eps, len(best), sum(best.get(k) == v for k, v in pi.items()),
+                                  statistics.fmean(fwd[half:]), statistics.fmean(rot[half:])))
+    finally:
+        env.close()
+    return rows
+
+
+def cmd_radius(args: argparse.Namespace) -> int:
+    """Print :func:`model_radius` as a markdown table."""
+    import json
+
+    try:
+        policy = {str(k): str(v) for k, v in json.loads(Path(args.fsc).read_text()).items()}
+        eps = tuple(float(x) for x in args.epsilons.split(","))
+    except (OSError, ValueError, AttributeError) as exc:
+        raise SystemExit(f"{args.fsc}: {exc}") from None
+    if not all(0.0 <= e <= 1.0 for e in eps):
+        raise SystemExit(f"--epsilons must be in [0, 1], not {args.epsilons}")
+    try:
+        rows = model_radius(policy, args.spec, actions=args.actions, epsilons=eps,
+                            steps=args.steps, eval_steps=args.eval_steps, seed=args.seed,
+                            backend=args.backend, stride=args.stride,
+                            shift_margin=args.shift_margin, gamma=args.gamma,
+                            min_count=args.min_count)
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
+    print(f"| data: the policy, uniform with probability | model-optimal policy: states | "
+          f"agrees with the policy (of {len(policy)}) | its forward (mm/act.) | "
+          f"its \\|rotation\\| (rad/act.) |")
+    print("| ---: | ---: | ---: | ---: | ---: |")
+    for r in rows:
+        print(f"| {r.epsilon:g} | {r.states} | {r.agree} | {1000 * r.forward:.2f} | "
+              f"{r.rotation:.4f} |")
+    return 0
+
+
 def cmd_policy_search(args: argparse.Namespace) -> int:
     """Hill-climb a policy of the DEDS state by executing it (``policy_search``)."""
     import json
@@ -625,9 +742,12 @@ def cmd_policy(args: argparse.Namespace) -> int:
         policy = greedy_policy(args.run)
     if args.write is not None:
         write_policy(policy, args.write)
+    if not 0.0 <= args.epsilon <= 1.0:
+        raise SystemExit(f"--epsilon must be in [0, 1], not {args.epsilon}")
     try:
         r = execute_policy(policy, args.spec, backend=args.backend, steps=args.steps,
-                           seed=args.seed, servo_gain=args.servo_gain)
+                           seed=args.seed, servo_gain=args.servo_gain, stride=args.stride,
+                           shift_margin=args.shift_margin, epsilon=args.epsilon)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     print(f"a policy of {len(policy)} DEDS states on {args.backend} ({r.activations} "
@@ -644,13 +764,32 @@ def cmd_policy(args: argparse.Namespace) -> int:
         from sim.gif import render_gif
 
         env = QuadrupedDedsEnv(load_spec(args.spec), physics=None if args.servo_gain is None
-                               else _physics(args.servo_gain))
+                               else _physics(args.servo_gain),
+                               goals=_goals(args.stride, args.shift_margin))
         try:
             render_gif(r.actions[:args.gif_steps], args.gif, env=env, seed=args.seed, every=10)
         finally:
             env.close()
         print(f"wrote {args.gif} ({min(args.gif_steps, len(r.actions))} activations)")
     return 0
+
+
+def _goals(stride: tuple[float, float] | None, shift_margin: float | None) -> Goals | None:
+    """The controller goals of ``--stride`` / ``--shift-margin`` (None: the paper's)."""
+    if stride is None and shift_margin is None:
+        return None
+    try:
+        return Goals(stride=stride, shift_margin=shift_margin)
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
+
+
+def _goal_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--stride", type=stride_pair, default=None, metavar="FRONT,REAR",
+                   help="single-leg posture goals this far (m) forward of neutral "
+                        "(sim.controllers.Goals)")
+    p.add_argument("--shift-margin", type=float, default=None, metavar="M",
+                   help="body shifts onto three legs converge at this stability margin (m)")
 
 
 def _physics(servo_gain: float) -> object:
@@ -835,6 +974,7 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"))
     c.add_argument("--placement-reach", type=float, default=None, metavar="M")
+    _goal_options(c)
     po = sub.add_parser("policy", help="execute a run's gait as a policy of the DEDS state")
     po.add_argument("run", nargs="?", default=None, help="a run directory (its greedy phase)")
     po.add_argument("--fsc", default=None, help="a policy saved with --write (JSON)")
@@ -849,6 +989,23 @@ def main(argv: list[str] | None = None) -> int:
     po.add_argument("--gif", default=None, metavar="FILE",
                     help="render the first --gif-steps executed activations (PyBullet)")
     po.add_argument("--gif-steps", type=int, default=48)
+    po.add_argument("--epsilon", type=float, default=0.0, metavar="P",
+                    help="take a uniform allowed action with this probability instead (a "
+                         "perturbation the policy must recover from)")
+    _goal_options(po)
+    ra = sub.add_parser("radius", help="how far from a walking policy's own distribution "
+                        "the predicate model still has walking as its optimum")
+    ra.add_argument("--fsc", required=True, help="the policy (JSON, as policy --write saves)")
+    ra.add_argument("--spec", default=default_spec_path())
+    ra.add_argument("--actions", default="paper", choices=("paper", *ACTION_SETS))
+    ra.add_argument("--epsilons", default="0,0.1,0.3,1", metavar="E,E,...")
+    ra.add_argument("--steps", type=int, default=4000, help="activations of data per epsilon")
+    ra.add_argument("--eval-steps", type=int, default=600)
+    ra.add_argument("--seed", type=int, default=0)
+    ra.add_argument("--backend", default="kinematic", choices=("pybullet", "kinematic"))
+    ra.add_argument("--gamma", type=float, default=0.95)
+    ra.add_argument("--min-count", type=int, default=5)
+    _goal_options(ra)
     no = sub.add_parser("noops", help="how many of a run's activations changed nothing")
     no.add_argument("runs", nargs="+")
     cv = sub.add_parser("coverage", help="what a run's exploration tried of the supervised "
@@ -892,6 +1049,7 @@ def main(argv: list[str] | None = None) -> int:
     tb.add_argument("runs", nargs="+")
     args = ap.parse_args(argv)
     return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle,
+            "radius": cmd_radius,
             "policy": cmd_policy, "noops": cmd_noops, "coverage": cmd_coverage,
             "search": cmd_search, "policy-search": cmd_policy_search,
             "table": cmd_table}[args.cmd](args)

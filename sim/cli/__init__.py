@@ -20,6 +20,7 @@ from supervisor.cli.argtypes import nonnegative_int as _nonnegative_int
 from supervisor.cli.argtypes import number as _number
 from supervisor.cli.argtypes import positive as _positive
 from supervisor.cli.argtypes import positive_int as _positive_int
+from supervisor.cli.argtypes import stride_pair
 from supervisor.cli.argtypes import unit as _unit
 from supervisor.errors import MissingDependencyError
 
@@ -35,7 +36,7 @@ _NEEDS: dict[str, tuple[str, ...]] = {
     "learn-speed": (),
 }
 _PACKAGE = {"PIL": "pillow"}
-_ACTION_SETS = ("paper", "gait", "walk", "straight", "restricted", "shift-reset")
+_ACTION_SETS = ("paper", "gait", "walk", "straight", "restricted", "shift-reset", "crawl")
 _FEATURES = ("none", "moved", "feet", "feet+moved")
 
 
@@ -153,6 +154,15 @@ def add_learn(sub: Any) -> None:
                    help="servo the body's measured yaw in activations that do not turn it "
                         "(MotionOptions.yaw_servo_gain = sim.activation.HOLD_YAW_GAIN), "
                         "so it does not rock on PyBullet's compliant stance")
+    p.add_argument("--stride", action=_Given, type=stride_pair, metavar="FRONT,REAR",
+                   help="controller goals (sim.controllers.Goals): a single leg's posture "
+                        "controller places its foot this far (m) forward of its neutral "
+                        "place, front and rear legs, and its predicate means the foot is "
+                        "there; e.g. 0.04,0.08 (docs/results.md, 'A crawl of the predicate "
+                        "state')")
+    p.add_argument("--shift-margin", action=_Given, type=_positive, metavar="M",
+                   help="controller goals: a body shift onto three legs converges once the "
+                        "COM is inside them with this margin (m), not at their centroid")
     p.add_argument("--seed", action=_Given, type=_nonnegative_int, default=0,
                    help="seeds the learner's exploration and the environment")
     p.add_argument("--out", required=True, help="run directory to write (e.g. runs/NAME)")
@@ -250,6 +260,10 @@ def add_audit(sub: Any) -> None:
     p.add_argument("--stick", type=_number, default=0.0,
                    help="repeat the previous action with this probability (in [0, 1)) while "
                         "it is allowed (a converging learner's habit; 0: uniform)")
+    p.add_argument("--stride", type=stride_pair, default=None, metavar="FRONT,REAR",
+                   help="controller goals, as deds learn --stride (default: the paper's)")
+    p.add_argument("--shift-margin", type=_positive, default=None, metavar="M",
+                   help="controller goals, as deds learn --shift-margin")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress bar (there is none when stderr is not a terminal)")

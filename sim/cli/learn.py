@@ -51,7 +51,8 @@ def weights_with(pairs: list[str] | None) -> dict[str, float]:
 def env_config_of(args: argparse.Namespace) -> EnvConfig:
     """The env config the flags ask for (validated: motion options need a robot)."""
     robot_only = {"--no-lift-guard": args.no_lift_guard, "--swing-speed": args.swing_speed,
-                  "--hold-yaw": args.hold_yaw, "--servo-gain": args.servo_gain}
+                  "--hold-yaw": args.hold_yaw, "--servo-gain": args.servo_gain,
+                  "--stride": args.stride, "--shift-margin": args.shift_margin}
     if args.env == "abstract":
         given = [k for k, v in robot_only.items() if v not in (None, False)]
         if given:
@@ -62,6 +63,10 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
         kw["lift_guard"] = False
     if args.swing_speed is not None:
         kw["swing_speed"] = args.swing_speed
+    if args.stride is not None:
+        kw["stride"] = tuple(args.stride)
+    if args.shift_margin is not None:
+        kw["shift_margin"] = args.shift_margin
     if args.servo_gain is not None:
         if args.env != "pybullet":
             raise LearnArgsError(f"--servo-gain is the PyBullet joint servos' stiffness: it "

@@ -84,10 +84,18 @@ def cmd_audit(args: argparse.Namespace) -> int:
             "predicates and actions are bound to the quadruped's control basis (contact and "
             "posture controllers on legs 0-3, body x, y and phi), as specs/quadruped.toml "
             "is") from None
+    goals = None
+    if args.stride is not None or args.shift_margin is not None:
+        from sim.controllers import Goals
+
+        try:
+            goals = Goals(stride=args.stride, shift_margin=args.shift_margin)
+        except ValueError as exc:
+            raise ReportArgsError(str(exc)) from None
     sup = compile_spec(spec)
     bar = progress_bar(args, args.steps, f"audit {spec.name}")
     try:
-        rep = run_audit(spec, sup, args.steps, args.seed, stick=args.stick,
+        rep = run_audit(spec, sup, args.steps, args.seed, stick=args.stick, goals=goals,
                         progress=None if bar is None else lambda i, n: bar.update(1))
     finally:
         if bar is not None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -69,8 +70,16 @@ def keeps_straight(name: str) -> bool:
             or (base.startswith("Φ1[xy|") and len(base) == 10))
 
 
+def keeps_crawl(name: str) -> bool:
+    """The crawl set: plain shifts onto a triangle and the single legs' posture controllers
+    on their own leg, nothing else."""
+    base = name.split("@", maxsplit=1)[0].strip()
+    return ((base.startswith("Φ1[xy|") and len(base) == 10)
+            or re.fullmatch(r"Φ2\[(\d)\|\1\]", base) is not None)
+
+
 BY_NAME = {"restricted": keeps_restricted, "shift-reset": keeps_shift_reset, "gait": keeps_gait,
-               "walk": keeps_walk, "straight": keeps_straight}
+           "walk": keeps_walk, "straight": keeps_straight, "crawl": keeps_crawl}
 
 
 
@@ -90,7 +99,8 @@ def test_each_set_keeps_what_the_names_say(spec, name: str) -> None:  # type: ig
 
 def test_the_gait_set_holds_the_hand_gait_and_the_sizes(spec) -> None:  # type: ignore[no-untyped-def]
     sizes = {n: len(action_subset(spec, n).actions) for n in ACTION_SETS}
-    assert sizes == {"gait": 24, "walk": 32, "straight": 24, "restricted": 64, "shift-reset": 24}
+    assert sizes == {"gait": 24, "walk": 32, "straight": 24, "restricted": 64, "shift-reset": 24,
+                     "crawl": 12}
     gait = action_subset(spec, "gait")
     for nm in WALK_GAIT.cycle:
         assert gait.action_variants(nm), nm

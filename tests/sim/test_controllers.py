@@ -14,8 +14,10 @@ from sim.control_params import ControlParams, MotionOptions
 from sim.controllers import (
     CONTACT,
     N_COORDS,
+    PHI_IDX,
     POSTURE,
     Controller,
+    Goals,
     Output,
     controllers_of,
     direction,
@@ -322,3 +324,115 @@ def test_viability_of_a_stance_against_a_grid_search() -> None:
         ref.invalidate()
         if viable(ref, CP, 0.02):
             assert _viable_by_grid(ref, CP, 0.02)
+
+
+# ---- controller goals (Goals: stride footholds, shifts that stop at a margin) ---------------
+STRIDE = Goals(stride=(0.04, 0.08), shift_margin=0.02)
+
+
+def _foot_in_body(ref: Reference, leg: int) -> tuple[float, float]:
+    """Foot ``leg`` in the body frame, the rotation written out (oracle for the controller)."""
+    c, s = math.cos(ref.phi), math.sin(ref.phi)
+    dx, dy = ref.feet[leg][0] - ref.x, ref.feet[leg][1] - ref.y
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+@pytest.mark.parametrize("leg", range(4))
+def test_a_stride_swing_puts_the_foot_its_stride_ahead_of_neutral(leg: int) -> None:
+    """Φ2[l|l] with stride goals, after a shift onto the other three legs: the foot ends
+    the front or rear offset ahead of its neutral place (body frame), the others stay."""
+    others = tuple(i for i in range(4) if i != leg)
+    ref = Reference.neutral(P)
+    run_activation(KinematicBackend(ref), [Controller(CONTACT, others, Output("xy"))], ref, CP)
+    before = [tuple(ref.feet[i][:2]) for i in others]
+    (ctrl,) = controllers_of(Action(f"phi2[{leg}|{leg}]", bindings=(
+        Binding(POSTURE, "Φ2", (str(leg),), (str(leg),)),)), STRIDE)
+    assert ctrl.stride == (0.04 if leg in (0, 1) else 0.08)
+    res = run_activation(KinematicBackend(ref), [ctrl], ref, CP)
+    assert res.lifted == (leg,) and not res.timed_out
+    nx, ny, _ = P.neutral_foot_body(leg)
+    fx, fy = _foot_in_body(ref, leg)
+    assert math.hypot(fx - nx - ctrl.stride, fy - ny) < CP.tol_foot
+    assert [tuple(ref.feet[i][:2]) for i in others] == before
+    # the paper's posture goal puts it back at neutral instead
+    (plain,) = controllers_of(Action(f"phi2[{leg}|{leg}]", bindings=(
+        Binding(POSTURE, "Φ2", (str(leg),), (str(leg),)),)))
+    assert plain.stride is None
+
+
+def test_a_turn_for_one_legs_stride_goal_descends_to_its_minimum() -> None:
+    """Φ2[φ|l] under stride goals turns the body until foot l is nearest its foothold: the
+    stride objective at the end is the minimum over a scan of turns (oracle: the objective
+    evaluated on turned copies of the start pose)."""
+    (ctrl,) = controllers_of(Action("phi2[phi|3]", bindings=(
+        Binding(POSTURE, "Φ2", ("3",), ("phi",)),)), STRIDE)
+    assert ctrl.stride == 0.08
+    ref = Reference.neutral(P)
+    start = ref.copy()
+    run_activation(KinematicBackend(ref), [ctrl], ref, CP)
+    scan = []
+    for k in range(-300, 301):
+        r = start.copy()
+        d = np.zeros(N_COORDS)
+        d[PHI_IDX] = 0.001 * k
+        apply_step(r, d)
+        scan.append(objective(r, ctrl))
+    assert objective(ref, ctrl) <= min(scan) + 2e-5
+    assert objective(ref, ctrl) < objective(start, ctrl)
+    # converged (the foot within stride_hold of its foothold): the turn does not move
+    (held,) = controllers_of(Action("phi2[phi|3]", bindings=(
+        Binding(POSTURE, "Φ2", ("3",), ("phi",)),)), STRIDE, stride_hold=0.5)
+    phi0 = start.phi
+    run_activation(KinematicBackend(start), [held], start, CP)
+    assert start.phi == phi0
+
+
+def test_a_shift_with_a_margin_goal_stops_once_the_stance_has_that_margin() -> None:
+    """Φ1[xy|012] from the neutral stance: with ``shift_margin`` the COM ends just past that
+    margin inside 012; with the paper's objective it goes on to 012's centroid."""
+    from sim.geometry import stability_margin
+
+    tri = (0, 1, 2)
+
+    def shift(goals: Goals) -> tuple[float, float]:
+        ref = Reference.neutral(P)
+        (ctrl,) = controllers_of(Action("phi1[xy|012]", bindings=(
+            Binding(CONTACT, "Φ1", ("0", "1", "2"), ("x", "y")),)), goals)
+        run_activation(KinematicBackend(ref), [ctrl], ref, CP)
+        com = ref.com_xy()
+        cx = sum(ref.feet[i][0] for i in tri) / 3
+        cy = sum(ref.feet[i][1] for i in tri) / 3
+        return (stability_margin(com, [(ref.feet[i][0], ref.feet[i][1]) for i in tri]),
+                math.hypot(com[0] - cx, com[1] - cy))
+
+    margin, _ = shift(STRIDE)
+    assert 0.02 <= margin < 0.02 + 0.003
+    margin_paper, to_centroid = shift(Goals())
+    assert margin_paper > 0.05 and to_centroid < 0.01
+
+
+def test_goals_are_validated() -> None:
+    for bad in ({"stride": (0.04,)}, {"stride": (-0.01, 0.04)}, {"stride": (0.04, 0.2)},
+                {"shift_margin": 0.0}, {"shift_margin": 0.1}):
+        with pytest.raises(ValueError, match=r"stride|shift_margin"):
+            Goals(**bad)
+    assert Goals(stride=(0, 0.05)).stride == (0.0, 0.05)
+
+
+def test_stride_gradient_is_the_objectives_derivative() -> None:
+    """The stride direction's gradient against central differences of its objective (the
+    foothold moves with the body and turns with it about the COM)."""
+    ref = _start_poses()[2]
+    (ctrl,) = controllers_of(Action("phi2[2|2]", bindings=(
+        Binding(POSTURE, "Φ2", ("2",), ("2",)),)), STRIDE)
+    g = direction(ref, ctrl).gradient
+    h = 1e-6
+    for k in range(N_COORDS):
+        d = np.zeros(N_COORDS)
+        d[k] = h
+        a, b = ref.copy(), ref.copy()
+        apply_step(a, d)
+        apply_step(b, -d)
+        num = (objective(a, ctrl) - objective(b, ctrl)) / (2 * h)
+        # φ: the turn is about the COM, which the legs' masses move a little as it turns
+        assert g[k] == pytest.approx(num, abs=1e-6, rel=0.02 if k == PHI_IDX else 0.0), k

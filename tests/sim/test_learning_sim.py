@@ -172,6 +172,41 @@ def test_swing_speed_is_recorded_and_rebuilt(tmp_path: Path,
     assert "needs a robot" in capsys.readouterr().err
 
 
+def test_controller_goals_are_recorded_and_rebuilt(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """--stride / --shift-margin reach the run's env config, and the env a resumed run or a
+    replay is built with has controllers and predicates with those goals."""
+    from sim.controllers import POSTURE, Goals
+    from sim.env_config import EnvConfig
+    from sim.runs import make_env
+    from supervisor.learning import read_config
+
+    run = tmp_path / "crawl"
+    assert main(_argv(run, 4, "--stride", "0.04,0.08", "--shift-margin", "0.02",
+                      "--env", "kinematic")) == 0
+    cfg = read_config(run)
+    assert cfg.env["stride"] == [0.04, 0.08] and cfg.env["shift_margin"] == 0.02
+    spec = load_spec(SPEC)
+    env = make_env(EnvConfig.from_dict(cfg.env), spec, compile_spec(spec), supervised=False)
+    try:
+        assert env.goals == Goals(stride=(0.04, 0.08), shift_margin=0.02)
+        assert env.evaluator.goals == env.goals
+        legs = {c.legs[0]: c.stride for cs in env.controllers for c in cs
+                if c.controller == POSTURE and len(c.legs) == 1 and c.output.kind == "leg"}
+        assert legs == {0: 0.04, 1: 0.04, 2: 0.08, 3: 0.08}
+    finally:
+        env.close()
+    capsys.readouterr()
+    for flag, bad in (("--stride", "0.04"), ("--stride", "0.04,x"), ("--stride", "-0.1,0.1"),
+                      ("--shift-margin", "0")):
+        assert main(_argv(tmp_path / "bad", 4, flag, bad)) == 2
+        assert flag in capsys.readouterr().err
+    assert main(_argv(tmp_path / "big", 4, "--stride", "0.2,0.04")) == 2
+    assert "stride must be two forward offsets" in capsys.readouterr().err
+    assert main(_argv(tmp_path / "abs", 4, "--stride", "0.04,0.08", "--env", "abstract")) == 2
+    assert "--stride needs a robot" in capsys.readouterr().err
+
+
 def test_servo_gain_is_recorded_and_refused_off_pybullet(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from supervisor.learning import read_config

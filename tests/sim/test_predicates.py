@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim.controllers import STANCES
+from sim.controllers import STANCES, Goals
 from sim.geometry import stability_margin
 from sim.kinematics import Measurement, Reference
 from sim.predicates import PredicateEvaluator, Thresholds, decode, encode, holds
@@ -240,3 +240,69 @@ def test_latch_a_stance_outside_the_frame_falls_only_past_the_creep_allowance() 
 def test_thresholds_keep_the_four_leg_stance_below_a_crept_triangle() -> None:
     with pytest.raises(ValueError, match="frame_drift"):
         Thresholds(contact_margin_all=0.0105)
+
+
+# ---- with stride goals: a single leg's posture predicate is its foot at its foothold -------
+GOALS = Goals(stride=(0.04, 0.08))
+EVS = PredicateEvaluator(quadruped_spec().predicates, P, TH, GOALS)
+
+
+def strided(dx: float, dy: float, dphi: float, offsets: list[tuple[float, float]],
+            contact: list[bool]) -> Measurement | None:
+    """Body at (dx, dy, dphi); each foot at its stride foothold plus ``offsets[leg]`` (body
+    frame, m), the rotation written out; None where a foot is out of reach."""
+    ref = Reference.neutral(P)
+    ref.x, ref.y, ref.phi = dx, dy, dphi
+    c, s = np.cos(dphi), np.sin(dphi)
+    for leg in range(4):
+        nx, ny, _ = P.neutral_foot_body(leg)
+        bx = nx + (0.04 if leg < 2 else 0.08) + offsets[leg][0]
+        by = ny + offsets[leg][1]
+        ref.feet[leg][0] = dx + c * bx - s * by
+        ref.feet[leg][1] = dy + s * bx + c * by
+    ref.invalidate()
+    try:
+        m = ref.measurement()
+    except ValueError:
+        return None
+    return dataclasses.replace(m, contacts=tuple(contact))
+
+
+offsets = st.lists(st.tuples(st.floats(-0.025, 0.025), st.floats(-0.025, 0.025)),
+                   min_size=4, max_size=4)
+
+
+@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-0.3, 0.3), offsets,
+       st.lists(st.booleans(), min_size=4, max_size=4), st.integers(0, 2**10 - 1))
+def test_stride_predicates_are_the_feet_at_their_footholds(
+        dx: float, dy: float, dphi: float, off: list[tuple[float, float]],
+        contact: list[bool], previous: int) -> None:
+    """p6..p9 under stride goals against the offsets the feet were put at: true exactly when
+    the foot is down within stride_tol (stride_tol × posture_hold while it holds); the
+    one-pass state equals :func:`holds` on every rule."""
+    m = strided(dx, dy, dphi, off, contact)
+    if m is None:
+        return
+    for prev in (None, previous):
+        bits = 0 if prev is None else prev
+        got = EVS.state(m, prev)
+        for leg, name in enumerate(("p6", "p7", "p8", "p9")):
+            i = EVS.names.index(name)
+            tol = TH.stride_tol * (TH.posture_hold if bits >> i & 1 else 1.0)
+            d = float(np.hypot(*off[leg]))
+            if abs(d - tol) < 1e-9:
+                continue
+            assert bool(got >> i & 1) == (contact[leg] and d <= tol), (name, d, tol)
+        want = encode([holds(r, m, P, TH, bool(bits >> i & 1), GOALS)
+                       for i, r in enumerate(EVS.rules)])
+        assert got == want
+
+
+def test_stride_goals_leave_the_other_predicates_alone() -> None:
+    """Stances and the all-legs posture read the same with and without stride goals."""
+    m = pose(0.03, -0.02)
+    keep = [n for n in EV.names if n not in ("p6", "p7", "p8", "p9")]
+    a = dict(zip(EV.names, EV.values(m), strict=True))
+    b = dict(zip(EVS.names, EVS.values(m), strict=True))
+    assert {n: a[n] for n in keep} == {n: b[n] for n in keep}
+    assert not any(b[n] for n in ("p6", "p7", "p8", "p9"))  # neutral feet: not at a stride

@@ -48,7 +48,7 @@ def test_env_config_refuses_unknown_keys_and_bad_values() -> None:
     spec = default_spec_path()
     with pytest.raises(EnvConfigError, match="did you mean 'swing_speed'"):
         EnvConfig.from_dict({"spec": spec, "swing_sped": 0.3})
-    with pytest.raises(EnvConfigError, match="need a robot"):
+    with pytest.raises(EnvConfigError, match="swing_speed needs a robot"):
         EnvConfig(spec, kind="abstract", swing_speed=0.3)
     with pytest.raises(EnvConfigError, match="yaw_servo_gain"):
         EnvConfig(spec, yaw_servo_gain=2.0)
