@@ -94,13 +94,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sim.action_sets import ACTION_SETS, action_subset
+from sim.cli import stride_pair
 from sim.control_params import ControlParams
 from sim.controllers import Goals
 from sim.env_config import EnvConfig
 from sim.runs import control_params, robot_env, run_task
 from sim.spec import default_spec_path
 from supervisor import compile_spec, load_spec
-from supervisor.cli.argtypes import stride_pair
 from supervisor.ir import Spec
 
 

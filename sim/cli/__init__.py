@@ -20,7 +20,6 @@ from supervisor.cli.argtypes import nonnegative_int as _nonnegative_int
 from supervisor.cli.argtypes import number as _number
 from supervisor.cli.argtypes import positive as _positive
 from supervisor.cli.argtypes import positive_int as _positive_int
-from supervisor.cli.argtypes import stride_pair
 from supervisor.cli.argtypes import unit as _unit
 from supervisor.errors import MissingDependencyError
 
@@ -39,6 +38,17 @@ _PACKAGE = {"PIL": "pillow"}
 _ACTION_SETS = ("paper", "gait", "walk", "straight", "restricted", "shift-reset", "crawl")
 _FEATURES = ("none", "moved", "feet", "feet+moved")
 
+
+
+def stride_pair(text: str) -> tuple[float, float]:
+    """``--stride``: two comma-separated offsets >= 0 (m), front and rear, e.g. ``0.04,0.08``."""
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"{text!r} is not two numbers FRONT,REAR (m)")
+    front, rear = (_number(x.strip()) for x in parts)
+    if front < 0 or rear < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: the offsets must be >= 0 (m)")
+    return front, rear
 
 def _importable(module: str) -> bool:
     try:

@@ -69,14 +69,3 @@ def size(text: str) -> int:
     if not math.isfinite(v) or int(v * _SIZE_UNITS[unit]) <= 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be a size > 0 (e.g. 4G, 500M)")
     return int(v * _SIZE_UNITS[unit])
-
-
-def stride_pair(text: str) -> tuple[float, float]:
-    """Two comma-separated numbers >= 0, e.g. ``0.04,0.08``."""
-    parts = text.split(",")
-    if len(parts) != 2:
-        raise argparse.ArgumentTypeError(f"{text!r} is not two numbers FRONT,REAR (m)")
-    out = tuple(number(x.strip()) for x in parts)
-    if any(v < 0 for v in out):
-        raise argparse.ArgumentTypeError(f"{text!r}: the offsets must be >= 0 (m)")
-    return out[0], out[1]
