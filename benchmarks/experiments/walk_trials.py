@@ -410,6 +410,16 @@ def greedy_policy(run: str) -> dict[str, str]:
             for s, c in sorted(counts.items())}
 
 
+def policy_table(spec: Spec, policy: Mapping[str, str], where: str) -> dict[int, int]:
+    """``policy`` (state as text → action name) as DEDS state → action index of ``spec``;
+    ValueError naming the actions ``where`` (the spec's file or name) does not have."""
+    index = {a.name: i for i, a in enumerate(spec.actions)}
+    unknown = sorted(set(policy.values()) - set(index))
+    if unknown:
+        raise ValueError(f"actions not in {where}: {', '.join(unknown)}")
+    return {spec.parse_state(k): index[v] for k, v in policy.items()}
+
+
 @dataclass(frozen=True)
 class PolicyRun:
     """What a policy of the DEDS state did (means over the second half of the run)."""
@@ -440,11 +450,7 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
 
     spec = load_spec(spec_path)
     sup = compile_spec(spec)
-    index = {a.name: i for i, a in enumerate(spec.actions)}
-    unknown = sorted(set(policy.values()) - set(index))
-    if unknown:
-        raise ValueError(f"actions not in {spec_path}: {', '.join(unknown)}")
-    pi = {spec.parse_state(k): index[v] for k, v in policy.items()}
+    pi = policy_table(spec, policy, spec_path)
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, servo_gain=servo_gain, stride=stride,
                         shift_margin=shift_margin)
@@ -616,11 +622,7 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
 
     spec = action_set(spec_path, actions)
     sup = compile_spec(spec)
-    index = {a.name: i for i, a in enumerate(spec.actions)}
-    unknown = sorted(set(policy.values()) - set(index))
-    if unknown:
-        raise ValueError(f"actions not in {spec.name}: {', '.join(unknown)}")
-    pi = {spec.parse_state(k): index[v] for k, v in policy.items()}
+    pi = policy_table(spec, policy, spec.name)
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, stride=stride, shift_margin=shift_margin)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
