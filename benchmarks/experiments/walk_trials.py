@@ -92,11 +92,11 @@ import statistics
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from sim.action_sets import ACTION_SETS, action_subset
 from sim.cli import stride_pair
 from sim.control_params import ControlParams
-from sim.controllers import Goals
 from sim.env_config import EnvConfig
 from sim.runs import control_params, robot_env, run_task
 from sim.spec import default_spec_path
@@ -261,16 +261,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_cycle(args: argparse.Namespace) -> int:
     """Run a hand-written cycle of actions (names as in ``sim.gaits``) and print what each
     cycle does: can an action set walk at all?"""
-    from sim import QuadrupedDedsEnv
     from sim.gaits import Gait, run_gait
 
     gait = Gait("cycle", prelude=(), cycle=tuple(n.strip() for n in args.actions.split(",")))
-    env = QuadrupedDedsEnv(load_spec(args.spec), task="walk", backend=args.backend,
-                           control=control_of(
-                               {"spec": args.spec} if args.placement_reach is None
-                               else {"spec": args.spec,
-                                     "placement_reach": args.placement_reach}),
-                           goals=_goals(args.stride, args.shift_margin))
+    env = _robot(load_spec(args.spec), args.spec, args.backend,
+                 placement_reach=args.placement_reach, stride=args.stride,
+                 shift_margin=args.shift_margin)
     rep = run_gait(gait, args.cycles, env=env, seed=args.seed)
     env.close()
     for k, c in enumerate(rep.cycles, start=1):
@@ -762,12 +758,11 @@ def cmd_policy(args: argparse.Namespace) -> int:
         render_file(r.fsm_dot, args.dot)
         print(f"wrote {args.dot}")
     if args.gif is not None:
-        from sim import QuadrupedDedsEnv
         from sim.gif import render_gif
 
-        env = QuadrupedDedsEnv(load_spec(args.spec), physics=None if args.servo_gain is None
-                               else _physics(args.servo_gain),
-                               goals=_goals(args.stride, args.shift_margin))
+        env = _robot(load_spec(args.spec), args.spec, "pybullet", task="none",
+                     servo_gain=args.servo_gain, stride=args.stride,
+                     shift_margin=args.shift_margin)
         try:
             render_gif(r.actions[:args.gif_steps], args.gif, env=env, seed=args.seed, every=10)
         finally:
@@ -776,14 +771,19 @@ def cmd_policy(args: argparse.Namespace) -> int:
     return 0
 
 
-def _goals(stride: tuple[float, float] | None, shift_margin: float | None) -> Goals | None:
-    """The controller goals of ``--stride`` / ``--shift-margin`` (None: the paper's)."""
-    if stride is None and shift_margin is None:
-        return None
+def _robot(spec: Spec, spec_path: str, backend: str, *, task: str = "walk",
+           placement_reach: float | None = None, servo_gain: float | None = None,
+           stride: tuple[float, float] | None = None,
+           shift_margin: float | None = None) -> Any:
+    """The robot a run's env config with these options rebuilds; a bad option exits with
+    its message."""
     try:
-        return Goals(stride=stride, shift_margin=shift_margin)
+        cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
+                        spec=spec_path, placement_reach=placement_reach,
+                        servo_gain=servo_gain, stride=stride, shift_margin=shift_margin)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
+    return robot_env(cfg, spec, backend=backend, task=task)
 
 
 def _goal_options(p: argparse.ArgumentParser) -> None:
@@ -792,12 +792,6 @@ def _goal_options(p: argparse.ArgumentParser) -> None:
                         "(sim.controllers.Goals)")
     p.add_argument("--shift-margin", type=float, default=None, metavar="M",
                    help="body shifts onto three legs converge at this stability margin (m)")
-
-
-def _physics(servo_gain: float) -> object:
-    from sim.physics import PhysicsParams
-
-    return PhysicsParams(position_gain=servo_gain)
 
 
 def noop_fractions(run: str) -> tuple[float, float]:

@@ -39,7 +39,6 @@ _ACTION_SETS = ("paper", "gait", "walk", "straight", "restricted", "shift-reset"
 _FEATURES = ("none", "moved", "feet", "feet+moved")
 
 
-
 def stride_pair(text: str) -> tuple[float, float]:
     """``--stride``: two comma-separated offsets >= 0 (m), front and rear, e.g. ``0.04,0.08``."""
     parts = text.split(",")
@@ -49,6 +48,7 @@ def stride_pair(text: str) -> tuple[float, float]:
     if front < 0 or rear < 0:
         raise argparse.ArgumentTypeError(f"{text!r}: the offsets must be >= 0 (m)")
     return front, rear
+
 
 def _importable(module: str) -> bool:
     try:
