@@ -24,7 +24,7 @@ from sim.controllers import PAPER_GOALS, Controller, Goals, controllers_of
 from sim.errors import DisallowedActionError
 from sim.geometry import wrap_angle
 from sim.kinematics import Measurement, Reference
-from sim.observations import foot_bands, stance_slip
+from sim.observations import foot_bands, stance_shift, stance_slip
 from sim.physics import PhysicsParams, PyBulletWorld, WorldState
 from sim.predicates import PredicateEvaluator, Thresholds, decode, encode
 from sim.robot import N_LEGS, RobotParams
@@ -341,6 +341,8 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         dx, dy = self._meas.body[0] - before.body[0], self._meas.body[1] - before.body[1]
         c, s = math.cos(before.yaw), math.sin(before.yaw)
         fwd, lat = c * dx + s * dy, -s * dx + c * dy
+        sdx, sdy = stance_shift(before, self._meas)
+        sfwd, slat = c * sdx + s * sdy, -s * sdx + c * sdy
         seen = tuple(sorted(visited))
         slip = stance_slip(before, self._meas, result.lifted)
         self.last_record = StepRecord(
@@ -357,6 +359,7 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             "rotation": rot,
             "translation": (dx, dy),
             "translation_body": (fwd, lat),
+            "translation_stance": (sfwd, slat),
             "physics_steps": result.physics_steps,
             "sim_time": result.sim_time,
             "converged": result.converged,

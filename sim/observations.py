@@ -30,6 +30,16 @@ def stance_slip(before: Measurement, after: Measurement, lifted: tuple[int, ...]
     return out
 
 
+def stance_shift(before: Measurement, after: Measurement) -> tuple[float, float]:
+    """How far (world x, y, m) the centroid of all the feet moved over an activation: the
+    stance's progress. It differs from the body's by the change of the body's offset from
+    its feet, which the legs' reach bounds, so over a long run both progress alike."""
+    n = len(before.feet)
+    dx = sum(a[0] - b[0] for a, b in zip(after.feet, before.feet, strict=True)) / n
+    dy = sum(a[1] - b[1] for a, b in zip(after.feet, before.feet, strict=True)) / n
+    return dx, dy
+
+
 def foot_bands(robot: RobotParams, m: Measurement) -> int:
     """Where the feet stand relative to the body, which the DEDS state does not say: each
     foot's fore-aft band (0..3 of ``FOOT_BANDS``) relative to its neutral position in the

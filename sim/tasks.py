@@ -2,8 +2,13 @@
 
 * ``turn`` (paper Fig. 4): ``r = W_ROT * rotation − W_TRANS * ‖(forward, lateral)‖``
   — rewards counter-clockwise rotational progress, punishes translational displacement.
-* ``walk`` (paper Fig. 5): ``r = W_FWD * forward − W_ROT_WALK * |rotation|``
-  — rewards forward progress, punishes body rotation "slightly".
+* ``walk`` (paper Fig. 5): ``r = W_FWD * forward + W_STANCE * stance − W_ROT_WALK * |rotation|``
+  — rewards forward progress, punishes body rotation "slightly". ``forward`` is the body's
+  progress, ``stance`` the progress of the centroid of the four feet (both in the body
+  frame at the activation's start). The default measures the body (``W_STANCE = 0``);
+  ``walk_forward=0, walk_stance=100`` measures the stance instead: a body shift alone then
+  earns nothing either way, a foot put forward earns its share. Over a long run both
+  progress alike, because the legs' reach bounds the body's offset from its feet.
 * a fall (only possible without the supervisor) adds ``−FALL_PENALTY``.
 
 The scales make a good step worth about 1: 0.1 rad of turning, or 1 cm forward. The same
@@ -34,6 +39,7 @@ class TaskWeights:
     turn_translation: float = 50.0  # W_TRANS: −1 per 2 cm of displacement
     walk_forward: float = 100.0  # W_FWD: +1 per cm forward
     walk_rotation: float = 2.0  # W_ROT_WALK: −1 per 0.5 rad (≈ 29°) of rotation
+    walk_stance: float = 0.0  # W_STANCE: +1 per cm the feet's centroid moves forward
     fall_penalty: float = 10.0  # ablation only: a fall ends the episode
 
     def to_dict(self) -> dict[str, float]:
@@ -67,7 +73,8 @@ def reward(task: str, m: StepMeasures, w: TaskWeights = DEFAULT_WEIGHTS) -> floa
     if task == "turn":
         r = w.turn_rotation * m.rotation - w.turn_translation * m.translation
     elif task == "walk":
-        r = w.walk_forward * m.forward - w.walk_rotation * abs(m.rotation)
+        r = (w.walk_forward * m.forward + w.walk_stance * m.stance_forward
+             - w.walk_rotation * abs(m.rotation))
     else:
         check_task(task)
         raise AssertionError("unreachable")

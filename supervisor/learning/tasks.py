@@ -5,8 +5,10 @@ from the environment's own reward, so one task definition serves the physics rob
 abstract test environment alike. The contract an environment's ``info`` fulfils:
 ``info["rotation"]`` (body yaw change in rad, counter-clockwise positive),
 ``info["translation_body"]`` ((forward, lateral) displacement in m in the body frame at the
-start of the activation) and ``info["fall"]``. Concrete tasks (the quadruped's ``turn`` and
-``walk``) are defined by the robot package (:mod:`sim.tasks`).
+start of the activation), ``info["fall"]`` and, optionally, ``info["translation_stance"]``
+(the same displacement of the centroid of the robot's feet; 0 where absent). Concrete
+tasks (the quadruped's ``turn`` and ``walk``) are defined by the robot package
+(:mod:`sim.tasks`).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ class StepMeasures:
     forward: float
     lateral: float
     fall: bool
+    stance_forward: float = 0.0  # forward motion of the feet's centroid (m, body frame)
 
     @property
     def translation(self) -> float:
@@ -34,8 +37,10 @@ class StepMeasures:
 def measures(info: Mapping[str, Any]) -> StepMeasures:
     """The measures of one activation from its ``info`` (a reset's info: all zero)."""
     fwd, lat = info.get("translation_body", (0.0, 0.0))
+    sfwd, _ = info.get("translation_stance", (0.0, 0.0))
     return StepMeasures(
-        float(info.get("rotation", 0.0)), float(fwd), float(lat), bool(info.get("fall", False))
+        float(info.get("rotation", 0.0)), float(fwd), float(lat), bool(info.get("fall", False)),
+        float(sfwd),
     )
 
 

@@ -366,3 +366,43 @@ def test_stance_slip_is_the_largest_move_of_a_foot_that_stayed_down() -> None:
     assert stance_slip(m0, up, ()) == pytest.approx(0.005)  # legs 1, 2 are not down at the end
     assert stance_slip(m0, m0, ()) == 0.0
     env.close()
+
+
+def test_stance_shift_is_the_mean_move_of_the_feet() -> None:
+    import dataclasses
+
+    from sim.observations import stance_shift
+
+    env = QuadrupedDedsEnv(backend="kinematic")
+    env.reset(seed=0)
+    m0 = env.measurement
+    moved = np.array([(0.003, 0.004), (0.0, 0.01), (0.05, -0.02), (0.0, 0.0)])
+    feet = tuple((f[0] + d[0], f[1] + d[1], f[2]) for f, d in zip(m0.feet, moved, strict=True))
+    m1 = dataclasses.replace(m0, feet=feet, body=(m0.body[0] + 1.0, m0.body[1], m0.body[2]))
+    assert stance_shift(m0, m1) == pytest.approx(tuple(moved.mean(axis=0)))  # body ignored
+    assert stance_shift(m0, m0) == (0.0, 0.0)
+    env.close()
+
+
+def test_the_stance_does_not_move_in_a_body_shift_and_moves_a_quarter_of_a_step() -> None:
+    """``info["translation_stance"]`` on the ideal robot, where a stance foot stays put: a
+    body shift moves the body and not the stance; a stride moves the stance by a quarter of
+    the foot's move (the feet's positions before and after, turned into the body frame)."""
+    from sim.controllers import Goals
+
+    env = QuadrupedDedsEnv(backend="kinematic", goals=Goals(stride=(0.02, 0.04),
+                                                            shift_margin=0.02))
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(env.spec_.action_index("phi1[xy|012]"))
+    assert math.hypot(*info["translation_body"]) > 0.005
+    assert info["translation_stance"] == pytest.approx((0.0, 0.0), abs=1e-9)
+    before = env.measurement
+    _, _, _, _, info = env.step(env.spec_.action_index("phi2[3|3]"))
+    after = env.measurement
+    c, s = math.cos(before.yaw), math.sin(before.yaw)
+    dx = after.feet[3][0] - before.feet[3][0]
+    dy = after.feet[3][1] - before.feet[3][1]
+    assert c * dx + s * dy > 0.02  # the rear foot went to its foothold ahead
+    assert info["translation_stance"] == pytest.approx(
+        ((c * dx + s * dy) / 4, (-s * dx + c * dy) / 4), abs=1e-9)
+    env.close()

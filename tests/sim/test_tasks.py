@@ -7,6 +7,7 @@ import pytest
 from sim.errors import TaskError
 from sim.tasks import TaskWeights, reward, task
 from supervisor.learning import StepMeasures
+from supervisor.learning.tasks import measures
 
 
 def test_task_rewards() -> None:
@@ -26,6 +27,17 @@ def test_a_task_object_is_its_reward_with_its_weights() -> None:
     assert walk.progress_and_error(m) == (0.03, 0.2)
     progress, error = task("turn").progress_and_error(m)
     assert progress == -0.2 and error == pytest.approx((0.03**2 + 0.01**2) ** 0.5)
+
+
+def test_the_walk_reward_can_measure_the_stance_instead_of_the_body() -> None:
+    m = StepMeasures(-0.1, 0.03, 0.01, False, stance_forward=0.005)
+    assert reward("walk", m) == pytest.approx(100 * 0.03 - 2 * 0.1)  # the default: the body
+    stance = task("walk", {"walk_forward": 0.0, "walk_stance": 100.0})
+    assert stance.reward(m) == pytest.approx(100 * 0.005 - 2 * 0.1)
+    assert stance.progress_and_error(m) == (0.03, 0.1)  # the figures still show the body
+    assert reward("turn", m) == reward("turn", StepMeasures(-0.1, 0.03, 0.01, False))
+    assert measures({"translation_stance": (0.004, 0.001)}).stance_forward == 0.004
+    assert measures({}).stance_forward == 0.0  # an env that does not report it
 
 
 def test_unknown_task_and_weight_names_get_a_hint() -> None:
