@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING, Any
 
 from sim.env_config import EnvConfig
 from sim.features import feature
-from sim.spec import default_spec_path
-from sim.tasks import LocomotionTask, task
+from sim.spec import SHIPPED_SPECS, default_spec_path, shipped_spec_path
+from sim.tasks import TASK_DEFAULTS, LocomotionTask, check_task, task
 from supervisor import Spec, Supervisor, compile_spec, load_spec
 from supervisor.errors import RunError
 from supervisor.learning.abstract_env import AbstractDedsEnv
@@ -27,14 +27,25 @@ if TYPE_CHECKING:
     from sim.control_params import ControlParams
 
 
-def resolve_spec(path: str | os.PathLike[str] | None) -> str:
-    """The absolute path of a spec file (None: the shipped quadruped spec)."""
+def resolve_spec(path: str | os.PathLike[str] | None, task: str | None = None) -> str:
+    """The absolute path of a spec: a file, or the name of a shipped spec
+    (:data:`sim.spec.SHIPPED_SPECS`, e.g. ``quadruped_crawl``). None: the task's default
+    (:data:`sim.tasks.TASK_DEFAULTS`), or the full quadruped spec without a task."""
     if path is None:
-        return default_spec_path()
-    p = Path(path)
-    if not p.is_file():
-        raise RunError(f"spec file not found: {path}")
-    return str(p.resolve())
+        if task is None:
+            return default_spec_path()
+        return shipped_spec_path(TASK_DEFAULTS[check_task(task)].spec)
+    text = os.fspath(path)
+    p = Path(text)
+    if p.is_file():
+        return str(p.resolve())
+    if p.suffix == "" and os.sep not in text and "/" not in text:
+        try:
+            return shipped_spec_path(text)
+        except ValueError as exc:
+            raise RunError(f"spec {text!r}: not a file, and {exc}") from None
+    raise RunError(f"spec file not found: {text} (or give the name of a shipped spec: "
+                   f"{', '.join(SHIPPED_SPECS)})")
 
 
 def run_spec(env_cfg: EnvConfig) -> Spec:

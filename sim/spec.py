@@ -17,13 +17,27 @@ from pathlib import Path
 import sympy
 
 from supervisor import Spec, load_spec
+from supervisor.errors import did_you_mean
 from supervisor.ir import Action
 from supervisor.spec.controlbasis.basis import VARIANT_ASCII, VARIANT_SYMBOL
 
+#: the specs shipped with the package (``sim/data``, links to ``specs/``), by name:
+#: ``quadruped`` is the paper's full control basis (482 actions), ``quadruped_crawl`` its
+#: walking basis (12 actions: body shifts onto a triangle, single legs to their posture)
+SHIPPED_SPECS: tuple[str, ...] = ("quadruped", "quadruped_crawl")
+
+
+def shipped_spec_path(name: str) -> str:
+    """The absolute path of the shipped spec ``name`` (one of :data:`SHIPPED_SPECS`)."""
+    if name not in SHIPPED_SPECS:
+        raise ValueError(f"no shipped spec {name!r}{did_you_mean(name, SHIPPED_SPECS)}; the "
+                         f"shipped specs are {', '.join(SHIPPED_SPECS)}")
+    return str(Path(str(resources.files("sim") / "data" / f"{name}.toml")).resolve())
+
 
 def default_spec_path() -> str:
-    """The absolute path of the shipped quadruped spec."""
-    return str(Path(str(resources.files("sim") / "data" / "quadruped.toml")).resolve())
+    """The absolute path of the shipped quadruped spec (the full control basis)."""
+    return shipped_spec_path("quadruped")
 
 
 @functools.lru_cache(maxsize=1)

@@ -5,10 +5,11 @@
 * ``walk`` (paper Fig. 5): ``r = W_FWD * forward + W_STANCE * stance − W_ROT_WALK * |rotation|``
   — rewards forward progress, punishes body rotation "slightly". ``forward`` is the body's
   progress, ``stance`` the progress of the centroid of the four feet (both in the body
-  frame at the activation's start). The default measures the body (``W_STANCE = 0``);
-  ``walk_forward=0, walk_stance=100`` measures the stance instead: a body shift alone then
-  earns nothing either way, a foot put forward earns its share. Over a long run both
-  progress alike, because the legs' reach bounds the body's offset from its feet.
+  frame at the activation's start). :data:`DEFAULT_WEIGHTS` measures the body
+  (``W_STANCE = 0``); ``deds learn --task walk`` (:data:`TASK_DEFAULTS`) measures the stance
+  instead (``walk_forward=0, walk_stance=100``): a body shift alone then earns nothing
+  either way, a foot put forward earns its share. Over a long run both progress alike,
+  because the legs' reach bounds the body's offset from its feet.
 * a fall (only possible without the supervisor) adds ``−FALL_PENALTY``.
 
 The scales make a good step worth about 1: 0.1 rad of turning, or 1 cm forward. The same
@@ -59,6 +60,46 @@ DEFAULT_WEIGHTS = TaskWeights()
 
 #: the paper's step at which exploration was switched off
 PAPER_EXPLORE_UNTIL: dict[str, int] = {"turn": 20_000, "walk": 40_000}
+
+
+@dataclass(frozen=True)
+class TaskDefaults:
+    """What ``deds learn --task T`` runs where a flag is not given: the paper's trial of T.
+
+    ``spec``: a shipped spec (:data:`sim.spec.SHIPPED_SPECS`); ``stride`` /
+    ``shift_margin``: the controller goals (:class:`sim.controllers.Goals`, None: the
+    paper's objectives); ``q0``: the initial Q-value; ``weights``: overrides of
+    :data:`DEFAULT_WEIGHTS`. Walking's were chosen on the ideal robot with seeds 0-15
+    (docs/results.md, "The paper's walking trial", "Why these defaults").
+    """
+
+    spec: str
+    q0: float
+    stride: tuple[float, float] | None = None
+    shift_margin: float | None = None
+    weights: tuple[tuple[str, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        TaskWeights.from_dict(dict(self.weights))
+
+
+TASK_DEFAULTS: dict[TaskName, TaskDefaults] = {
+    # the full basis, the body's progress and rotation, a small optimism
+    "turn": TaskDefaults(spec="quadruped", q0=2.0),
+    # the walking basis, short crawl goals, the stance's progress, a large optimism
+    "walk": TaskDefaults(spec="quadruped_crawl", q0=20.0, stride=(0.02, 0.04),
+                         shift_margin=0.02,
+                         weights=(("walk_forward", 0.0), ("walk_stance", 100.0))),
+}
+
+
+def task_weights(task: str, overrides: Mapping[str, float] | None = None) -> TaskWeights:
+    """The weights ``deds learn --task TASK`` uses: the defaults, ``TASK_DEFAULTS[task]``'s
+    overrides, then ``overrides``."""
+    w = DEFAULT_WEIGHTS.to_dict()
+    w.update(dict(TASK_DEFAULTS[check_task(task)].weights))
+    w.update(overrides or {})
+    return TaskWeights.from_dict(w)
 
 
 def check_task(name: str) -> TaskName:

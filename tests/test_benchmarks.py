@@ -251,3 +251,49 @@ def test_cycle_prints_what_running_the_gait_measures(reach: float | None) -> Non
         env.close()
     assert printed == pytest.approx([round(1000 * c.forward, 1) for c in rep.cycles], abs=0.051)
     assert len(printed) == 2 and "falls 0" in res.stdout
+
+
+def test_the_committed_learned_crawl_walks_on_the_walking_basis_with_its_goals() -> None:
+    """docs/results/stance-walk-policy.json (the crawl plain Q learns with the defaults of
+    ``deds learn --task walk``) walks the ideal robot on specs/quadruped_crawl.toml under
+    the default walking goals; under the paper's goals the same policy does not."""
+    from benchmarks.experiments.walk_trials import execute_policy
+    from sim.tasks import TASK_DEFAULTS
+
+    policy = json.loads((ROOT / "docs/results/stance-walk-policy.json").read_text())
+    spec = str(ROOT / "specs/quadruped_crawl.toml")
+    d = TASK_DEFAULTS["walk"]
+    walk = execute_policy(policy, spec, backend="kinematic", steps=300, stride=d.stride,
+                          shift_margin=d.shift_margin)
+    assert walk.falls == 0 and walk.forward >= 0.005 and walk.rotation < 0.001
+    assert walk.fallbacks <= 2
+    paper = execute_policy(policy, spec, backend="kinematic", steps=300)
+    assert paper.forward < 0.002
+
+
+def test_policy_of_a_run_executes_on_the_runs_spec_and_goals(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``walk_trials policy RUN`` takes the run's spec and controller goals (so a state the
+    greedy phase never acted in gets a uniform choice among the run's actions)."""
+    from benchmarks.experiments import walk_trials
+    from supervisor.cli import main
+
+    run = tmp_path / "run"
+    assert main(["learn", "--task", "walk", "--env", "kinematic", "--steps", "30",
+                 "--explore-until", "20", "--no-progress", "--out", str(run)]) == 0
+    seen: dict[str, object] = {}
+
+    def fake(policy: object, spec_path: str, **kw: object) -> object:
+        seen.update(kw, spec=spec_path)
+        raise ValueError("stop here")
+
+    monkeypatch.setattr(walk_trials, "execute_policy", fake)
+    with pytest.raises(SystemExit, match="stop here"):
+        walk_trials.main(["policy", str(run), "--backend", "kinematic"])
+    assert Path(str(seen["spec"])).name == "quadruped_crawl.toml"
+    assert seen["stride"] == (0.02, 0.04) and seen["shift_margin"] == 0.02
+    seen.clear()
+    with pytest.raises(SystemExit, match="stop here"):
+        walk_trials.main(["policy", str(run), "--backend", "kinematic", "--spec",
+                          str(ROOT / "specs/quadruped.toml"), "--stride", "0.04,0.08"])
+    assert Path(str(seen["spec"])).name == "quadruped.toml" and seen["stride"] == (0.04, 0.08)

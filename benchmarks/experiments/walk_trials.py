@@ -46,7 +46,7 @@ visited and the (state, action) pairs it took, of those the supervisor allows - 
 ``--fsc FILE``, how often it visited each state of a policy and took the policy's action
 there (whether the exploration ever tried the gait).
 
-    python -m benchmarks.experiments.walk_trials coverage sweeps/paper-walk/seed-* \
+    python -m benchmarks.experiments.walk_trials coverage sweeps/full-basis-walk/seed-* \
         --fsc docs/results/walk-predicate-policy.json
 
 ``search``: does an action set contain a walking gait at all? A beam search over
@@ -738,6 +738,18 @@ def cmd_policy(args: argparse.Namespace) -> int:
         policy = {str(k): str(v) for k, v in json.loads(Path(args.fsc).read_text()).items()}
     else:
         policy = greedy_policy(args.run)
+        from supervisor.learning.rundir import read_config
+
+        # the run's robot where not given: its spec and its controller goals
+        env = read_config(Path(args.run)).env
+        if args.spec is None:
+            args.spec = env.get("spec")
+        if args.stride is None and env.get("stride") is not None:
+            args.stride = tuple(env["stride"])
+        if args.shift_margin is None:
+            args.shift_margin = env.get("shift_margin")
+    if args.spec is None:
+        args.spec = default_spec_path()
     if args.write is not None:
         write_policy(policy, args.write)
     if not 0.0 <= args.epsilon <= 1.0:
@@ -975,7 +987,8 @@ def main(argv: list[str] | None = None) -> int:
     po.add_argument("run", nargs="?", default=None, help="a run directory (its greedy phase)")
     po.add_argument("--fsc", default=None, help="a policy saved with --write (JSON)")
     po.add_argument("--write", default=None, help="save the run's policy here (JSON)")
-    po.add_argument("--spec", default=default_spec_path())
+    po.add_argument("--spec", default=None,
+                    help="the spec (default: the run's, or specs/quadruped.toml with --fsc)")
     po.add_argument("--backend", default="pybullet", choices=("pybullet", "kinematic"))
     po.add_argument("--servo-gain", type=float, default=None, metavar="G")
     po.add_argument("--steps", type=int, default=600)

@@ -50,6 +50,21 @@ def stride_pair(text: str) -> tuple[float, float]:
     return front, rear
 
 
+#: ``deds learn --stride none`` / ``--shift-margin none``: the paper's objectives, not the
+#: task's default goals
+NO_GOAL = "none"
+
+
+def stride_or_none(text: str) -> tuple[float, float] | str:
+    """``deds learn --stride``: FRONT,REAR (m), or ``none`` for the paper's posture goal."""
+    return NO_GOAL if text.strip().lower() == NO_GOAL else stride_pair(text)
+
+
+def margin_or_none(text: str) -> float | str:
+    """``deds learn --shift-margin``: a margin (m) > 0, or ``none`` for the centroid."""
+    return NO_GOAL if text.strip().lower() == NO_GOAL else _positive(text)
+
+
 def _importable(module: str) -> bool:
     try:
         importlib.import_module(module)
@@ -164,22 +179,25 @@ def add_learn(sub: Any) -> None:
                    help="servo the body's measured yaw in activations that do not turn it "
                         "(MotionOptions.yaw_servo_gain = sim.activation.HOLD_YAW_GAIN), "
                         "so it does not rock on PyBullet's compliant stance")
-    p.add_argument("--stride", action=_Given, type=stride_pair, metavar="FRONT,REAR",
+    p.add_argument("--stride", action=_Given, type=stride_or_none, metavar="FRONT,REAR",
                    help="controller goals (sim.controllers.Goals): a single leg's posture "
                         "controller places its foot this far (m) forward of its neutral "
                         "place, front and rear legs, and its predicate means the foot is "
-                        "there; e.g. 0.04,0.08 (docs/results.md, 'A crawl of the predicate "
-                        "state')")
-    p.add_argument("--shift-margin", action=_Given, type=_positive, metavar="M",
+                        "there; 'none': the neutral place (default: 0.02,0.04 walk, none "
+                        "turn; docs/results.md, 'A crawl of the predicate state')")
+    p.add_argument("--shift-margin", action=_Given, type=margin_or_none, metavar="M",
                    help="controller goals: a body shift onto three legs converges once the "
-                        "COM is inside them with this margin (m), not at their centroid")
+                        "COM is inside them with this margin (m); 'none': at their "
+                        "centroid (default: 0.02 walk, none turn)")
     p.add_argument("--seed", action=_Given, type=_nonnegative_int, default=0,
                    help="seeds the learner's exploration and the environment")
     p.add_argument("--out", required=True, help="run directory to write (e.g. runs/NAME)")
     p.add_argument("--resume", action=_GivenTrue, help="continue a killed run in --out")
     p.add_argument("--spec", action=_Given,
-                   help="control-basis spec of the robot (default: the quadruped's, "
-                                  "specs/quadruped.toml, shipped with the package)")
+                   help="control-basis spec of the robot: a file, or a shipped spec's name "
+                        "(quadruped: the full basis, specs/quadruped.toml; quadruped_crawl: "
+                        "the walking basis, specs/quadruped_crawl.toml). Default: "
+                        "quadruped_crawl for walk, quadruped for turn")
     p.add_argument("--env", action=_Given, choices=ENV_KINDS, default="pybullet",
                    help="pybullet (physics), kinematic (ideal robot) or abstract (no robot)")
     p.add_argument("--alpha", action=_Given, type=_unit, default=0.1, help="learning rate")
@@ -190,9 +208,10 @@ def add_learn(sub: Any) -> None:
                    help="Boltzmann temperature at the start of exploration")
     p.add_argument("--tau-min", action=_Given, type=_positive, default=0.05,
                    help="temperature reached at --explore-until")
-    p.add_argument("--q0", action=_Given, type=_number, default=2.0,
-                   help="initial Q-value of every (state, action) pair (2: optimistic, so "
-                        "untried actions get explored; 0: textbook)")
+    p.add_argument("--q0", action=_Given, type=_number,
+                   help="initial Q-value of every (state, action) pair: > 0 is optimistic, "
+                        "so untried actions get explored; 0: textbook (default: 20 walk, "
+                        "2 turn)")
     p.add_argument("--memory", action=_Given, choices=("none", "state", "action"),
                    default="none",
                    help="a one-step memory in the learner's state, so a gait may pass one "
@@ -204,8 +223,9 @@ def add_learn(sub: Any) -> None:
                         "quadruped's (sim.action_sets; the supervisor is compiled for it): "
                         "'gait' = the kinds of action the hand walking gait uses")
     p.add_argument("--weight", action=_GivenAppend, metavar="NAME=VALUE",
-                   help="override a task weight (sim.tasks.TaskWeights), "
-                        "e.g. walk_rotation=3; repeatable")
+                   help="override a task weight (sim.tasks.TaskWeights), e.g. "
+                        "walk_rotation=3; repeatable. Walk's defaults reward the stance's "
+                        "progress (walk_forward=0, walk_stance=100; sim.tasks.TASK_DEFAULTS)")
     p.add_argument("--feature", action=_Given, choices=_FEATURES, default="none",
                    help="what else the learner's state holds, read after each activation: "
                         "'moved' (whether the body moved), 'feet' (each foot's fore-aft band "

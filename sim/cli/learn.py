@@ -7,11 +7,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sim.cli import RESUME_FLAGS, progress_bar
+from sim.cli import NO_GOAL, RESUME_FLAGS, progress_bar
 from sim.env_config import EnvConfig
 from sim.errors import LearnArgsError
 from sim.runs import load_run, make_env, resolve_spec, run_feature, run_task
-from sim.tasks import DEFAULT_WEIGHTS, PAPER_EXPLORE_UNTIL, TaskWeights
+from sim.tasks import DEFAULT_WEIGHTS, PAPER_EXPLORE_UNTIL, TASK_DEFAULTS, TaskWeights, task_weights
 from supervisor.learning import LearnConfig, read_config, run_trial
 from supervisor.learning.gate import Gate
 
@@ -29,9 +29,10 @@ def _note(message: str) -> None:
     sys.stderr.write(f"deds: note: {message}\n")
 
 
-def weights_with(pairs: list[str] | None) -> dict[str, float]:
-    """The task weights with ``--weight NAME=VALUE`` overrides (names of ``TaskWeights``)."""
-    w = DEFAULT_WEIGHTS.to_dict()
+def weights_with(pairs: list[str] | None, task: str | None = None) -> dict[str, float]:
+    """The task weights with ``--weight NAME=VALUE`` overrides (names of ``TaskWeights``),
+    on top of ``task``'s defaults (:data:`sim.tasks.TASK_DEFAULTS`)."""
+    w = (task_weights(task) if task is not None else DEFAULT_WEIGHTS).to_dict()
     for pair in pairs or ():
         key, sep, value = pair.partition("=")
         key = key.strip()
@@ -48,25 +49,39 @@ def weights_with(pairs: list[str] | None) -> dict[str, float]:
     return w
 
 
+def _goals(args: argparse.Namespace) -> tuple[Any, Any]:
+    """``--stride`` and ``--shift-margin``, or the task's defaults where not given
+    (``none``: the paper's objective, None)."""
+    d = TASK_DEFAULTS[args.task]
+    stride = d.stride if args.stride is None else args.stride
+    margin = d.shift_margin if args.shift_margin is None else args.shift_margin
+    return (None if stride == NO_GOAL else stride), (None if margin == NO_GOAL else margin)
+
+
 def env_config_of(args: argparse.Namespace) -> EnvConfig:
-    """The env config the flags ask for (validated: motion options need a robot)."""
+    """The env config the flags ask for (validated: motion options need a robot); the
+    spec and the controller goals default to the task's (:data:`sim.tasks.TASK_DEFAULTS`)."""
     robot_only = {"--no-lift-guard": args.no_lift_guard, "--swing-speed": args.swing_speed,
                   "--hold-yaw": args.hold_yaw, "--servo-gain": args.servo_gain,
-                  "--stride": args.stride, "--shift-margin": args.shift_margin}
+                  "--stride": args.stride not in (None, NO_GOAL),
+                  "--shift-margin": args.shift_margin not in (None, NO_GOAL)}
     if args.env == "abstract":
         given = [k for k, v in robot_only.items() if v not in (None, False)]
         if given:
             raise LearnArgsError(f"{', '.join(given)} needs a robot (--env pybullet or "
                                  "kinematic)")
-    kw: dict[str, Any] = {"kind": args.env, "spec": resolve_spec(args.spec)}
+        stride, margin = None, None  # the abstract env has no controllers to give goals
+    else:
+        stride, margin = _goals(args)
+    kw: dict[str, Any] = {"kind": args.env, "spec": resolve_spec(args.spec, args.task)}
     if args.no_lift_guard:
         kw["lift_guard"] = False
     if args.swing_speed is not None:
         kw["swing_speed"] = args.swing_speed
-    if args.stride is not None:
-        kw["stride"] = tuple(args.stride)
-    if args.shift_margin is not None:
-        kw["shift_margin"] = args.shift_margin
+    if stride is not None:
+        kw["stride"] = tuple(stride)
+    if margin is not None:
+        kw["shift_margin"] = margin
     if args.servo_gain is not None:
         if args.env != "pybullet":
             raise LearnArgsError(f"--servo-gain is the PyBullet joint servos' stiffness: it "
@@ -119,10 +134,11 @@ def config_of(args: argparse.Namespace) -> LearnConfig:
             task=args.task, steps=steps, explore_until=explore, method=args.method,
             supervised=not args.no_supervisor, seed=args.seed, alpha=args.alpha,
             gamma=args.gamma, sweeps=args.sweeps, tau0=args.tau0, tau_min=args.tau_min,
-            q0=args.q0, memory=args.memory, feature=args.feature,
+            q0=TASK_DEFAULTS[args.task].q0 if args.q0 is None else args.q0,
+            memory=args.memory, feature=args.feature,
             checkpoint_every=args.checkpoint_every, snapshot_every=args.snapshot_every,
             eval_every=args.eval_every, eval_steps=args.eval_steps,
-            env=env_cfg.to_dict(), weights=weights_with(args.weight))
+            env=env_cfg.to_dict(), weights=weights_with(args.weight, args.task))
         _ = cfg.schedule, cfg.params
     except ValueError as exc:
         raise LearnArgsError(str(exc)) from None

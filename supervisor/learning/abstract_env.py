@@ -88,8 +88,9 @@ class AbstractDedsEnv:
         fwd_o = fwd * (1.0 + k * float(self._rng.normal()))
         lat_o = lat * (1.0 + k * float(self._rng.normal()))
         self._state = s2
+        # no feet: the stance is where the body is, so it moves with it
         info = {"state": s2, "rotation": rot_o, "translation_body": (fwd_o, lat_o),
-                "fall": fall}
+                "translation_stance": (fwd_o, lat_o), "fall": fall}
         return {"state": s2}, 0.0, fall, False, info
 
     def save_state(self) -> tuple[int, Any]:

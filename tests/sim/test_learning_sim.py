@@ -261,17 +261,16 @@ def test_the_default_learner_is_the_papers_plain_q(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_plain_q_walks_on_the_ideal_robot_when_the_stance_is_rewarded(tmp_path: Path) -> None:
-    """The settings of specs/recipes/stance-walk.toml on the ideal robot, seed 0: the greedy
+    """``deds learn --task walk`` with its defaults on the ideal robot, seed 0: the greedy
     phase of the trial walks (≥ 5 mm per activation, measured on the body); the same trial
     rewarding the body's progress instead stands still."""
     def argv(out: Path, *weights: str) -> list[str]:
-        return ["learn", "--task", "walk", "--env", "kinematic", "--spec", str(SPEC),
-                "--actions", "crawl", "--stride", "0.02,0.04", "--shift-margin", "0.02",
-                "--q0", "20", "--seed", "0", "--no-progress", "--out", str(out),
+        return ["learn", "--task", "walk", "--env", "kinematic", "--seed", "0",
+                "--no-progress", "--out", str(out),
                 *(a for w in weights for a in ("--weight", w))]
 
-    assert main(argv(tmp_path / "stance", "walk_forward=0", "walk_stance=100")) == 0
-    assert main(argv(tmp_path / "body")) == 0
+    assert main(argv(tmp_path / "stance")) == 0
+    assert main(argv(tmp_path / "body", "walk_forward=100", "walk_stance=0")) == 0
     stance = json.loads((tmp_path / "stance" / "summary.json").read_text())
     body = json.loads((tmp_path / "body" / "summary.json").read_text())
     assert stance["falls"] == body["falls"] == 0

@@ -40,6 +40,7 @@ from supervisor.learning.config import Memory
 from supervisor.learning.fsm import build_fsm, cycles, fsm_dot
 from supervisor.learning.gate import Gate
 from supervisor.learning.model_score import learning_speed, policy_score
+from supervisor.learning.tasks import measures
 from tests.paths import ROOT
 
 SPEC = ROOT / "specs" / "quadruped_small.toml"
@@ -604,3 +605,20 @@ def test_feature_values_from_the_info() -> None:
         value("feet", {"translation_body": (0.0, 0.0)})
     with pytest.raises(ValueError, match="did you mean 'feet'"):
         feature("fet")
+
+
+def test_the_abstract_env_reports_its_stance_moving_with_its_body(sup: Supervisor) -> None:
+    """No feet: the walking reward of the stance (``walk_stance``) sees the body's move."""
+    n = len(sup.spec.actions)
+    env = AbstractDedsEnv(sup, n, sup.initial[0], noise=0.3)
+    obs, _ = env.reset(seed=3)
+    gate = Gate(sup, n)
+    moved = 0
+    for i in range(40):
+        allowed = gate.allowed_array(obs["state"])
+        obs, _, _, _, info = env.step(int(allowed[i % allowed.size]))
+        assert info["translation_stance"] == info["translation_body"]
+        m = measures(info)
+        assert m.stance_forward == m.forward
+        moved += m.forward != 0.0
+    assert moved > 0

@@ -1,0 +1,114 @@
+"""``deds learn --task T`` without flags: the task's defaults (sim.tasks.TASK_DEFAULTS)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from sim.action_sets import action_subset
+from sim.cli.learn import config_of
+from sim.errors import LearnArgsError, TaskError
+from sim.runs import resolve_spec
+from sim.spec import SHIPPED_SPECS, shipped_spec_path
+from sim.tasks import DEFAULT_WEIGHTS, TASK_DEFAULTS, TaskDefaults, task_weights
+from supervisor import compile_spec, load_spec
+from supervisor.cli import build_parser
+from supervisor.errors import RunError
+from supervisor.learning import LearnConfig
+from tests.paths import SPECS
+
+
+def _config(*flags: str) -> LearnConfig:
+    args = build_parser().parse_args(["learn", "--out", "unused", *flags])
+    return config_of(args)
+
+
+def test_every_shipped_spec_is_its_repository_file() -> None:
+    for name in SHIPPED_SPECS:
+        assert load_spec(shipped_spec_path(name)) == load_spec(SPECS / f"{name}.toml")
+
+
+def test_the_walking_basis_generates_exactly_the_crawl_subset_of_the_full_basis() -> None:
+    """Oracle: the crawl's bindings picked out of the full basis's 482 actions by
+    sim.action_sets; the walking spec generates them from its own control basis."""
+    walking = load_spec(SPECS / "quadruped_crawl.toml")
+    crawl = action_subset(load_spec(SPECS / "quadruped.toml"), "crawl")
+    assert len(walking.actions) == 12
+    assert walking.actions == crawl.actions
+    assert walking.predicates == crawl.predicates
+    assert (walking.domain, walking.safety, walking.initial) == (
+        crawl.domain, crawl.safety, crawl.initial)
+    a, b = compile_spec(walking), compile_spec(crawl)
+    assert a.states == b.states
+    assert {s: a.allowed(s) for s in a.states} == {s: b.allowed(s) for s in b.states}
+
+
+def test_walk_defaults_are_the_walking_basis_crawl_goals_stance_reward_and_optimism() -> None:
+    cfg = _config("--task", "walk")
+    assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped_crawl.toml")
+    assert tuple(cfg.env["stride"]) == (0.02, 0.04)
+    assert cfg.env["shift_margin"] == 0.02
+    assert "actions" not in cfg.env  # every action of the spec: no subset
+    assert cfg.q0 == 20.0
+    assert cfg.method == "q" and cfg.memory == "none" and cfg.feature == "none"
+    assert (cfg.explore_until, cfg.steps) == (40_000, 45_000)
+    expected = {**DEFAULT_WEIGHTS.to_dict(), "walk_forward": 0.0, "walk_stance": 100.0}
+    assert cfg.weights == expected
+
+
+def test_turn_defaults_are_the_full_basis_and_the_paper_objectives() -> None:
+    cfg = _config("--task", "turn")
+    assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped.toml")
+    assert "stride" not in cfg.env and "shift_margin" not in cfg.env
+    assert cfg.q0 == 2.0
+    assert cfg.weights == DEFAULT_WEIGHTS.to_dict()
+    assert (cfg.explore_until, cfg.steps) == (20_000, 25_000)
+
+
+def test_flags_override_the_walk_defaults_and_none_restores_the_paper_objectives() -> None:
+    cfg = _config("--task", "walk", "--spec", "quadruped", "--stride", "none",
+                  "--shift-margin", "none", "--q0", "2", "--weight", "walk_forward=100",
+                  "--weight", "walk_stance=0")
+    assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped.toml")
+    assert "stride" not in cfg.env and "shift_margin" not in cfg.env
+    assert cfg.q0 == 2.0
+    assert cfg.weights == DEFAULT_WEIGHTS.to_dict()
+    cfg = _config("--task", "walk", "--stride", "0.04,0.08", "--weight", "walk_rotation=3")
+    assert tuple(cfg.env["stride"]) == (0.04, 0.08) and cfg.env["shift_margin"] == 0.02
+    assert cfg.weights["walk_rotation"] == 3.0 and cfg.weights["walk_stance"] == 100.0
+
+
+def test_the_abstract_env_takes_no_controller_goals() -> None:
+    cfg = _config("--task", "walk", "--env", "abstract")
+    assert "stride" not in cfg.env and "shift_margin" not in cfg.env
+    with pytest.raises(LearnArgsError, match="needs a robot"):
+        _config("--task", "walk", "--env", "abstract", "--stride", "0.02,0.04")
+    _config("--task", "walk", "--env", "abstract", "--stride", "none")  # nothing to refuse
+
+
+def test_a_spec_is_a_file_or_a_shipped_name_with_a_suggestion() -> None:
+    assert resolve_spec("quadruped_crawl") == shipped_spec_path("quadruped_crawl")
+    assert resolve_spec(None, "walk") == shipped_spec_path("quadruped_crawl")
+    assert resolve_spec(None, "turn") == shipped_spec_path("quadruped")
+    assert resolve_spec(None) == shipped_spec_path("quadruped")
+    with pytest.raises(RunError, match="did you mean 'quadruped'"):
+        resolve_spec("quadrupd")
+    with pytest.raises(RunError, match=r"spec file not found: nowhere/x\.toml"):
+        resolve_spec("nowhere/x.toml")
+
+
+def test_task_weights_layer_the_task_defaults_and_the_overrides() -> None:
+    assert task_weights("turn") == DEFAULT_WEIGHTS
+    w = task_weights("walk", {"walk_rotation": 5.0})
+    assert (w.walk_forward, w.walk_stance, w.walk_rotation) == (0.0, 100.0, 5.0)
+    assert w.turn_rotation == DEFAULT_WEIGHTS.turn_rotation
+    with pytest.raises(TaskError, match="unknown task 'wlak'"):
+        task_weights("wlak")
+
+
+def test_task_defaults_are_validated_and_immutable() -> None:
+    with pytest.raises(TaskError, match="walk_stnce"):
+        TaskDefaults(spec="quadruped", q0=1.0, weights=(("walk_stnce", 1.0),))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        TASK_DEFAULTS["walk"].q0 = 3.0  # type: ignore[misc]
