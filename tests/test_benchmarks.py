@@ -101,7 +101,9 @@ def test_exploration_coverage_counts_what_the_log_holds(tmp_path: Path) -> None:
                          cwd=ROOT, check=False, timeout=300)
     assert res.returncode == 0, res.stderr
     rows = [json.loads(ln) for ln in (run / "log.jsonl").read_text().splitlines()][:100]
-    spec = load_spec(ROOT / "specs/quadruped.toml")
+    spec = load_spec(ROOT / "specs/quadruped_crawl.toml")  # the walking default's
+    assert json.loads((run / "config.json").read_text())["env"]["spec"].endswith(
+        "quadruped_crawl.toml")
     first = rows[0]
     policy = {spec.format_state(first["s"]): spec.actions[first["a"]].name}
     c = exploration_coverage(str(run), policy)
