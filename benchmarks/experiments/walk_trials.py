@@ -98,7 +98,7 @@ from sim.action_sets import ACTION_SETS, action_subset
 from sim.cli import stride_pair
 from sim.control_params import ControlParams
 from sim.env_config import EnvConfig
-from sim.runs import control_params, robot_env, run_task
+from sim.runs import control_params, env_config, robot_env, run_task
 from sim.spec import default_spec_path
 from supervisor import compile_spec, load_spec
 from supervisor.ir import Spec
@@ -741,13 +741,10 @@ def cmd_policy(args: argparse.Namespace) -> int:
         from supervisor.learning.rundir import read_config
 
         # the run's robot where not given: its spec and its controller goals
-        env = read_config(Path(args.run)).env
-        if args.spec is None:
-            args.spec = env.get("spec")
-        if args.stride is None and env.get("stride") is not None:
-            args.stride = tuple(env["stride"])
-        if args.shift_margin is None:
-            args.shift_margin = env.get("shift_margin")
+        env = env_config(read_config(Path(args.run)))
+        args.spec = env.spec if args.spec is None else args.spec
+        args.stride = env.stride if args.stride is None else args.stride
+        args.shift_margin = env.shift_margin if args.shift_margin is None else args.shift_margin
     if args.spec is None:
         args.spec = default_spec_path()
     if args.write is not None:

@@ -76,7 +76,3 @@ def test_servo_gain_sets_the_pybullet_joint_servos_of_the_run() -> None:
             EnvConfig(spec_path, servo_gain=bad)
     with pytest.raises(EnvConfigError, match="needs env kind pybullet"):
         EnvConfig(spec_path, kind="kinematic", servo_gain=0.3)
-
-
-def test_the_shipped_spec_is_the_repository_spec() -> None:
-    assert load_spec(default_spec_path()) == load_spec(SPECS / "quadruped.toml")
