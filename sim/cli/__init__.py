@@ -188,7 +188,7 @@ def add_learn(sub: Any) -> None:
     p.add_argument("--shift-margin", action=_Given, type=margin_or_none, metavar="M",
                    help="controller goals: a body shift onto three legs converges once the "
                         "COM is inside them with this margin (m); 'none': at their "
-                        "centroid (default: 0.02 walk, none turn)")
+                        "centroid, the paper's objective (default: none)")
     p.add_argument("--seed", action=_Given, type=_nonnegative_int, default=0,
                    help="seeds the learner's exploration and the environment")
     p.add_argument("--out", required=True, help="run directory to write (e.g. runs/NAME)")
@@ -290,10 +290,12 @@ def add_audit(sub: Any) -> None:
     p.add_argument("--stick", type=_number, default=0.0,
                    help="repeat the previous action with this probability (in [0, 1)) while "
                         "it is allowed (a converging learner's habit; 0: uniform)")
-    p.add_argument("--stride", type=stride_pair, default=None, metavar="FRONT,REAR",
-                   help="controller goals, as deds learn --stride (default: the paper's)")
-    p.add_argument("--shift-margin", type=_positive, default=None, metavar="M",
-                   help="controller goals, as deds learn --shift-margin")
+    p.add_argument("--stride", type=stride_or_none, default=None, metavar="FRONT,REAR",
+                   help="controller goals, as deds learn --stride (default: none, the "
+                        "paper's neutral place)")
+    p.add_argument("--shift-margin", type=margin_or_none, default=None, metavar="M",
+                   help="controller goals, as deds learn --shift-margin (default: none, "
+                        "the centroid)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress bar (there is none when stderr is not a terminal)")

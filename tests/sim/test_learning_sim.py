@@ -62,6 +62,34 @@ def test_audit_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert "max foot reach" in capsys.readouterr().out
 
 
+def test_audit_goals_take_a_value_or_none_as_deds_learn_does(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """``deds audit --stride/--shift-margin`` read like ``deds learn``'s: ``none`` is the
+    paper's objective (no goal), a value sets the goal."""
+    import sim.audit
+    from sim.controllers import Goals
+
+    seen: list[object] = []
+
+    class StopError(Exception):
+        pass
+
+    def fake(*args: object, goals: object = None, **kw: object) -> object:
+        seen.append(goals)
+        raise StopError
+
+    monkeypatch.setattr(sim.audit, "run_audit", fake)
+    for argv, goals in (([], None), (["--stride", "none", "--shift-margin", "none"], None),
+                        (["--stride", "0.02,0.04"], Goals(stride=(0.02, 0.04))),
+                        (["--stride", "0.02,0.04", "--shift-margin", "none"],
+                         Goals(stride=(0.02, 0.04))),
+                        (["--shift-margin", "0.02"], Goals(shift_margin=0.02))):
+        with pytest.raises(StopError):
+            main(["audit", str(SPEC), "--steps", "3", *argv])
+        assert seen.pop() == goals, argv
+    assert main(["audit", str(SPEC), "--shift-margin", "nope"]) == 2
+
+
 def test_a_run_with_a_feature_resumes_exactly_and_draws_its_gait(tmp_path: Path) -> None:
     from supervisor.learning.memory import feature_of
 
