@@ -65,6 +65,11 @@ def margin_or_none(text: str) -> float | str:
     return NO_GOAL if text.strip().lower() == NO_GOAL else _positive(text)
 
 
+def goal_of(value: Any) -> Any:
+    """A parsed ``--stride`` / ``--shift-margin``, with ``none`` as None (no goal)."""
+    return None if value == NO_GOAL else value
+
+
 def _importable(module: str) -> bool:
     try:
         importlib.import_module(module)
@@ -188,7 +193,7 @@ def add_learn(sub: Any) -> None:
     p.add_argument("--shift-margin", action=_Given, type=margin_or_none, metavar="M",
                    help="controller goals: a body shift onto three legs converges once the "
                         "COM is inside them with this margin (m); 'none': at their "
-                        "centroid, the paper's objective (default: none)")
+                        "centroid, the paper's objective (default: 0.02 walk, none turn)")
     p.add_argument("--seed", action=_Given, type=_nonnegative_int, default=0,
                    help="seeds the learner's exploration and the environment")
     p.add_argument("--out", required=True, help="run directory to write (e.g. runs/NAME)")

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sim.cli import NO_GOAL, RESUME_FLAGS, progress_bar
+from sim.cli import NO_GOAL, RESUME_FLAGS, goal_of, progress_bar
 from sim.env_config import EnvConfig
 from sim.errors import LearnArgsError
 from sim.runs import load_run, make_env, resolve_spec, run_feature, run_task
@@ -55,7 +55,7 @@ def _goals(args: argparse.Namespace) -> tuple[Any, Any]:
     d = TASK_DEFAULTS[args.task]
     stride = d.stride if args.stride is None else args.stride
     margin = d.shift_margin if args.shift_margin is None else args.shift_margin
-    return (None if stride == NO_GOAL else stride), (None if margin == NO_GOAL else margin)
+    return goal_of(stride), goal_of(margin)
 
 
 def env_config_of(args: argparse.Namespace) -> EnvConfig:

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from sim.cli import NO_GOAL, progress_bar
+from sim.cli import goal_of, progress_bar
 from sim.errors import ReportArgsError
 from sim.reports import gait_report, greedy_actions, plot_run
 from sim.runs import env_config, resolve_spec, robot_env
@@ -85,8 +85,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
             "posture controllers on legs 0-3, body x, y and phi), as specs/quadruped.toml "
             "is") from None
     goals = None
-    stride = None if args.stride == NO_GOAL else args.stride
-    margin = None if args.shift_margin == NO_GOAL else args.shift_margin
+    stride, margin = goal_of(args.stride), goal_of(args.shift_margin)
     if stride is not None or margin is not None:
         from sim.controllers import Goals
 
