@@ -117,14 +117,18 @@ class Goals:
     foot at the leg's neutral place moved forward by that much in the body frame (legs 0
     and 1 are the front legs), and its predicate means the foot stands there (within
     ``Thresholds.stride_tol``); ``Φ2[φ|l]`` turns the body towards the same goal.
-    ``shift_margin``, m: a body shift onto a three-leg stance ``Φ1[xy|S]`` converges as
-    soon as the COM is inside S with this margin, instead of at S's centroid. Together
-    they make a crawl a policy of the predicate state alone (docs/results.md, "A crawl of
-    the predicate state").
+    ``shift_margin``, m: a body shift onto a three-leg stance ``Φ1[xy|S]`` converges with
+    the COM inside S by this margin, instead of at S's centroid. Where, ``shift_from`` says:
+    ``"body"``, the first such point on the body's way to S's centroid (so it depends on
+    where the body starts); ``"stance"``, the first such point on the segment from the
+    centre of all four feet to S's centroid (:func:`shift_target`: the feet alone fix it).
+    Together they make a crawl a policy of the predicate state alone (docs/results.md, "A
+    crawl of the predicate state", "Shifts to a point the feet fix").
     """
 
     stride: tuple[float, float] | None = None
     shift_margin: float | None = None
+    shift_from: str = "body"
 
     def __post_init__(self) -> None:
         if self.stride is not None:
@@ -137,6 +141,13 @@ class Goals:
         if self.shift_margin is not None and not 0.0 < self.shift_margin <= 0.06:
             raise ValueError(
                 f"shift_margin must be in (0, 0.06] m, not {self.shift_margin!r}")
+        if self.shift_from not in SHIFT_FROM:
+            raise ValueError(f"shift_from must be one of {', '.join(map(repr, SHIFT_FROM))}, "
+                             f"not {self.shift_from!r}")
+        if self.shift_from != "body" and self.shift_margin is None:
+            raise ValueError(f"shift_from {self.shift_from!r} needs a shift_margin (without "
+                             "one a shift goes to the triangle's centroid, which the feet "
+                             "fix already)")
 
     def stride_of(self, leg: int) -> float | None:
         """Leg ``leg``'s forward offset, or None without strides."""
@@ -145,6 +156,12 @@ class Goals:
         return self.stride[0] if leg in FRONT_LEGS else self.stride[1]
 
 
+#: where a shift's goal is taken (:class:`Goals`)
+SHIFT_FROM: tuple[str, ...] = ("body", "stance")
+#: m a ``shift_from="stance"`` goal lies deeper than its margin: the body converges within
+#: the control's body tolerance (2 mm) of it, and the contact predicate becomes true only
+#: at the margin plus the frame drift (1 mm)
+SHIFT_DEPTH = 0.004
 #: the paper's objectives
 PAPER_GOALS = Goals()
 #: legs 0 and 1 point forward (+x in the body frame)
@@ -166,6 +183,7 @@ class Controller:
     stride: float | None = None
     shift_margin: float | None = None
     stride_hold: float = 0.0
+    shift_from: str = "body"
 
     @classmethod
     def from_binding(cls, b: Binding) -> Controller:
@@ -222,7 +240,8 @@ def with_goals(c: Controller, goals: Goals, stride_hold: float = 0.0) -> Control
         # its predicate is the foot at its foothold
         return dataclasses.replace(c, stride=goals.stride_of(c.legs[0]), stride_hold=stride_hold)
     if c.controller == CONTACT and len(c.legs) == 3 and c.output.kind == "xy":
-        return dataclasses.replace(c, shift_margin=goals.shift_margin)
+        return dataclasses.replace(c, shift_margin=goals.shift_margin,
+                                   shift_from=goals.shift_from)
     return c
 
 
@@ -412,11 +431,46 @@ def stride_direction(ref: Reference, ctrl: Controller, stride: float) -> Directi
     return Direction(g, step)
 
 
+def shift_target(feet: Sequence[tuple[float, float]], legs: Sequence[int],
+                 margin: float) -> tuple[float, float]:
+    """The COM goal of a body shift onto the triangle ``legs`` with ``Goals.shift_from =
+    "stance"``: the first point of the segment from the centre of all four ``feet`` (x, y)
+    to the triangle's centroid that lies ``margin`` inside the triangle (the centre itself
+    if it does, the centroid if no point does). The feet alone fix it, not the body."""
+    tri = [feet[i] for i in legs]
+    n = len(feet)
+    c4 = (sum(f[0] for f in feet) / n, sum(f[1] for f in feet) / n)
+    gs = (sum(f[0] for f in tri) / len(tri), sum(f[1] for f in tri) / len(tri))
+    if stability_margin(c4, tri) >= margin:
+        return c4
+    if stability_margin(gs, tri) <= margin:
+        return gs
+    # the margin is concave along the segment, so {λ: margin >= m} is an interval ending at
+    # 1; bisect for its start
+    lo, hi = 0.0, 1.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if stability_margin((c4[0] + mid * (gs[0] - c4[0]), c4[1] + mid * (gs[1] - c4[1])),
+                            tri) >= margin:
+            hi = mid
+        else:
+            lo = mid
+    return (c4[0] + hi * (gs[0] - c4[0]), c4[1] + hi * (gs[1] - c4[1]))
+
+
 def direction(ref: Reference, ctrl: Controller) -> Direction:
     if ctrl.stride is not None:
         return stride_direction(ref, ctrl, ctrl.stride)
     if ctrl.controller == CONTACT:
         d = contact_direction(ref, ctrl)
+        if ctrl.shift_margin is not None and ctrl.shift_from == "stance":
+            tx, ty = shift_target([(f[0], f[1]) for f in ref.feet], ctrl.legs,
+                                  ctrl.shift_margin + SHIFT_DEPTH)
+            cx, cy = ref.com_xy()
+            step = np.zeros(N_COORDS)
+            if ctrl.output.kind == "xy":
+                step[0], step[1] = tx - cx, ty - cy
+            return Direction(d.gradient, step)
         if ctrl.shift_margin is not None and stability_margin(
                 ref.com_xy(), [(ref.feet[i][0], ref.feet[i][1]) for i in ctrl.legs]
         ) >= ctrl.shift_margin:

@@ -38,8 +38,9 @@ class EnvConfig:
     ``viable_margin``. ``servo_gain`` (PyBullet only): the joint servos' stiffness
     (``PhysicsParams.position_gain``; 0.3 reproduces runs made before the servos were
     softened). Controller goals (robots only, :class:`sim.controllers.Goals`): ``stride``
-    (front, rear forward offsets of the single-leg posture goals, m) and ``shift_margin``
-    (m). ``world_seed`` and ``delay``: the abstract env's.
+    (front, rear forward offsets of the single-leg posture goals, m), ``shift_margin`` (m)
+    and ``shift_from`` (``"body"`` or ``"stance"``; None: ``"body"``). ``world_seed`` and
+    ``delay``: the abstract env's.
     """
 
     spec: str
@@ -54,6 +55,7 @@ class EnvConfig:
     servo_gain: float | None = None
     stride: tuple[float, float] | None = None
     shift_margin: float | None = None
+    shift_from: str | None = None
     world_seed: int = 1234
     delay: float = 0.0
 
@@ -64,7 +66,8 @@ class EnvConfig:
         motion = {"lift_guard": self.lift_guard, "swing_speed": self.swing_speed,
                   "yaw_servo_gain": self.yaw_servo_gain,
                   "placement_reach": self.placement_reach, "viable_margin": self.viable_margin,
-                  "stride": self.stride, "shift_margin": self.shift_margin}
+                  "stride": self.stride, "shift_margin": self.shift_margin,
+                  "shift_from": self.shift_from}
         if self.kind == "abstract":
             set_ = [k for k, v in motion.items() if v is not None]
             if set_:
@@ -112,7 +115,7 @@ class EnvConfig:
         """The set fields, in the order the CLI has always written them."""
         out: dict[str, Any] = {"kind": self.kind, "spec": self.spec}
         for k in ("lift_guard", "swing_speed", "yaw_servo_gain", "placement_reach",
-                  "viable_margin", "servo_gain", "stride", "shift_margin"):
+                  "viable_margin", "servo_gain", "stride", "shift_margin", "shift_from"):
             v = getattr(self, k)
             if v is not None:
                 out[k] = list(v) if k == "stride" else v
@@ -154,12 +157,13 @@ class EnvConfig:
 
     def goals(self) -> Goals | None:
         """The controller ``Goals`` these options ask for (None: the paper's)."""
-        if self.stride is None and self.shift_margin is None:
+        if self.stride is None and self.shift_margin is None and self.shift_from is None:
             return None
         from sim.controllers import Goals
 
         try:
-            return Goals(stride=self.stride, shift_margin=self.shift_margin)
+            return Goals(stride=self.stride, shift_margin=self.shift_margin,
+                         shift_from="body" if self.shift_from is None else self.shift_from)
         except ValueError as exc:
             raise EnvConfigError(str(exc)) from None
 

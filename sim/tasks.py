@@ -67,8 +67,8 @@ class TaskDefaults:
     """What ``deds learn --task T`` runs where a flag is not given: the paper's trial of T.
 
     ``spec``: a shipped spec (:data:`sim.spec.SHIPPED_SPECS`); ``stride`` /
-    ``shift_margin``: the controller goals (:class:`sim.controllers.Goals`, None: the
-    paper's objectives); ``q0``: the initial Q-value; ``weights``: overrides of
+    ``shift_margin`` / ``shift_from``: the controller goals (:class:`sim.controllers.Goals`,
+    None: the paper's objectives); ``q0``: the initial Q-value; ``weights``: overrides of
     :data:`DEFAULT_WEIGHTS`. Walking's were chosen on the ideal robot with seeds 0-15
     (docs/results.md, "The paper's walking trial", "Why these defaults").
     """
@@ -77,10 +77,16 @@ class TaskDefaults:
     q0: float
     stride: tuple[float, float] | None = None
     shift_margin: float | None = None
+    shift_from: str | None = None
     weights: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         TaskWeights.from_dict(dict(self.weights))
+        if self.shift_from is not None:
+            from sim.controllers import Goals
+
+            Goals(stride=self.stride, shift_margin=self.shift_margin,
+                  shift_from=self.shift_from)
 
 
 TASK_DEFAULTS: dict[TaskName, TaskDefaults] = {
@@ -88,7 +94,7 @@ TASK_DEFAULTS: dict[TaskName, TaskDefaults] = {
     "turn": TaskDefaults(spec="quadruped", q0=2.0),
     # the walking basis, short crawl goals, the stance's progress, a large optimism
     "walk": TaskDefaults(spec="quadruped_crawl", q0=20.0, stride=(0.02, 0.04),
-                         shift_margin=0.02,
+                         shift_margin=0.02, shift_from="stance",
                          weights=(("walk_forward", 0.0), ("walk_stance", 100.0))),
 }
 

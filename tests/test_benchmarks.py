@@ -256,9 +256,10 @@ def test_cycle_prints_what_running_the_gait_measures(reach: float | None) -> Non
 
 
 def test_the_committed_learned_crawl_walks_on_the_walking_basis_with_its_goals() -> None:
-    """docs/results/stance-walk-policy.json (the crawl plain Q learns with the defaults of
-    ``deds learn --task walk``) walks the ideal robot on specs/quadruped_crawl.toml under
-    the default walking goals; under the paper's goals the same policy does not."""
+    """docs/results/stance-walk-policy.json (the crawl plain Q learns with the walking
+    defaults and shifts from the body, ``--shift-from body``) walks the ideal robot on
+    specs/quadruped_crawl.toml under those goals; under the paper's goals the same policy
+    does not."""
     from benchmarks.experiments.walk_trials import execute_policy
     from sim.tasks import TASK_DEFAULTS
 
@@ -271,6 +272,26 @@ def test_the_committed_learned_crawl_walks_on_the_walking_basis_with_its_goals()
     assert walk.fallbacks <= 2
     paper = execute_policy(policy, spec, backend="kinematic", steps=300)
     assert paper.forward < 0.002
+
+
+def test_the_committed_paper_walk_crawl_walks_with_shifts_from_the_stance() -> None:
+    """docs/results/paper-walk-policy.json (the crawl plain Q learns with the defaults of
+    ``deds learn --task walk``, seed 300 of paper-walk) walks the ideal robot under the
+    default goals, shifts from the stance; with shifts from the body it does not."""
+    from benchmarks.experiments.walk_trials import execute_policy
+    from sim.tasks import TASK_DEFAULTS
+
+    policy = json.loads((ROOT / "docs/results/paper-walk-policy.json").read_text())
+    spec = str(ROOT / "specs/quadruped_crawl.toml")
+    d = TASK_DEFAULTS["walk"]
+    assert d.shift_from == "stance"
+    walk = execute_policy(policy, spec, backend="kinematic", steps=300, stride=d.stride,
+                          shift_margin=d.shift_margin, shift_from=d.shift_from)
+    assert walk.falls == 0 and walk.forward >= 0.005 and walk.rotation < 0.001
+    assert walk.fallbacks <= 2
+    body = execute_policy(policy, spec, backend="kinematic", steps=300, stride=d.stride,
+                          shift_margin=d.shift_margin, shift_from="body")
+    assert body.forward < 0.002
 
 
 def test_policy_of_a_run_executes_on_the_runs_spec_and_goals(
@@ -294,8 +315,57 @@ def test_policy_of_a_run_executes_on_the_runs_spec_and_goals(
         walk_trials.main(["policy", str(run), "--backend", "kinematic"])
     assert Path(str(seen["spec"])).name == "quadruped_crawl.toml"
     assert seen["stride"] == (0.02, 0.04) and seen["shift_margin"] == 0.02
+    assert seen["shift_from"] == "stance"
     seen.clear()
     with pytest.raises(SystemExit, match="stop here"):
         walk_trials.main(["policy", str(run), "--backend", "kinematic", "--spec",
                           str(ROOT / "specs/quadruped.toml"), "--stride", "0.04,0.08"])
     assert Path(str(seen["spec"])).name == "quadruped.toml" and seen["stride"] == (0.04, 0.08)
+
+
+def test_feet_prints_the_replayed_feet_and_the_activations_at_a_limit(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """walk_trials feet against the run's own log and the robot stepped through it here:
+    each line's feet (forward, body frame, rounded to mm) and its fraction of activations
+    that stopped at a limit."""
+    import math
+
+    from benchmarks.experiments import walk_trials
+    from sim.env_config import EnvConfig
+    from sim.runs import load_run, make_env
+    from supervisor.cli import main
+    from supervisor.learning.rundir import read_config, read_log
+
+    run = tmp_path / "run"
+    assert main(["learn", "--task", "walk", "--env", "kinematic", "--steps", "30",
+                 "--explore-until", "20", "--no-progress", "--out", str(run)]) == 0
+    capsys.readouterr()
+    assert walk_trials.main(["feet", str(run), "--every", "10"]) == 0
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("| ") and
+             ln[2].isdigit()]
+    cfg = read_config(run)
+    env_cfg = EnvConfig.from_dict(cfg.env)
+    spec, sup = load_run(env_cfg)
+    env = make_env(env_cfg, spec, sup, supervised=False)
+    env.reset(seed=cfg.seed)
+    expected = []
+    limited = 0
+    for t, row in enumerate([*read_log(run), None]):
+        if t % 10 == 0:
+            m = env.measurement
+            c, s = math.cos(m.yaw), math.sin(m.yaw)
+            xs = [round(1000 * (c * (f[0] - m.body[0]) + s * (f[1] - m.body[1])))
+                  for f in m.feet]
+            expected.append((t, xs, None if t == 0 else limited / 10))
+            limited = 0
+        if row is None:
+            break
+        _, _, _, _, info = env.step(int(row["a"]))
+        limited += bool(info["at_limit"])
+    env.close()
+    assert len(lines) == len(expected) == 4
+    for ln, (t, xs, frac) in zip(lines, expected, strict=True):
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        assert int(cells[0].replace(",", "")) == t
+        assert [int(c.removesuffix(" mm")) for c in cells[2:6]] == xs
+        assert cells[6] == ("–" if frac is None else f"{frac:.2f}")

@@ -20,6 +20,13 @@ what each costs in reward.
     python -m benchmarks.experiments.walk_trials trap out/walk/r-dyna-state-s0
     python -m benchmarks.experiments.walk_trials demo --memory state  # the hand gait, shown
 
+``feet``: where a run's feet stood over its trial. It replays the run's log on its robot
+and prints, every ``--every`` activations up to ``--until``, each foot's forward position in
+the body frame and the fraction of the activations since the last line that stopped at a
+reach limit (a trial stuck with a foot left behind shows both).
+
+    python -m benchmarks.experiments.walk_trials feet sweeps/paper-walk-body/seed-200
+
 ``cycle``: what a hand-written cycle of actions does per cycle (forward, lateral, rotation)
 - whether an action set can walk at all.
 
@@ -211,6 +218,51 @@ def cmd_trap(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_feet(args: argparse.Namespace) -> int:
+    """Replay a run and print its feet (forward, body frame) and its activations stopped at a
+    limit, every ``--every`` activations."""
+    from supervisor.learning.rundir import read_config, read_log
+
+    cfg = read_config(args.run)
+    rows = read_log(args.run)
+    until = len(rows) if args.until is None else min(args.until, len(rows))
+    spec = action_set(cfg.env.get("spec", "specs/quadruped.toml"),
+                      cfg.env.get("actions", "paper"))
+    env_cfg = EnvConfig.from_dict(cfg.env)
+    env = robot_env(env_cfg, spec, backend=env_cfg.kind, task="walk")
+    env.reset(seed=cfg.seed)
+    print("| activation | DEDS state | foot 0 | foot 1 | foot 2 | foot 3 | at a limit since the "
+          "last line |")
+    print("| ---: | --- | ---: | ---: | ---: | ---: | ---: |")
+    limited = done = 0
+
+    def line(t: int) -> None:
+        m = env.measurement
+        c, s = math.cos(m.yaw), math.sin(m.yaw)
+        xs = " | ".join(f"{1000 * (c * (f[0] - m.body[0]) + s * (f[1] - m.body[1])):+.0f} mm"
+                        for f in m.feet)
+        frac = f"{limited / done:.2f}" if done else "–"
+        print(f"| {t:,} | {{{', '.join(env.true_names(env.state))}}} | {xs} | {frac} |")
+
+    try:
+        for t, row in enumerate(rows[:until]):
+            if row["reset"]:
+                raise SystemExit(f"the log has a reset at activation {t}: not replayable here")
+            if env.state != row["s"]:
+                raise SystemExit(f"replay diverged at activation {t}: state {env.state}, log "
+                                 f"{row['s']}")
+            if t % args.every == 0:
+                line(t)
+                limited = done = 0
+            _, _, _, _, info = env.step(int(row["a"]))
+            limited += bool(info["at_limit"])
+            done += 1
+        line(until)
+    finally:
+        env.close()
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     """Seed a learner with ``--cycles`` cycles of the hand-written WALK_GAIT (its updates
     applied as if it had chosen them), then let it act greedily (still learning)."""
@@ -266,7 +318,7 @@ def cmd_cycle(args: argparse.Namespace) -> int:
     gait = Gait("cycle", prelude=(), cycle=tuple(n.strip() for n in args.actions.split(",")))
     env = _robot(load_spec(args.spec), args.spec, args.backend,
                  placement_reach=args.placement_reach, stride=args.stride,
-                 shift_margin=args.shift_margin)
+                 shift_margin=args.shift_margin, shift_from=args.shift_from)
     rep = run_gait(gait, args.cycles, env=env, seed=args.seed)
     env.close()
     for k, c in enumerate(rep.cycles, start=1):
@@ -432,11 +484,12 @@ class PolicyRun:
 def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = "pybullet",
                    steps: int = 600, seed: int = 0, servo_gain: float | None = None,
                    stride: tuple[float, float] | None = None,
-                   shift_margin: float | None = None, epsilon: float = 0.0) -> PolicyRun:
+                   shift_margin: float | None = None, shift_from: str | None = None,
+                   epsilon: float = 0.0) -> PolicyRun:
     """Execute ``policy`` (state as text → action name) on the robot from a reset; a state
     it does not know, or whose action is not allowed there, gets a seeded uniform choice,
     and so does every activation with probability ``epsilon`` (a perturbation: does the
-    policy find its gait again?). ``stride`` and ``shift_margin``: the controllers' goals
+    policy find its gait again?). ``stride``, ``shift_margin``, ``shift_from``: the goals
     (:class:`sim.controllers.Goals`). ``fallbacks`` counts the uniform choices of both
     kinds."""
     import numpy as np
@@ -449,7 +502,7 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
     pi = policy_table(spec, policy, spec_path)
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, servo_gain=servo_gain, stride=stride,
-                        shift_margin=shift_margin)
+                        shift_margin=shift_margin, shift_from=shift_from)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
@@ -602,7 +655,8 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
                  epsilons: tuple[float, ...] = (0.0, 0.1, 0.3, 1.0), steps: int = 4000,
                  eval_steps: int = 600, seed: int = 0, backend: str = "kinematic",
                  stride: tuple[float, float] | None = None, shift_margin: float | None = None,
-                 gamma: float = 0.95, min_count: int = 5) -> list[RadiusRow]:
+                 shift_from: str | None = None, gamma: float = 0.95,
+                 min_count: int = 5) -> list[RadiusRow]:
     """How far from a walking policy's own distribution the predicate model still says walk.
 
     Per ``epsilon``: ``steps`` activations of ``policy`` from a reset, each replaced by a
@@ -620,7 +674,8 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
     sup = compile_spec(spec)
     pi = policy_table(spec, policy, spec.name)
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
-                        spec=spec_path, stride=stride, shift_margin=shift_margin)
+                        spec=spec_path, stride=stride, shift_margin=shift_margin,
+                        shift_from=shift_from)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
 
     def act(rng: np.random.Generator, table: Mapping[int, int], eps: float) -> int:
@@ -677,7 +732,8 @@ def cmd_radius(args: argparse.Namespace) -> int:
         rows = model_radius(policy, args.spec, actions=args.actions, epsilons=eps,
                             steps=args.steps, eval_steps=args.eval_steps, seed=args.seed,
                             backend=args.backend, stride=args.stride,
-                            shift_margin=args.shift_margin, gamma=args.gamma,
+                            shift_margin=args.shift_margin, shift_from=args.shift_from,
+                            gamma=args.gamma,
                             min_count=args.min_count)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
@@ -745,6 +801,7 @@ def cmd_policy(args: argparse.Namespace) -> int:
         args.spec = env.spec if args.spec is None else args.spec
         args.stride = env.stride if args.stride is None else args.stride
         args.shift_margin = env.shift_margin if args.shift_margin is None else args.shift_margin
+        args.shift_from = env.shift_from if args.shift_from is None else args.shift_from
     if args.spec is None:
         args.spec = default_spec_path()
     if args.write is not None:
@@ -754,7 +811,8 @@ def cmd_policy(args: argparse.Namespace) -> int:
     try:
         r = execute_policy(policy, args.spec, backend=args.backend, steps=args.steps,
                            seed=args.seed, servo_gain=args.servo_gain, stride=args.stride,
-                           shift_margin=args.shift_margin, epsilon=args.epsilon)
+                           shift_margin=args.shift_margin, shift_from=args.shift_from,
+                           epsilon=args.epsilon)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     print(f"a policy of {len(policy)} DEDS states on {args.backend} ({r.activations} "
@@ -771,7 +829,7 @@ def cmd_policy(args: argparse.Namespace) -> int:
 
         env = _robot(load_spec(args.spec), args.spec, "pybullet", task="none",
                      servo_gain=args.servo_gain, stride=args.stride,
-                     shift_margin=args.shift_margin)
+                     shift_margin=args.shift_margin, shift_from=args.shift_from)
         try:
             render_gif(r.actions[:args.gif_steps], args.gif, env=env, seed=args.seed, every=10)
         finally:
@@ -783,13 +841,14 @@ def cmd_policy(args: argparse.Namespace) -> int:
 def _robot(spec: Spec, spec_path: str, backend: str, *, task: str = "walk",
            placement_reach: float | None = None, servo_gain: float | None = None,
            stride: tuple[float, float] | None = None,
-           shift_margin: float | None = None) -> Any:
+           shift_margin: float | None = None, shift_from: str | None = None) -> Any:
     """The robot a run's env config with these options rebuilds; a bad option exits with
     its message."""
     try:
         cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, placement_reach=placement_reach,
-                        servo_gain=servo_gain, stride=stride, shift_margin=shift_margin)
+                        servo_gain=servo_gain, stride=stride, shift_margin=shift_margin,
+                        shift_from=shift_from)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     return robot_env(cfg, spec, backend=backend, task=task)
@@ -801,6 +860,9 @@ def _goal_options(p: argparse.ArgumentParser) -> None:
                         "(sim.controllers.Goals)")
     p.add_argument("--shift-margin", type=float, default=None, metavar="M",
                    help="body shifts onto three legs converge at this stability margin (m)")
+    p.add_argument("--shift-from", choices=("body", "stance"), default=None,
+                   help="where a shift with a margin stops: the first point that far inside "
+                        "on the way from the body or from the four feet's centre")
 
 
 def noop_fractions(run: str) -> tuple[float, float]:
@@ -967,6 +1029,11 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("run")
     t.add_argument("--at", type=int, default=None, help="activation index (default: the "
                    "start of the final stretch without motion)")
+    fe = sub.add_parser("feet", help="where a run's feet stood, replayed from its log")
+    fe.add_argument("run")
+    fe.add_argument("--every", type=int, default=5000, help="activations between two lines")
+    fe.add_argument("--until", type=int, default=None,
+                    help="replay this many activations (default: all)")
     d = sub.add_parser("demo", help="seed a learner with the hand gait, then act greedily")
     _learner_options(d, actions="paper", method="q")
     d.add_argument("--cycles", type=int, default=30)
@@ -1054,8 +1121,8 @@ def main(argv: list[str] | None = None) -> int:
     tb = sub.add_parser("table", help="a markdown row of greedy measures per run directory")
     tb.add_argument("runs", nargs="+")
     args = ap.parse_args(argv)
-    return {"run": cmd_run, "trap": cmd_trap, "demo": cmd_demo, "cycle": cmd_cycle,
-            "radius": cmd_radius,
+    return {"run": cmd_run, "trap": cmd_trap, "feet": cmd_feet, "demo": cmd_demo,
+            "cycle": cmd_cycle, "radius": cmd_radius,
             "policy": cmd_policy, "noops": cmd_noops, "coverage": cmd_coverage,
             "search": cmd_search, "policy-search": cmd_policy_search,
             "table": cmd_table}[args.cmd](args)

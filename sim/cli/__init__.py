@@ -36,6 +36,8 @@ _NEEDS: dict[str, tuple[str, ...]] = {
 }
 _PACKAGE = {"PIL": "pillow"}
 _ACTION_SETS = ("paper", "gait", "walk", "straight", "restricted", "shift-reset", "crawl")
+#: sim.controllers.SHIFT_FROM, without importing it (a test keeps the two equal)
+_SHIFT_FROM = ("body", "stance")
 _FEATURES = ("none", "moved", "feet", "feet+moved")
 
 
@@ -194,6 +196,11 @@ def add_learn(sub: Any) -> None:
                    help="controller goals: a body shift onto three legs converges once the "
                         "COM is inside them with this margin (m); 'none': at their "
                         "centroid, the paper's objective (default: 0.02 walk, none turn)")
+    p.add_argument("--shift-from", action=_Given, choices=_SHIFT_FROM,
+                   help="controller goals: where a shift with a margin stops, the first "
+                        "point that far inside on the way from the body ('body') or from "
+                        "the centre of the four feet ('stance', a goal the feet alone fix) "
+                        "towards the triangle's centroid (default: stance walk)")
     p.add_argument("--seed", action=_Given, type=_nonnegative_int, default=0,
                    help="seeds the learner's exploration and the environment")
     p.add_argument("--out", required=True, help="run directory to write (e.g. runs/NAME)")
@@ -301,6 +308,8 @@ def add_audit(sub: Any) -> None:
     p.add_argument("--shift-margin", type=margin_or_none, default=None, metavar="M",
                    help="controller goals, as deds learn --shift-margin (default: none, "
                         "the centroid)")
+    p.add_argument("--shift-from", choices=_SHIFT_FROM, default="body",
+                   help="controller goals, as deds learn --shift-from")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress bar (there is none when stderr is not a terminal)")

@@ -49,13 +49,23 @@ def weights_with(pairs: list[str] | None, task: str | None = None) -> dict[str, 
     return w
 
 
-def _goals(args: argparse.Namespace) -> tuple[Any, Any]:
-    """``--stride`` and ``--shift-margin``, or the task's defaults where not given
-    (``none``: the paper's objective, None)."""
+def _goals(args: argparse.Namespace) -> tuple[Any, Any, str | None]:
+    """``--stride``, ``--shift-margin`` and ``--shift-from``, or the task's defaults where
+    not given (``none``: the paper's objective, None). A default ``shift_from`` is dropped
+    where there is no margin (it means nothing then); a given one is an error."""
     d = TASK_DEFAULTS[args.task]
     stride = d.stride if args.stride is None else args.stride
-    margin = d.shift_margin if args.shift_margin is None else args.shift_margin
-    return goal_of(stride), goal_of(margin)
+    margin = goal_of(d.shift_margin if args.shift_margin is None else args.shift_margin)
+    shift_from = d.shift_from if args.shift_from is None else args.shift_from
+    if margin is None:
+        if args.shift_from not in (None, "body"):
+            raise LearnArgsError(f"--shift-from {args.shift_from} needs a shift margin: "
+                                 "without one (--shift-margin none) a shift goes to the "
+                                 "triangle's centroid, which the feet fix already")
+        shift_from = None
+    if shift_from == "body":
+        shift_from = None  # the env config's default: runs made before the option had it
+    return goal_of(stride), margin, shift_from
 
 
 def env_config_of(args: argparse.Namespace) -> EnvConfig:
@@ -64,15 +74,16 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
     robot_only = {"--no-lift-guard": args.no_lift_guard, "--swing-speed": args.swing_speed,
                   "--hold-yaw": args.hold_yaw, "--servo-gain": args.servo_gain,
                   "--stride": args.stride not in (None, NO_GOAL),
-                  "--shift-margin": args.shift_margin not in (None, NO_GOAL)}
+                  "--shift-margin": args.shift_margin not in (None, NO_GOAL),
+                  "--shift-from": args.shift_from}
     if args.env == "abstract":
         given = [k for k, v in robot_only.items() if v not in (None, False)]
         if given:
             raise LearnArgsError(f"{', '.join(given)} needs a robot (--env pybullet or "
                                  "kinematic)")
-        stride, margin = None, None  # the abstract env has no controllers to give goals
+        stride, margin, shift_from = None, None, None  # the abstract env has no controllers
     else:
-        stride, margin = _goals(args)
+        stride, margin, shift_from = _goals(args)
     kw: dict[str, Any] = {"kind": args.env, "spec": resolve_spec(args.spec, args.task)}
     if args.no_lift_guard:
         kw["lift_guard"] = False
@@ -82,6 +93,8 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
         kw["stride"] = tuple(stride)
     if margin is not None:
         kw["shift_margin"] = margin
+    if shift_from is not None:
+        kw["shift_from"] = shift_from
     if args.servo_gain is not None:
         if args.env != "pybullet":
             raise LearnArgsError(f"--servo-gain is the PyBullet joint servos' stiffness: it "

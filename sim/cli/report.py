@@ -86,11 +86,11 @@ def cmd_audit(args: argparse.Namespace) -> int:
             "is") from None
     goals = None
     stride, margin = goal_of(args.stride), goal_of(args.shift_margin)
-    if stride is not None or margin is not None:
+    if stride is not None or margin is not None or args.shift_from != "body":
         from sim.controllers import Goals
 
         try:
-            goals = Goals(stride=stride, shift_margin=margin)
+            goals = Goals(stride=stride, shift_margin=margin, shift_from=args.shift_from)
         except ValueError as exc:
             raise ReportArgsError(str(exc)) from None
     sup = compile_spec(spec)

@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from sim.activation import run_activation
 from sim.backend import KinematicBackend
@@ -16,6 +18,8 @@ from sim.controllers import (
     N_COORDS,
     PHI_IDX,
     POSTURE,
+    SHIFT_DEPTH,
+    SHIFT_FROM,
     Controller,
     Goals,
     Output,
@@ -23,6 +27,7 @@ from sim.controllers import (
     direction,
     nullspace_project,
     objective,
+    shift_target,
 )
 from sim.kinematics import Reference
 from sim.motion import apply_step
@@ -413,10 +418,93 @@ def test_a_shift_with_a_margin_goal_stops_once_the_stance_has_that_margin() -> N
 
 def test_goals_are_validated() -> None:
     for bad in ({"stride": (0.04,)}, {"stride": (-0.01, 0.04)}, {"stride": (0.04, 0.2)},
-                {"shift_margin": 0.0}, {"shift_margin": 0.1}):
-        with pytest.raises(ValueError, match=r"stride|shift_margin"):
+                {"shift_margin": 0.0}, {"shift_margin": 0.1},
+                {"shift_margin": 0.02, "shift_from": "feet"}, {"shift_from": "stance"}):
+        with pytest.raises(ValueError, match=r"stride|shift_margin|shift_from"):
             Goals(**bad)
     assert Goals(stride=(0, 0.05)).stride == (0.0, 0.05)
+    assert Goals(shift_margin=0.02, shift_from="stance").shift_from == "stance"
+
+
+def _triangle_margin(p: tuple[float, float], tri: list[tuple[float, float]]) -> float:
+    """min over the triangle's edge lines of the signed distance (positive inside), written
+    out: inside a triangle it is the distance to its boundary (oracle for the margin)."""
+    (ax, ay), (bx, by), (cx, cy) = tri
+    orient = 1.0 if (bx - ax) * (cy - ay) - (by - ay) * (cx - ax) > 0 else -1.0
+    out = math.inf
+    for (x0, y0), (x1, y1) in (((ax, ay), (bx, by)), ((bx, by), (cx, cy)), ((cx, cy), (ax, ay))):
+        cross = (x1 - x0) * (p[1] - y0) - (y1 - y0) * (p[0] - x0)
+        out = min(out, orient * cross / math.hypot(x1 - x0, y1 - y0))
+    return out
+
+
+_feet = st.tuples(*[st.tuples(st.floats(-0.06, 0.06), st.floats(-0.06, 0.06))] * 4)
+
+
+@given(_feet, st.sampled_from([(0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)]),
+       st.floats(0.002, 0.06))
+def test_a_stance_shift_goal_is_the_first_point_with_the_margin_on_the_feet_segment(
+        jitter: tuple[tuple[float, float], ...], legs: tuple[int, int, int], m: float) -> None:
+    """shift_target against a scan of 4001 points of the segment from the four feet's centre
+    to the triangle's centroid: the first point whose margin (edge lines written out) is at
+    least ``m``, the centre if it already is, the centroid if none is."""
+    ref = Reference.neutral(P)
+    feet = [(ref.feet[i][0] + dx, ref.feet[i][1] + dy) for i, (dx, dy) in enumerate(jitter)]
+    tri = [feet[i] for i in legs]
+    c4 = (sum(f[0] for f in feet) / 4, sum(f[1] for f in feet) / 4)
+    gs = (sum(f[0] for f in tri) / 3, sum(f[1] for f in tri) / 3)
+    n = 4000
+    pts = [(c4[0] + k / n * (gs[0] - c4[0]), c4[1] + k / n * (gs[1] - c4[1]))
+           for k in range(n + 1)]
+    first = next((p for p in pts if _triangle_margin(p, tri) >= m), gs)
+    tx, ty = shift_target(feet, legs, m)
+    step = math.hypot(gs[0] - c4[0], gs[1] - c4[1]) / n
+    assert math.hypot(tx - first[0], ty - first[1]) <= step + 1e-9
+    if _triangle_margin(gs, tri) > m:
+        assert _triangle_margin((tx, ty), tri) == pytest.approx(
+            max(m, _triangle_margin(c4, tri)), abs=1e-7)
+
+
+def _shift_end(goals: Goals, before: Controller | None) -> tuple[Reference, tuple[float, float]]:
+    """Φ1[xy|012] on the ideal robot from the neutral stance, after ``before`` (another
+    shift, which moves the body and not the feet); the reference and its COM at the end."""
+    ref = Reference.neutral(P)
+    if before is not None:
+        run_activation(KinematicBackend(ref), [before], ref, CP)
+    (ctrl,) = controllers_of(Action("phi1[xy|012]", bindings=(
+        Binding(CONTACT, "Φ1", ("0", "1", "2"), ("x", "y")),)), goals)
+    run_activation(KinematicBackend(ref), [ctrl], ref, CP)
+    return ref, ref.com_xy()
+
+
+def test_a_stance_shift_ends_where_the_feet_say_wherever_the_body_starts() -> None:
+    """With ``shift_from="stance"`` a shift onto 012 ends at the same COM from two starts
+    (the neutral pose, and after a shift onto 013 or 123), within the body tolerance of
+    shift_target of the feet and with at least the margin inside 012; from the body's
+    start (``"body"``) the same shifts end apart."""
+    from sim.geometry import stability_margin
+
+    stance = Goals(shift_margin=0.02, shift_from="stance")
+    body = Goals(shift_margin=0.02)
+    starts = [None, Controller(CONTACT, (0, 1, 3), Output("xy")),
+              Controller(CONTACT, (1, 2, 3), Output("xy"))]
+    ends = []
+    for before in starts:
+        ref, com = _shift_end(stance, before)
+        feet = [(f[0], f[1]) for f in ref.feet]
+        tx, ty = shift_target(feet, (0, 1, 2), 0.02 + SHIFT_DEPTH)
+        assert math.hypot(com[0] - tx, com[1] - ty) < CP.tol_body + 1e-4
+        assert stability_margin(com, [feet[i] for i in (0, 1, 2)]) >= 0.02
+        ends.append(com)
+    assert max(math.dist(a, b) for a in ends for b in ends) < 2 * CP.tol_body
+    old = [_shift_end(body, before)[1] for before in starts]
+    assert max(math.dist(a, b) for a in old for b in old) > 0.01
+
+
+def test_the_cli_knows_the_shift_goals() -> None:
+    from sim.cli import _SHIFT_FROM
+
+    assert _SHIFT_FROM == SHIFT_FROM
 
 
 def test_stride_gradient_is_the_objectives_derivative() -> None:

@@ -83,11 +83,14 @@ def test_audit_goals_take_a_value_or_none_as_deds_learn_does(
                         (["--stride", "0.02,0.04"], Goals(stride=(0.02, 0.04))),
                         (["--stride", "0.02,0.04", "--shift-margin", "none"],
                          Goals(stride=(0.02, 0.04))),
-                        (["--shift-margin", "0.02"], Goals(shift_margin=0.02))):
+                        (["--shift-margin", "0.02"], Goals(shift_margin=0.02)),
+                        (["--shift-margin", "0.02", "--shift-from", "stance"],
+                         Goals(shift_margin=0.02, shift_from="stance"))):
         with pytest.raises(StopError):
             main(["audit", str(SPEC), "--steps", "3", *argv])
         assert seen.pop() == goals, argv
     assert main(["audit", str(SPEC), "--shift-margin", "nope"]) == 2
+    assert main(["audit", str(SPEC), "--shift-from", "stance"]) == 2  # no margin
 
 
 def test_a_run_with_a_feature_resumes_exactly_and_draws_its_gait(tmp_path: Path) -> None:

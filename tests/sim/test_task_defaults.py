@@ -48,7 +48,7 @@ def test_walk_defaults_are_the_walking_basis_crawl_goals_stance_reward_and_optim
     cfg = _config("--task", "walk")
     assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped_crawl.toml")
     assert tuple(cfg.env["stride"]) == (0.02, 0.04)
-    assert cfg.env["shift_margin"] == 0.02
+    assert cfg.env["shift_margin"] == 0.02 and cfg.env["shift_from"] == "stance"
     assert "actions" not in cfg.env  # every action of the spec: no subset
     assert cfg.q0 == 20.0
     assert cfg.method == "q" and cfg.memory == "none" and cfg.feature == "none"
@@ -60,7 +60,7 @@ def test_walk_defaults_are_the_walking_basis_crawl_goals_stance_reward_and_optim
 def test_turn_defaults_are_the_full_basis_and_the_paper_objectives() -> None:
     cfg = _config("--task", "turn")
     assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped.toml")
-    assert "stride" not in cfg.env and "shift_margin" not in cfg.env
+    assert not {"stride", "shift_margin", "shift_from"} & set(cfg.env)
     assert cfg.q0 == 2.0
     assert cfg.weights == DEFAULT_WEIGHTS.to_dict()
     assert (cfg.explore_until, cfg.steps) == (20_000, 25_000)
@@ -71,17 +71,23 @@ def test_flags_override_the_walk_defaults_and_none_restores_the_paper_objectives
                   "--shift-margin", "none", "--q0", "2", "--weight", "walk_forward=100",
                   "--weight", "walk_stance=0")
     assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped.toml")
-    assert "stride" not in cfg.env and "shift_margin" not in cfg.env
+    assert not {"stride", "shift_margin", "shift_from"} & set(cfg.env)
     assert cfg.q0 == 2.0
     assert cfg.weights == DEFAULT_WEIGHTS.to_dict()
     cfg = _config("--task", "walk", "--stride", "0.04,0.08", "--weight", "walk_rotation=3")
     assert tuple(cfg.env["stride"]) == (0.04, 0.08) and cfg.env["shift_margin"] == 0.02
     assert cfg.weights["walk_rotation"] == 3.0 and cfg.weights["walk_stance"] == 100.0
+    # "body" is the env config's default, and runs made before the option had it
+    assert "shift_from" not in _config("--task", "walk", "--shift-from", "body").env
+    assert _config("--task", "turn", "--shift-margin", "0.02",
+                   "--shift-from", "stance").env["shift_from"] == "stance"
+    with pytest.raises(LearnArgsError, match="--shift-from stance needs a shift margin"):
+        _config("--task", "walk", "--shift-margin", "none", "--shift-from", "stance")
 
 
 def test_the_abstract_env_takes_no_controller_goals() -> None:
     cfg = _config("--task", "walk", "--env", "abstract")
-    assert "stride" not in cfg.env and "shift_margin" not in cfg.env
+    assert not {"stride", "shift_margin", "shift_from"} & set(cfg.env)
     with pytest.raises(LearnArgsError, match="needs a robot"):
         _config("--task", "walk", "--env", "abstract", "--stride", "0.02,0.04")
     _config("--task", "walk", "--env", "abstract", "--stride", "none")  # nothing to refuse
