@@ -468,8 +468,7 @@ def direction(ref: Reference, ctrl: Controller) -> Direction:
                                   ctrl.shift_margin + SHIFT_DEPTH)
             cx, cy = ref.com_xy()
             step = np.zeros(N_COORDS)
-            if ctrl.output.kind == "xy":
-                step[0], step[1] = tx - cx, ty - cy
+            step[0], step[1] = tx - cx, ty - cy  # with_goals sets a margin on xy shifts only
             return Direction(d.gradient, step)
         if ctrl.shift_margin is not None and stability_margin(
                 ref.com_xy(), [(ref.feet[i][0], ref.feet[i][1]) for i in ctrl.legs]

@@ -104,6 +104,7 @@ from typing import Any
 from sim.action_sets import ACTION_SETS, action_subset
 from sim.cli import stride_pair
 from sim.control_params import ControlParams
+from sim.controllers import SHIFT_FROM
 from sim.env_config import EnvConfig
 from sim.runs import control_params, env_config, robot_env, run_task
 from sim.spec import default_spec_path
@@ -165,6 +166,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_robot(cfg: Any) -> tuple[Spec, Any]:
+    """A run's spec (its action set) and its robot, reset with the run's seed: where a
+    replay of its log starts."""
+    spec = action_set(cfg.env.get("spec", "specs/quadruped.toml"),
+                      cfg.env.get("actions", "paper"))
+    env_cfg = EnvConfig.from_dict(cfg.env)
+    env = robot_env(env_cfg, spec, backend=env_cfg.kind, task="walk")
+    env.reset(seed=cfg.seed)
+    return spec, env
+
+
 def cmd_trap(args: argparse.Namespace) -> int:
     from sim.geometry import stability_margin
     from sim.tasks import reward
@@ -178,12 +190,8 @@ def cmd_trap(args: argparse.Namespace) -> int:
     if at is None:
         at = len(rows) - still_tail(rows, translation=1e-4, rotation=math.inf)
         print(f"the last {len(rows) - at} of {len(rows)} activations did not move the robot")
-    spec = action_set(cfg.env.get("spec", "specs/quadruped.toml"),
-                      cfg.env.get("actions", "paper"))
+    spec, env = _run_robot(cfg)
     sup = compile_spec(spec)
-    env_cfg = EnvConfig.from_dict(cfg.env)
-    env = robot_env(env_cfg, spec, backend=env_cfg.kind, task="walk")
-    env.reset(seed=cfg.seed)
     for row in rows[:at]:
         if row["reset"]:
             raise SystemExit("the log has a reset before that step: not replayable here")
@@ -226,11 +234,7 @@ def cmd_feet(args: argparse.Namespace) -> int:
     cfg = read_config(args.run)
     rows = read_log(args.run)
     until = len(rows) if args.until is None else min(args.until, len(rows))
-    spec = action_set(cfg.env.get("spec", "specs/quadruped.toml"),
-                      cfg.env.get("actions", "paper"))
-    env_cfg = EnvConfig.from_dict(cfg.env)
-    env = robot_env(env_cfg, spec, backend=env_cfg.kind, task="walk")
-    env.reset(seed=cfg.seed)
+    _, env = _run_robot(cfg)
     print("| activation | DEDS state | foot 0 | foot 1 | foot 2 | foot 3 | at a limit since the "
           "last line |")
     print("| ---: | --- | ---: | ---: | ---: | ---: | ---: |")
@@ -860,7 +864,7 @@ def _goal_options(p: argparse.ArgumentParser) -> None:
                         "(sim.controllers.Goals)")
     p.add_argument("--shift-margin", type=float, default=None, metavar="M",
                    help="body shifts onto three legs converge at this stability margin (m)")
-    p.add_argument("--shift-from", choices=("body", "stance"), default=None,
+    p.add_argument("--shift-from", choices=SHIFT_FROM, default=None,
                    help="where a shift with a margin stops: the first point that far inside "
                         "on the way from the body or from the four feet's centre")
 
