@@ -40,6 +40,9 @@ from supervisor.ir import Action, Binding
 
 CONTACT = "contact"
 POSTURE = "posture"
+#: posture with a loose goal: a predicate-only controller (no action of its own) whose
+#: convergence says that a foot stands within reach of its posture goal
+REACH = "reach"
 SYMBOL: dict[str, str] = {CONTACT: "Φ1", POSTURE: "Φ2"}
 ASCII_SYMBOL: dict[str, str] = {"Φ1": "phi1", "Φ2": "phi2"}
 LEGS: tuple[str, ...] = ("0", "1", "2", "3")

@@ -125,6 +125,10 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             control or ControlParams(),
             critical_margins=(th.contact_margin_hold, th.contact_margin, th.contact_margin_all),
         )
+        if th.contact_margin_lift is not None:
+            # a stance that holds at the end of a body motion can carry its free leg's swing
+            self.control = dataclasses.replace(self.control,
+                                               support_margin=th.contact_margin_lift)
         if task not in ("none", "turn", "walk"):
             raise ValueError(f"task must be 'none', 'turn' or 'walk', not {task!r}")
         if backend not in ("pybullet", "kinematic"):

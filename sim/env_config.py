@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from sim.control_params import ControlParams
     from sim.controllers import Goals
     from sim.physics import PhysicsParams
+    from sim.predicates import Thresholds
 
 
 @dataclass(frozen=True)
@@ -39,8 +40,9 @@ class EnvConfig:
     (``PhysicsParams.position_gain``; 0.3 reproduces runs made before the servos were
     softened). Controller goals (robots only, :class:`sim.controllers.Goals`): ``stride``
     (front, rear forward offsets of the single-leg posture goals, m), ``shift_margin`` (m)
-    and ``shift_from`` (``"body"`` or ``"stance"``; None: ``"body"``). ``world_seed`` and
-    ``delay``: the abstract env's.
+    and ``shift_from`` (``"body"`` or ``"stance"``; None: ``"body"``). Predicates (robots
+    only): ``lift_margin`` (m, :attr:`sim.predicates.Thresholds.contact_margin_lift`; None:
+    off). ``world_seed`` and ``delay``: the abstract env's.
     """
 
     spec: str
@@ -56,6 +58,7 @@ class EnvConfig:
     stride: tuple[float, float] | None = None
     shift_margin: float | None = None
     shift_from: str | None = None
+    lift_margin: float | None = None
     world_seed: int = 1234
     delay: float = 0.0
 
@@ -67,7 +70,7 @@ class EnvConfig:
                   "yaw_servo_gain": self.yaw_servo_gain,
                   "placement_reach": self.placement_reach, "viable_margin": self.viable_margin,
                   "stride": self.stride, "shift_margin": self.shift_margin,
-                  "shift_from": self.shift_from}
+                  "shift_from": self.shift_from, "lift_margin": self.lift_margin}
         if self.kind == "abstract":
             set_ = [k for k, v in motion.items() if v is not None]
             if set_:
@@ -90,6 +93,7 @@ class EnvConfig:
             raise EnvConfigError(f"delay must be >= 0 (s), not {self.delay!r}")
         if self.kind != "abstract":
             self.goals()  # Goals holds the rules for valid controller goals
+            self.thresholds()  # Thresholds holds the rules for valid predicate thresholds
             self.control_params()  # ControlParams holds the rules for valid motion settings
 
     @classmethod
@@ -115,7 +119,8 @@ class EnvConfig:
         """The set fields, in the order the CLI has always written them."""
         out: dict[str, Any] = {"kind": self.kind, "spec": self.spec}
         for k in ("lift_guard", "swing_speed", "yaw_servo_gain", "placement_reach",
-                  "viable_margin", "servo_gain", "stride", "shift_margin", "shift_from"):
+                  "viable_margin", "servo_gain", "stride", "shift_margin", "shift_from",
+                  "lift_margin"):
             v = getattr(self, k)
             if v is not None:
                 out[k] = list(v) if k == "stride" else v
@@ -164,6 +169,20 @@ class EnvConfig:
         try:
             return Goals(stride=self.stride, shift_margin=self.shift_margin,
                          shift_from="body" if self.shift_from is None else self.shift_from)
+        except ValueError as exc:
+            raise EnvConfigError(str(exc)) from None
+
+    def thresholds(self) -> Thresholds | None:
+        """The predicate ``Thresholds`` these options ask for (None: the defaults)."""
+        if self.lift_margin is None:
+            return None
+        from sim.predicates import Thresholds
+
+        m = self.lift_margin
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not math.isfinite(m):
+            raise EnvConfigError(f"lift_margin must be a margin in m, not {m!r}")
+        try:
+            return Thresholds(contact_margin_lift=float(m))
         except ValueError as exc:
             raise EnvConfigError(str(exc)) from None
 

@@ -7,6 +7,11 @@
   most ``posture_tol_leg`` for one leg, ``posture_tol_all`` for several. With stride goals
   (:class:`sim.controllers.Goals`) a single leg's instead means: its foot is on the ground
   within ``stride_tol`` of its stride foothold.
+* ``p(reach, {l})``: foot ``l`` is on the ground within ``reach_tol`` (m) of its posture
+  goal in the body frame (its stride foothold, or its neutral place without stride goals):
+  the posture controller's convergence with a loose goal. It says where a foot stands
+  relative to the body once the body has moved on from it, which the stance and posture
+  predicates do not.
 
 Both are Schmitt triggers (hold thresholds while true), see :class:`Thresholds`.
 
@@ -19,7 +24,15 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from sim.controllers import CONTACT, PAPER_GOALS, POSTURE, Goals, _parse_legs, posture_cost
+from sim.controllers import (
+    CONTACT,
+    PAPER_GOALS,
+    POSTURE,
+    REACH,
+    Goals,
+    _parse_legs,
+    posture_cost,
+)
 from sim.geometry import stability_margin
 from sim.kinematics import Measurement
 from sim.robot import RobotParams
@@ -63,6 +76,9 @@ class Thresholds:
         with stride goals (:class:`sim.controllers.Goals`), max. distance (m) of a foot on
         the ground from its stride foothold for its single-leg posture predicate to become
         true (while it holds: ``stride_tol * posture_hold``).
+    reach_tol, reach_hold
+        max. distance (m) of a foot on the ground from its posture goal for its reach
+        predicate to become true / to keep holding.
     frame_drift
         at the end of an activation, a three-leg stance the action does not drive (not in
         its frame: no foot of the stance moves and the body does not translate) becomes
@@ -73,6 +89,15 @@ class Thresholds:
         :meth:`PredicateEvaluator.latch`). ``contact_margin_all`` is at most
         ``contact_margin_hold - frame_drift``, so a triangle kept true this way still
         implies the four-leg stance.
+    contact_margin_lift
+        None, or the margin (m) a three-leg stance needs *at the end of an activation that
+        drives it* (in its frame) to stay true: the margin at which the swing of its free
+        leg may start (the env sets ``ControlParams.support_margin`` to it). Between the
+        hold threshold and the swing's margin a stance would be true while the one action
+        it enables, lifting its free leg, is refused: a difference the state does not show.
+        During the activation the hold threshold still applies, and a stance outside the
+        frame keeps the frame-drift rule (the swing of its own free leg may take the COM
+        a few mm towards its edge).
     tilt_max
         safety: a fall when the body's z axis tilts more than this (rad) from vertical.
     com_outside_tol, com_outside_time
@@ -90,7 +115,10 @@ class Thresholds:
     posture_tol_all: float = 0.05
     posture_hold: float = 1.5
     stride_tol: float = 0.01
+    reach_tol: float = 0.08
+    reach_hold: float = 0.09
     frame_drift: float = 0.001
+    contact_margin_lift: float | None = None
     tilt_max: float = 0.10
     com_outside_tol: float = 0.005
     com_outside_time: float = 0.10
@@ -115,10 +143,22 @@ class Thresholds:
                              "does not drive it need not imply the four-leg stance), got "
                              f"{self.contact_margin_all}, {self.contact_margin_hold} and "
                              f"{self.frame_drift}")
+        lift = self.contact_margin_lift
+        if lift is not None and not self.contact_margin_hold <= lift <= self.contact_margin:
+            raise ValueError("Thresholds: need contact_margin_hold <= contact_margin_lift <= "
+                             f"contact_margin, got {self.contact_margin_hold}, {lift} and "
+                             f"{self.contact_margin}")
         if self.posture_hold < 1.0:
             raise ValueError(f"Thresholds: posture_hold must be >= 1, got {self.posture_hold}")
         if not self.stride_tol > 0.0:
             raise ValueError(f"Thresholds: stride_tol must be > 0 (m), got {self.stride_tol}")
+        if not self.reach_tol >= self.stride_tol * self.posture_hold:
+            raise ValueError("Thresholds: need reach_tol >= stride_tol * posture_hold (a foot "
+                             "at its stride foothold is within reach of it), got "
+                             f"{self.reach_tol} and {self.stride_tol * self.posture_hold}")
+        if not self.reach_hold >= self.reach_tol:
+            raise ValueError("Thresholds: need reach_hold >= reach_tol, got "
+                             f"{self.reach_hold} and {self.reach_tol}")
 
 
 @dataclass(frozen=True)
@@ -131,14 +171,17 @@ class PredicateRule:
 
     @classmethod
     def from_predicate(cls, pred: Predicate) -> PredicateRule:
-        if pred.controller not in (CONTACT, POSTURE):
+        if pred.controller not in (CONTACT, POSTURE, REACH):
             raise ValueError(
                 f"predicate {pred.name!r}: the simulator evaluates only predicates of the "
-                f"'contact' and 'posture' controllers, not {pred.controller!r}"
+                f"'contact', 'posture' and 'reach' controllers, not {pred.controller!r}"
             )
         legs = _parse_legs(pred.inputs)
         if pred.controller == CONTACT and len(legs) < 3:
             raise ValueError(f"predicate {pred.name!r}: a contact stance needs 3 or 4 legs")
+        if pred.controller == REACH and len(legs) != 1:
+            raise ValueError(f"predicate {pred.name!r}: a reach predicate is of one leg, "
+                             f"not {len(legs)}")
         return cls(pred.name, pred.controller, legs)
 
 
@@ -152,7 +195,8 @@ def posture_of(params: RobotParams, m: Measurement, legs: Sequence[int]) -> floa
 
 
 def stride_error(params: RobotParams, m: Measurement, leg: int, stride: float) -> float:
-    """Distance (m) of leg ``leg``'s measured foot from its stride foothold."""
+    """Distance (m) of leg ``leg``'s measured foot from its stride foothold (``stride`` 0:
+    from its neutral place)."""
     c, s = math.cos(m.yaw), math.sin(m.yaw)
     dx, dy = m.feet[leg][0] - m.body[0], m.feet[leg][1] - m.body[1]
     nx, ny, _ = params.neutral_foot_body(leg)
@@ -164,6 +208,10 @@ def holds(
     goals: Goals = PAPER_GOALS,
 ) -> bool:
     """The predicate's value on ``m``; ``was`` is its previous value (hysteresis)."""
+    if rule.controller == REACH:
+        leg = rule.legs[0]
+        tol = th.reach_hold if was else th.reach_tol
+        return m.contacts[leg] and stride_error(params, m, leg, goals.stride_of(leg) or 0.0) <= tol
     stride = goals.stride_of(rule.legs[0]) if rule.controller == POSTURE else None
     if stride is not None and len(rule.legs) == 1:
         tol = th.stride_tol * th.posture_hold if was else th.stride_tol
@@ -214,8 +262,13 @@ class PredicateEvaluator:
         )
         self._posture: tuple[tuple[int, tuple[int, ...], float, float], ...] = tuple(
             (i, r.legs, tol, tol * th.posture_hold)
-            for i, r in enumerate(self.rules) if r.controller != CONTACT and i not in strided
+            for i, r in enumerate(self.rules) if r.controller == POSTURE and i not in strided
             for tol in (th.posture_tol_leg if len(r.legs) == 1 else th.posture_tol_all,)
+        )
+        #: the reach rules, in the stride rules' form (stride 0: the neutral place)
+        self._reach: tuple[tuple[int, int, float, float, float], ...] = tuple(
+            (i, r.legs[0], goals.stride_of(r.legs[0]) or 0.0, th.reach_tol, th.reach_hold)
+            for i, r in enumerate(self.rules) if r.controller == REACH
         )
 
     @property
@@ -264,7 +317,7 @@ class PredicateEvaluator:
                     total += c
                 if total <= (hold if prev >> i & 1 else strict):
                     out |= 1 << i
-        for i, leg, d, strict, hold in self._stride:
+        for i, leg, d, strict, hold in self._stride + self._reach:
             if contacts[leg] and stride_error(self.params, m, leg, d) <= (
                     hold if prev >> i & 1 else strict):
                 out |= 1 << i
@@ -282,13 +335,22 @@ class PredicateEvaluator:
         between its two thresholds, where the next activation's creep would flip it. A
         predicate outside the frame keeps the hysteresis of ``start`` (a threshold crossed
         only in passing does not latch), and a three-leg stance outside the frame changes
-        only ``frame_drift`` past its threshold (the body's creep).
+        only ``frame_drift`` past its threshold (the body's creep). With
+        ``contact_margin_lift``, a three-leg stance in the frame that holds at the last tick
+        stays true only at that margin.
         """
         out = self.state(m, (last & frame) | (start & ~frame))
+        th = self.thresholds
+        com = (m.com[0], m.com[1])
+        if th.contact_margin_lift is not None:
+            for i, legs, _strict, _hold in self._contact:
+                bit = 1 << i
+                if (out & bit & frame & last and len(legs) == 3
+                        and stability_margin(com, [(m.feet[k][0], m.feet[k][1]) for k in legs])
+                        < th.contact_margin_lift):
+                    out &= ~bit
         changed = (out ^ start) & ~frame
         if changed:
-            th = self.thresholds
-            com = (m.com[0], m.com[1])
             lift = self.params.foot_height() + th.contact_height_hold
             for i, legs, _strict, hold in self._contact:
                 bit = 1 << i

@@ -93,6 +93,7 @@ def robot_env(env_cfg: EnvConfig, spec: Spec, backend: str = "pybullet", **kwarg
 
     return QuadrupedDedsEnv(spec=spec, backend=backend,
                             control=control_params(env_cfg), goals=env_cfg.goals(),
+                            thresholds=env_cfg.thresholds(),
                             physics=env_cfg.physics_params(), **kwargs)
 
 

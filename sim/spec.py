@@ -23,8 +23,9 @@ from supervisor.spec.controlbasis.basis import VARIANT_ASCII, VARIANT_SYMBOL
 
 #: the specs shipped with the package (``sim/data``, links to ``specs/``), by name:
 #: ``quadruped`` is the paper's full control basis (482 actions), ``quadruped_crawl`` its
-#: walking basis (12 actions: body shifts onto a triangle, single legs to their posture)
-SHIPPED_SPECS: tuple[str, ...] = ("quadruped", "quadruped_crawl")
+#: walking basis (12 actions: body shifts onto a triangle, single legs to their posture),
+#: ``quadruped_walk`` the walking basis with reach predicates (the same 12 actions)
+SHIPPED_SPECS: tuple[str, ...] = ("quadruped", "quadruped_crawl", "quadruped_walk")
 
 
 def shipped_spec_path(name: str) -> str:
@@ -47,8 +48,8 @@ def quadruped_spec() -> Spec:
 
 
 def check_robot_spec(spec: Spec) -> None:
-    """Raise ValueError unless the robot can run ``spec``: every predicate a contact or
-    posture predicate on legs, every action bound to the quadruped's controllers."""
+    """Raise ValueError unless the robot can run ``spec``: every predicate a contact,
+    posture or reach predicate on legs, every action bound to the quadruped's controllers."""
     from sim.controllers import controllers_of
     from sim.predicates import PredicateRule
 

@@ -68,7 +68,9 @@ class TaskDefaults:
 
     ``spec``: a shipped spec (:data:`sim.spec.SHIPPED_SPECS`); ``stride`` /
     ``shift_margin`` / ``shift_from``: the controller goals (:class:`sim.controllers.Goals`,
-    None: the paper's objectives); ``q0``: the initial Q-value; ``weights``: overrides of
+    None: the paper's objectives); ``lift_margin``: the stances' margin at the end of a body
+    motion (:attr:`sim.predicates.Thresholds.contact_margin_lift`, None: off); ``q0``: the
+    initial Q-value; ``weights``: overrides of
     :data:`DEFAULT_WEIGHTS`. Walking's were chosen on the ideal robot with seeds 0-15
     (docs/results.md, "The paper's walking trial", "Why these defaults").
     """
@@ -78,6 +80,7 @@ class TaskDefaults:
     stride: tuple[float, float] | None = None
     shift_margin: float | None = None
     shift_from: str | None = None
+    lift_margin: float | None = None
     weights: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
@@ -87,14 +90,19 @@ class TaskDefaults:
 
             Goals(stride=self.stride, shift_margin=self.shift_margin,
                   shift_from=self.shift_from)
+        if self.lift_margin is not None:
+            from sim.predicates import Thresholds
+
+            Thresholds(contact_margin_lift=self.lift_margin)
 
 
 TASK_DEFAULTS: dict[TaskName, TaskDefaults] = {
     # the full basis, the body's progress and rotation, a small optimism
     "turn": TaskDefaults(spec="quadruped", q0=2.0),
-    # the walking basis, short crawl goals, the stance's progress, a large optimism
+    # the walking basis, short crawl goals, stances that can carry a swing, the stance's
+    # progress, a large optimism
     "walk": TaskDefaults(spec="quadruped_crawl", q0=20.0, stride=(0.02, 0.04),
-                         shift_margin=0.02, shift_from="stance",
+                         shift_margin=0.02, shift_from="stance", lift_margin=0.016,
                          weights=(("walk_forward", 0.0), ("walk_stance", 100.0))),
 }
 

@@ -275,13 +275,13 @@ def test_the_committed_learned_crawl_walks_on_the_walking_basis_with_its_goals()
 
 
 def test_the_committed_paper_walk_crawl_walks_with_shifts_from_the_stance() -> None:
-    """docs/results/paper-walk-policy.json (the crawl plain Q learns with the defaults of
-    ``deds learn --task walk``, seed 300 of paper-walk) walks the ideal robot under the
-    default goals, shifts from the stance; with shifts from the body it does not."""
+    """docs/results/paper-walk-hold-policy.json (the crawl plain Q learns without the lift
+    margin, seed 300 of paper-walk-hold) walks the ideal robot under the default goals,
+    shifts from the stance; with shifts from the body it does not."""
     from benchmarks.experiments.walk_trials import execute_policy
     from sim.tasks import TASK_DEFAULTS
 
-    policy = json.loads((ROOT / "docs/results/paper-walk-policy.json").read_text())
+    policy = json.loads((ROOT / "docs/results/paper-walk-hold-policy.json").read_text())
     spec = str(ROOT / "specs/quadruped_crawl.toml")
     d = TASK_DEFAULTS["walk"]
     assert d.shift_from == "stance"
@@ -315,7 +315,7 @@ def test_policy_of_a_run_executes_on_the_runs_spec_and_goals(
         walk_trials.main(["policy", str(run), "--backend", "kinematic"])
     assert Path(str(seen["spec"])).name == "quadruped_crawl.toml"
     assert seen["stride"] == (0.02, 0.04) and seen["shift_margin"] == 0.02
-    assert seen["shift_from"] == "stance"
+    assert seen["shift_from"] == "stance" and seen["lift_margin"] == 0.016
     seen.clear()
     with pytest.raises(SystemExit, match="stop here"):
         walk_trials.main(["policy", str(run), "--backend", "kinematic", "--spec",
@@ -369,3 +369,22 @@ def test_feet_prints_the_replayed_feet_and_the_activations_at_a_limit(
         assert int(cells[0].replace(",", "")) == t
         assert [int(c.removesuffix(" mm")) for c in cells[2:6]] == xs
         assert cells[6] == ("–" if frac is None else f"{frac:.2f}")
+
+
+def test_lift_probe_bins_placements_by_the_margin_the_swing_guard_reads() -> None:
+    """``walk_trials lift`` against the swing guard's rule (sim.activation): a placement
+    whose triangle is inside by less than ``support_margin`` is refused, one from it on
+    reaches its foothold. The guard is moved to 12 mm to see both sides of it move."""
+    from benchmarks.experiments.walk_trials import lift_probe
+
+    spec = str(ROOT / "specs/quadruped_crawl.toml")
+    for guard in (0.016, 0.012):
+        r = lift_probe(spec, steps=300, seed=0, stride=(0.02, 0.04), shift_margin=0.02,
+                       shift_from="stance", guard=guard)
+        assert r.swings > 0 and r.falls == 0
+        assert sum(x for _b, x, _y in r.placements) > 0  # some refusals to check
+        for low, refused, reached in r.placements:
+            if refused:
+                assert low < guard, (guard, low)
+            if reached:
+                assert low + 0.002 > guard, (guard, low)

@@ -27,6 +27,16 @@ reach limit (a trial stuck with a foot left behind shows both).
 
     python -m benchmarks.experiments.walk_trials feet sweeps/paper-walk-body/seed-200
 
+``lift``: does a stance that holds let its free leg be lifted? Uniform supervised
+exploration; every single-leg placement that starts with its leg's triangle stable is
+binned by that triangle's margin at the start (refused: the foot did not reach its posture
+goal), and every swing is measured for how far its triangle's margin fell while the foot
+was in the air and from start to end. ``--guard M`` sets the swing's start margin
+(``ControlParams.support_margin``), ``--lift-margin M`` the stances' (``EnvConfig``).
+
+    python -m benchmarks.experiments.walk_trials lift --spec specs/quadruped_crawl.toml \
+        --stride 0.02,0.04 --shift-margin 0.02 --shift-from stance --backend kinematic
+
 ``cycle``: what a hand-written cycle of actions does per cycle (forward, lateral, rotation)
 - whether an action set can walk at all.
 
@@ -322,7 +332,8 @@ def cmd_cycle(args: argparse.Namespace) -> int:
     gait = Gait("cycle", prelude=(), cycle=tuple(n.strip() for n in args.actions.split(",")))
     env = _robot(load_spec(args.spec), args.spec, args.backend,
                  placement_reach=args.placement_reach, stride=args.stride,
-                 shift_margin=args.shift_margin, shift_from=args.shift_from)
+                 shift_margin=args.shift_margin, shift_from=args.shift_from,
+                 lift_margin=args.lift_margin)
     rep = run_gait(gait, args.cycles, env=env, seed=args.seed)
     env.close()
     for k, c in enumerate(rep.cycles, start=1):
@@ -483,19 +494,22 @@ class PolicyRun:
     falls: int
     actions: tuple[int, ...]  # every executed action, from the reset
     fsm_dot: str  # the policy as a finite-state controller (DOT), outcomes as observed
+    #: the feet's fore-aft offsets (m) from their posture goals in the body frame after an
+    #: activation of the second half: the smallest and the largest over the four feet
+    foot_range: tuple[float, float] = (0.0, 0.0)
 
 
 def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = "pybullet",
                    steps: int = 600, seed: int = 0, servo_gain: float | None = None,
                    stride: tuple[float, float] | None = None,
                    shift_margin: float | None = None, shift_from: str | None = None,
-                   epsilon: float = 0.0) -> PolicyRun:
+                   lift_margin: float | None = None, epsilon: float = 0.0) -> PolicyRun:
     """Execute ``policy`` (state as text → action name) on the robot from a reset; a state
     it does not know, or whose action is not allowed there, gets a seeded uniform choice,
     and so does every activation with probability ``epsilon`` (a perturbation: does the
     policy find its gait again?). ``stride``, ``shift_margin``, ``shift_from``: the goals
-    (:class:`sim.controllers.Goals`). ``fallbacks`` counts the uniform choices of both
-    kinds."""
+    (:class:`sim.controllers.Goals`); ``lift_margin``: the stances' (``EnvConfig``).
+    ``fallbacks`` counts the uniform choices of both kinds."""
     import numpy as np
 
     from supervisor.learning.fsm import build_fsm, fsm_dot, most_likely_cycle
@@ -506,13 +520,16 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
     pi = policy_table(spec, policy, spec_path)
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, servo_gain=servo_gain, stride=stride,
-                        shift_margin=shift_margin, shift_from=shift_from)
+                        shift_margin=shift_margin, shift_from=shift_from,
+                        lift_margin=lift_margin)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
+    goals = env_cfg.goals()
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     fwd: list[float] = []
     rot: list[float] = []
     done: list[int] = []
+    offsets: list[tuple[float, ...]] = []
     model = TransitionModel()
     fallback = 0
     try:
@@ -528,12 +545,14 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
             model.observe(s, a, env.state, 0.0)
             fwd.append(info["translation_body"][0])
             rot.append(abs(info["rotation"]))
+            offsets.append(_goal_offsets(env, goals))
             if terminated:
                 break
     finally:
         falls = env.falls
         env.close()
     half = len(fwd) // 2
+    late = [x for row in offsets[half:] for x in row] or [0.0]
     on = {k: v for k, v in pi.items() if model.count(k, v)}
     start = next((k for k in on), spec.parse_state("{p5}"))
     fsm = build_fsm(on, model, start)
@@ -541,7 +560,20 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
                   {i: spec.actions[i].name for i in set(on.values())},
                   title="walking policy of the predicate state", highlight=most_likely_cycle(fsm))
     return PolicyRun(statistics.fmean(fwd[half:]), statistics.fmean(rot[half:]), len(fwd),
-                     fallback, falls, tuple(done), dot)
+                     fallback, falls, tuple(done), dot, (min(late), max(late)))
+
+
+def _goal_offsets(env: Any, goals: Any) -> tuple[float, ...]:
+    """Each foot's fore-aft offset (m) from its posture goal in the body frame (the stride
+    foothold, or its neutral place without stride goals)."""
+    m = env.measurement
+    c, s = math.cos(m.yaw), math.sin(m.yaw)
+    out = []
+    for leg in range(4):
+        dx, dy = m.feet[leg][0] - m.body[0], m.feet[leg][1] - m.body[1]
+        stride = (goals.stride_of(leg) if goals is not None else None) or 0.0
+        out.append(c * dx + s * dy - env.robot.neutral_foot_body(leg)[0] - stride)
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -659,8 +691,8 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
                  epsilons: tuple[float, ...] = (0.0, 0.1, 0.3, 1.0), steps: int = 4000,
                  eval_steps: int = 600, seed: int = 0, backend: str = "kinematic",
                  stride: tuple[float, float] | None = None, shift_margin: float | None = None,
-                 shift_from: str | None = None, gamma: float = 0.95,
-                 min_count: int = 5) -> list[RadiusRow]:
+                 shift_from: str | None = None, lift_margin: float | None = None,
+                 gamma: float = 0.95, min_count: int = 5) -> list[RadiusRow]:
     """How far from a walking policy's own distribution the predicate model still says walk.
 
     Per ``epsilon``: ``steps`` activations of ``policy`` from a reset, each replaced by a
@@ -679,7 +711,7 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
     pi = policy_table(spec, policy, spec.name)
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, stride=stride, shift_margin=shift_margin,
-                        shift_from=shift_from)
+                        shift_from=shift_from, lift_margin=lift_margin)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
 
     def act(rng: np.random.Generator, table: Mapping[int, int], eps: float) -> int:
@@ -737,7 +769,7 @@ def cmd_radius(args: argparse.Namespace) -> int:
                             steps=args.steps, eval_steps=args.eval_steps, seed=args.seed,
                             backend=args.backend, stride=args.stride,
                             shift_margin=args.shift_margin, shift_from=args.shift_from,
-                            gamma=args.gamma,
+                            lift_margin=args.lift_margin, gamma=args.gamma,
                             min_count=args.min_count)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
@@ -806,6 +838,7 @@ def cmd_policy(args: argparse.Namespace) -> int:
         args.stride = env.stride if args.stride is None else args.stride
         args.shift_margin = env.shift_margin if args.shift_margin is None else args.shift_margin
         args.shift_from = env.shift_from if args.shift_from is None else args.shift_from
+        args.lift_margin = env.lift_margin if args.lift_margin is None else args.lift_margin
     if args.spec is None:
         args.spec = default_spec_path()
     if args.write is not None:
@@ -816,13 +849,14 @@ def cmd_policy(args: argparse.Namespace) -> int:
         r = execute_policy(policy, args.spec, backend=args.backend, steps=args.steps,
                            seed=args.seed, servo_gain=args.servo_gain, stride=args.stride,
                            shift_margin=args.shift_margin, shift_from=args.shift_from,
-                           epsilon=args.epsilon)
+                           lift_margin=args.lift_margin, epsilon=args.epsilon)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     print(f"a policy of {len(policy)} DEDS states on {args.backend} ({r.activations} "
           f"activations, seed {args.seed}): second half forward {1000 * r.forward:.2f} mm per "
           f"activation, |rotation| {r.rotation:.4f} rad; {r.fallbacks} uniform choices, "
-          f"{r.falls} falls")
+          f"{r.falls} falls; the feet {1000 * r.foot_range[0]:+.1f} to "
+          f"{1000 * r.foot_range[1]:+.1f} mm forward of their posture goals")
     if args.dot is not None:
         from supervisor.export.render import render_file
 
@@ -833,7 +867,8 @@ def cmd_policy(args: argparse.Namespace) -> int:
 
         env = _robot(load_spec(args.spec), args.spec, "pybullet", task="none",
                      servo_gain=args.servo_gain, stride=args.stride,
-                     shift_margin=args.shift_margin, shift_from=args.shift_from)
+                     shift_margin=args.shift_margin, shift_from=args.shift_from,
+                     lift_margin=args.lift_margin)
         try:
             render_gif(r.actions[:args.gif_steps], args.gif, env=env, seed=args.seed, every=10)
         finally:
@@ -845,14 +880,15 @@ def cmd_policy(args: argparse.Namespace) -> int:
 def _robot(spec: Spec, spec_path: str, backend: str, *, task: str = "walk",
            placement_reach: float | None = None, servo_gain: float | None = None,
            stride: tuple[float, float] | None = None,
-           shift_margin: float | None = None, shift_from: str | None = None) -> Any:
+           shift_margin: float | None = None, shift_from: str | None = None,
+           lift_margin: float | None = None) -> Any:
     """The robot a run's env config with these options rebuilds; a bad option exits with
     its message."""
     try:
         cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, placement_reach=placement_reach,
                         servo_gain=servo_gain, stride=stride, shift_margin=shift_margin,
-                        shift_from=shift_from)
+                        shift_from=shift_from, lift_margin=lift_margin)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     return robot_env(cfg, spec, backend=backend, task=task)
@@ -867,6 +903,121 @@ def _goal_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--shift-from", choices=SHIFT_FROM, default=None,
                    help="where a shift with a margin stops: the first point that far inside "
                         "on the way from the body or from the four feet's centre")
+    p.add_argument("--lift-margin", type=float, default=None, metavar="M",
+                   help="a stance an activation drives holds at its end only with this "
+                        "margin (m), the one its free leg's swing needs (EnvConfig)")
+
+
+@dataclass(frozen=True)
+class LiftProbe:
+    """What :func:`lift_probe` measured."""
+
+    #: per 2-mm bin of the start margin (m, its lower edge): (refused, reached)
+    placements: tuple[tuple[float, int, int], ...]
+    swings: int
+    #: the largest fall (m, > 0) of the triangle's margin while the foot was up, and from
+    #: the start to the end of the swing
+    max_dip: float
+    max_end_drop: float
+    #: swings whose triangle fell below the stance's hold threshold while the foot was up
+    below_hold: int
+    unpredicted: int
+    falls: int
+
+
+def lift_probe(spec_path: str, *, steps: int = 3000, seed: int = 0,
+               backend: str = "kinematic", stride: tuple[float, float] | None = None,
+               shift_margin: float | None = None, shift_from: str | None = None,
+               lift_margin: float | None = None, guard: float | None = None) -> LiftProbe:
+    """Uniform supervised exploration, measuring each single-leg placement (module doc)."""
+    import collections
+    import dataclasses
+
+    import numpy as np
+
+    from sim.controllers import POSTURE, controllers_of
+    from sim.geometry import stability_margin
+
+    spec = load_spec(spec_path)
+    sup = compile_spec(spec)
+    env = _robot(spec, spec_path, backend, stride=stride, shift_margin=shift_margin,
+                 shift_from=shift_from, lift_margin=lift_margin)
+    if guard is not None:
+        env.control = dataclasses.replace(env.control, support_margin=guard)
+    # per action: (leg, its posture bit, its triangle's contact bit) of a lone placement
+    placement: dict[int, tuple[int, int, int]] = {}
+    for a, act in enumerate(spec.actions):
+        ctrls = controllers_of(act)
+        if len(ctrls) == 1 and ctrls[0].controller == POSTURE and ctrls[0].output.kind == "leg":
+            leg = ctrls[0].output.leg
+            tri = tuple(i for i in range(4) if i != leg)
+            pbit = next(i for i, r in enumerate(env.evaluator.rules)
+                        if r.controller == POSTURE and r.legs == (leg,))
+            cbit = next(i for i, r in enumerate(env.evaluator.rules)
+                        if r.controller == "contact" and r.legs == tri)
+            placement[a] = (leg, pbit, cbit)
+    hold = env.thresholds.contact_margin_hold
+    bins: dict[float, list[int]] = collections.defaultdict(lambda: [0, 0])
+    swings = below = unpredicted = falls = 0
+    max_dip = max_drop = 0.0
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    try:
+        for _ in range(steps):
+            s = env.state
+            allowed = tuple(sup.allowed(s))
+            a = int(allowed[int(rng.integers(len(allowed)))])
+            if a not in placement:
+                _, _, terminated, _, info = env.step(a)
+            else:
+                leg, pbit, cbit = placement[a]
+                tri = tuple(i for i in range(4) if i != leg)
+                m0 = env.measurement
+                start = stability_margin(m0.com_xy, m0.feet_xy(tri))
+                up: list[float] = []
+
+                def watch(m: Any, tri: tuple[int, ...] = tri, leg: int = leg,
+                          up: list[float] = up) -> None:
+                    if not m.contacts[leg]:
+                        up.append(stability_margin(m.com_xy, m.feet_xy(tri)))
+
+                with env.watching_ticks(watch):
+                    _, _, terminated, _, info = env.step(a)
+                if s >> cbit & 1 and not s >> pbit & 1:
+                    b = math.floor(start * 500.0) / 500.0
+                    bins[b][bool(env.state >> pbit & 1)] += 1
+                if up:
+                    swings += 1
+                    m1 = env.measurement
+                    end = stability_margin(m1.com_xy, m1.feet_xy(tri))
+                    max_dip = max(max_dip, start - min(up))
+                    max_drop = max(max_drop, start - end)
+                    below += min(up) < hold
+            unpredicted += env.state not in tuple(sup.successors(s, a))
+            if info["fall"]:
+                falls += 1
+            if terminated:
+                env.reset(seed=seed)
+    finally:
+        env.close()
+    rows = tuple((b, v[0], v[1]) for b, v in sorted(bins.items()))
+    return LiftProbe(rows, swings, max_dip, max_drop, below, unpredicted, falls)
+
+
+def cmd_lift(args: argparse.Namespace) -> int:
+    """Print :func:`lift_probe` as a markdown table and a summary line."""
+    r = lift_probe(args.spec, steps=args.steps, seed=args.seed, backend=args.backend,
+                   stride=args.stride, shift_margin=args.shift_margin,
+                   shift_from=args.shift_from, lift_margin=args.lift_margin, guard=args.guard)
+    print("| triangle's margin at the start | placements refused | reached |")
+    print("| --- | ---: | ---: |")
+    for b, refused, reached in r.placements:
+        print(f"| {1000 * b:.0f}–{1000 * b + 2:.0f} mm | {refused} | {reached} |")
+    print(f"{r.swings} swings: the triangle's margin fell by up to {1000 * r.max_dip:.2f} mm "
+          f"while the foot was up and by up to {1000 * r.max_end_drop:.2f} mm from start to "
+          f"end; {r.below_hold} swings took it below the hold threshold; "
+          f"{r.unpredicted} unpredicted outcomes, {r.falls} falls")
+    return 0
 
 
 def noop_fractions(run: str) -> tuple[float, float]:
@@ -1083,6 +1234,15 @@ def main(argv: list[str] | None = None) -> int:
     ra.add_argument("--gamma", type=float, default=0.95)
     ra.add_argument("--min-count", type=int, default=5)
     _goal_options(ra)
+    li = sub.add_parser("lift", help="does a stance that holds let its free leg be lifted?")
+    li.add_argument("--spec", default=default_spec_path())
+    li.add_argument("--steps", type=int, default=3000)
+    li.add_argument("--seed", type=int, default=0)
+    li.add_argument("--backend", default="kinematic", choices=("pybullet", "kinematic"))
+    li.add_argument("--guard", type=float, default=None, metavar="M",
+                    help="the margin (m) at which a swing may start "
+                         "(ControlParams.support_margin; default its 0.016)")
+    _goal_options(li)
     no = sub.add_parser("noops", help="how many of a run's activations changed nothing")
     no.add_argument("runs", nargs="+")
     cv = sub.add_parser("coverage", help="what a run's exploration tried of the supervised "
@@ -1128,6 +1288,7 @@ def main(argv: list[str] | None = None) -> int:
     return {"run": cmd_run, "trap": cmd_trap, "feet": cmd_feet, "demo": cmd_demo,
             "cycle": cmd_cycle, "radius": cmd_radius,
             "policy": cmd_policy, "noops": cmd_noops, "coverage": cmd_coverage,
+            "lift": cmd_lift,
             "search": cmd_search, "policy-search": cmd_policy_search,
             "table": cmd_table}[args.cmd](args)
 

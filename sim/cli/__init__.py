@@ -63,7 +63,8 @@ def stride_or_none(text: str) -> tuple[float, float] | str:
 
 
 def margin_or_none(text: str) -> float | str:
-    """``deds learn --shift-margin``: a margin (m) > 0, or ``none`` for the centroid."""
+    """``deds learn --shift-margin`` / ``--lift-margin``: a margin (m) > 0, or ``none`` (the
+    centroid / off)."""
     return NO_GOAL if text.strip().lower() == NO_GOAL else _positive(text)
 
 
@@ -201,6 +202,12 @@ def add_learn(sub: Any) -> None:
                         "point that far inside on the way from the body ('body') or from "
                         "the centre of the four feet ('stance', a goal the feet alone fix) "
                         "towards the triangle's centroid (default: stance walk)")
+    p.add_argument("--lift-margin", action=_Given, type=margin_or_none, metavar="M",
+                   help="predicates (sim.predicates.Thresholds.contact_margin_lift): a "
+                        "three-leg stance that an activation drives stays true at its end "
+                        "only with this margin (m), the one at which its free leg's swing "
+                        "may start, so a stable stance always lets its free leg be lifted; "
+                        "'none': off (default: 0.016 walk, none turn)")
     p.add_argument("--seed", action=_Given, type=_nonnegative_int, default=0,
                    help="seeds the learner's exploration and the environment")
     p.add_argument("--out", required=True, help="run directory to write (e.g. runs/NAME)")
@@ -208,8 +215,9 @@ def add_learn(sub: Any) -> None:
     p.add_argument("--spec", action=_Given,
                    help="control-basis spec of the robot: a file, or a shipped spec's name "
                         "(quadruped: the full basis, specs/quadruped.toml; quadruped_crawl: "
-                        "the walking basis, specs/quadruped_crawl.toml). Default: "
-                        "quadruped_crawl for walk, quadruped for turn")
+                        "the walking basis, specs/quadruped_crawl.toml; quadruped_walk: the "
+                        "walking basis with reach predicates, specs/quadruped_walk.toml). "
+                        "Default: quadruped_crawl for walk, quadruped for turn")
     p.add_argument("--env", action=_Given, choices=ENV_KINDS, default="pybullet",
                    help="pybullet (physics), kinematic (ideal robot) or abstract (no robot)")
     p.add_argument("--alpha", action=_Given, type=_unit, default=0.1, help="learning rate")
@@ -310,6 +318,8 @@ def add_audit(sub: Any) -> None:
                         "the centroid)")
     p.add_argument("--shift-from", choices=_SHIFT_FROM, default="body",
                    help="controller goals, as deds learn --shift-from")
+    p.add_argument("--lift-margin", type=margin_or_none, default=None, metavar="M",
+                   help="predicates, as deds learn --lift-margin (default: none, off)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress bar (there is none when stderr is not a terminal)")

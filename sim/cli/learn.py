@@ -68,6 +68,13 @@ def _goals(args: argparse.Namespace) -> tuple[Any, Any, str | None]:
     return goal_of(stride), margin, shift_from
 
 
+def _lift_margin(args: argparse.Namespace) -> float | None:
+    """``--lift-margin``, or the task's default where not given (``none``: off)."""
+    d = TASK_DEFAULTS[args.task]
+    lift = goal_of(d.lift_margin if args.lift_margin is None else args.lift_margin)
+    return None if lift is None else float(lift)
+
+
 def env_config_of(args: argparse.Namespace) -> EnvConfig:
     """The env config the flags ask for (validated: motion options need a robot); the
     spec and the controller goals default to the task's (:data:`sim.tasks.TASK_DEFAULTS`)."""
@@ -75,15 +82,18 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
                   "--hold-yaw": args.hold_yaw, "--servo-gain": args.servo_gain,
                   "--stride": args.stride not in (None, NO_GOAL),
                   "--shift-margin": args.shift_margin not in (None, NO_GOAL),
-                  "--shift-from": args.shift_from}
+                  "--shift-from": args.shift_from,
+                  "--lift-margin": args.lift_margin not in (None, NO_GOAL)}
     if args.env == "abstract":
         given = [k for k, v in robot_only.items() if v not in (None, False)]
         if given:
             raise LearnArgsError(f"{', '.join(given)} needs a robot (--env pybullet or "
                                  "kinematic)")
         stride, margin, shift_from = None, None, None  # the abstract env has no controllers
+        lift = None
     else:
         stride, margin, shift_from = _goals(args)
+        lift = _lift_margin(args)
     kw: dict[str, Any] = {"kind": args.env, "spec": resolve_spec(args.spec, args.task)}
     if args.no_lift_guard:
         kw["lift_guard"] = False
@@ -95,6 +105,8 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
         kw["shift_margin"] = margin
     if shift_from is not None:
         kw["shift_from"] = shift_from
+    if lift is not None:
+        kw["lift_margin"] = lift
     if args.servo_gain is not None:
         if args.env != "pybullet":
             raise LearnArgsError(f"--servo-gain is the PyBullet joint servos' stiffness: it "

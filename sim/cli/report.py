@@ -93,10 +93,19 @@ def cmd_audit(args: argparse.Namespace) -> int:
             goals = Goals(stride=stride, shift_margin=margin, shift_from=args.shift_from)
         except ValueError as exc:
             raise ReportArgsError(str(exc)) from None
+    thresholds = None
+    if goal_of(args.lift_margin) is not None:
+        from sim.predicates import Thresholds
+
+        try:
+            thresholds = Thresholds(contact_margin_lift=goal_of(args.lift_margin))
+        except ValueError as exc:
+            raise ReportArgsError(str(exc)) from None
     sup = compile_spec(spec)
     bar = progress_bar(args, args.steps, f"audit {spec.name}")
     try:
         rep = run_audit(spec, sup, args.steps, args.seed, stick=args.stick, goals=goals,
+                        thresholds=thresholds,
                         progress=None if bar is None else lambda i, n: bar.update(1))
     finally:
         if bar is not None:

@@ -5,10 +5,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from supervisor.errors import RunError
+
+if TYPE_CHECKING:
+    from supervisor.learning.markov import GroupDependence
 
 EXIT_OK = 0
 
@@ -18,9 +22,11 @@ def cmd_markov_test(args: argparse.Namespace) -> int:
 
     from supervisor.learning.markov import markov_test
 
-    if args.permutations < 99:
-        raise RunError(f"--permutations {args.permutations}: at least 99, so that p can go "
+    if args.permutations < 100:
+        raise RunError(f"--permutations {args.permutations}: at least 100, so that p can go "
                        "below 0.01 (p >= 1 / (permutations + 1))")
+    if args.groups < 0:
+        raise RunError(f"--groups {args.groups}: at least 0")
     if args.min_samples < 2:
         raise RunError(f"--min-samples {args.min_samples}: at least 2")
     for run in args.runs:
@@ -29,8 +35,17 @@ def cmd_markov_test(args: argparse.Namespace) -> int:
     res = markov_test(list(args.runs), context=args.context, outcome=args.outcome,
                       permutations=args.permutations, min_samples=args.min_samples,
                       seed=args.seed)
+    groups: tuple[GroupDependence, ...] = ()
+    if args.groups:
+        from supervisor.learning.markov import markov_groups
+
+        groups = markov_groups(list(args.runs), context=args.context, outcome=args.outcome,
+                               min_samples=args.min_samples, top=args.groups)
     if args.json:
-        sys.stdout.write(json.dumps(res.to_dict(), indent=2) + "\n")
+        out = res.to_dict()
+        if args.groups:
+            out["top_groups"] = [g.to_dict() for g in groups]
+        sys.stdout.write(json.dumps(out, indent=2) + "\n")
         return EXIT_OK
     floor = "<= " if res.p_value <= 1 / (res.permutations + 1) + 1e-12 else "= "
     verdict = ("no evidence that it does (p >= 0.01)" if res.markov
@@ -45,7 +60,51 @@ def cmd_markov_test(args: argparse.Namespace) -> int:
         f"(permutations: {res.null_bits:.4f}, excess {res.excess_bits:.4f}); "
         f"G = {res.g:,.1f}, p {floor}{res.p_value:.4f} ({res.permutations} permutations"
         f"{', none as large' if floor else ''})\n")
+    if groups:
+        _write_groups(groups, args.runs[0], args.context, args.outcome)
     return EXIT_OK
+
+
+def _names(run: str) -> tuple[Callable[[int], str], Callable[[int], str]]:
+    """How to print the run's states and actions: by the spec's names where the run's
+    config names a readable spec, else by number."""
+    def state_num(s: int) -> str:
+        return f"state {s}"
+
+    def action_num(a: int) -> str:
+        return f"action {a}"
+
+    try:
+        from supervisor import load_spec
+        from supervisor.learning.rundir import read_config
+
+        env = read_config(run).env
+        spec = load_spec(str(env["spec"]))
+        names = tuple(env.get("action_names") or (a.name for a in spec.actions))
+    except (OSError, ValueError, KeyError, TypeError):
+        return state_num, action_num
+    return spec.format_state, lambda a: names[a] if 0 <= a < len(names) else action_num(a)
+
+
+def _write_groups(groups: Sequence[GroupDependence], run: str, context: str,
+                  outcome: str, shown: int = 4) -> None:
+    state, action = _names(run)
+    ctx_name = action if context == "action" else state
+    w = sys.stdout.write
+    w(f"\nthe (state, action) groups that add most to G, with the outcomes after each "
+      f"previous {context}:\n")
+    for g in groups:
+        w(f"  {g.share:6.1%} of G ({g.bits:.4f} bits)  {state(g.state)}  {action(g.action)}"
+          f"  ({g.samples:,} activations)\n")
+        for c in g.contexts[:shown]:
+            outs = ", ".join(
+                (state(s2) if outcome != "reward" else "")
+                + (f" r{r}" if outcome != "state" else "") + f" ×{k}"
+                for s2, r, k in c.outcomes[:shown])
+            more = " …" if len(c.outcomes) > shown else ""
+            w(f"      after {ctx_name(c.context)} ({c.samples:,}): {outs}{more}\n")
+        if len(g.contexts) > shown:
+            w(f"      ({len(g.contexts) - shown} more {context}s)\n")
 
 
 #: each command's line in ``deds --help`` (declared before its parser is built)
@@ -74,5 +133,9 @@ def add_parsers(sub: Any) -> None:
                    help="test (state, action) groups with at least this many activations "
                         "(default: 10)")
     p.add_argument("--seed", type=int, default=0, help="seeds the permutations (default: 0)")
+    p.add_argument("--groups", type=int, default=0, metavar="N",
+                   help="also show the N (state, action) groups that add most to the "
+                        "statistic, with the outcomes after each previous action or state "
+                        "(r0-r2: the reward's tercile)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_markov_test)

@@ -103,10 +103,21 @@ def g_statistic(group: np.ndarray, ctx: np.ndarray, out: np.ndarray) -> float:
     return float(2.0 * terms.sum())
 
 
-def markov_test(runs: Sequence[str], *, context: Context = "action",
-                outcome: Outcome = "state", permutations: int = 200,
-                min_samples: int = 10, seed: int = 0) -> MarkovTest:
-    """Test the runs' logs for dependence of the outcome on the context (module doc)."""
+@dataclass(frozen=True)
+class _Prepared:
+    """The tested activations: per sample its group, context and outcome codes, and its
+    original (state, action, context, successor, reward tercile)."""
+
+    group: np.ndarray
+    ctx: np.ndarray
+    out: np.ndarray
+    rows: np.ndarray  # (n, 5): state, action, context, successor, reward tercile
+    groups: int
+    tested: int
+
+
+def _prepare(runs: Sequence[str], context: Context, outcome: Outcome,
+             min_samples: int) -> _Prepared:
     if context not in CONTEXTS:
         raise ValueError(f"context must be one of {', '.join(CONTEXTS)}, not {context!r}")
     if outcome not in OUTCOMES:
@@ -116,11 +127,11 @@ def markov_test(runs: Sequence[str], *, context: Context = "action",
     # pooled: the same (state, action) asks the same question in every run
     n_all = data.shape[0]
     group_all = _codes(data[:, 0], data[:, 1]) if n_all else np.zeros(0, dtype=np.int64)
+    cuts = np.quantile(data[:, 4], [1 / 3, 2 / 3]) if n_all else np.zeros(2)
+    rbin = np.searchsorted(cuts, data[:, 4], side="right").astype(np.float64)
     if outcome == "state":
         out_all = data[:, 3]
     else:
-        cuts = np.quantile(data[:, 4], [1 / 3, 2 / 3]) if n_all else np.zeros(2)
-        rbin = np.searchsorted(cuts, data[:, 4], side="right").astype(np.float64)
         out_all = rbin if outcome == "reward" else _codes(data[:, 3], rbin).astype(np.float64)
     ctx_all = data[:, 2]
     # keep the groups with enough samples, two contexts and two outcomes: only they can
@@ -142,7 +153,17 @@ def markov_test(runs: Sequence[str], *, context: Context = "action",
     group = _codes(group_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
     ctx = _codes(ctx_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
     out = _codes(out_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
-    n = int(keep.sum())
+    rows = np.column_stack([data[:, :4], rbin])[keep] if n_all else np.zeros((0, 5))
+    return _Prepared(group, ctx, out, rows, groups, tested)
+
+
+def markov_test(runs: Sequence[str], *, context: Context = "action",
+                outcome: Outcome = "state", permutations: int = 200,
+                min_samples: int = 10, seed: int = 0) -> MarkovTest:
+    """Test the runs' logs for dependence of the outcome on the context (module doc)."""
+    prep = _prepare(runs, context, outcome, min_samples)
+    group, ctx, out, groups, tested = prep.group, prep.ctx, prep.out, prep.groups, prep.tested
+    n = int(group.size)
     g_obs = g_statistic(group, ctx, out)
     rng = np.random.default_rng(seed)
     null: list[float] = []
@@ -163,3 +184,65 @@ def markov_test(runs: Sequence[str], *, context: Context = "action",
     return MarkovTest(context, outcome, n, groups, tested, round(g_obs, 4), round(bits, 6),
                       round(null_bits, 6), round(bits - null_bits, 6), round(p, 6),
                       permutations)
+
+
+@dataclass(frozen=True)
+class ContextOutcomes:
+    """One context of a group: how often it came before, and what followed it."""
+
+    context: int  # the previous action or state
+    samples: int
+    #: (successor state, reward tercile 0-2, count), most frequent first
+    outcomes: tuple[tuple[int, int, int], ...]
+
+
+@dataclass(frozen=True)
+class GroupDependence:
+    """How much one (state, action) group adds to the test's statistic, and why."""
+
+    state: int
+    action: int
+    samples: int
+    g: float
+    share: float  # of the statistic summed over the tested groups
+    bits: float  # the group's part of I(outcome; context | state, action), in bits
+    contexts: tuple[ContextOutcomes, ...]  # most frequent first
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def markov_groups(runs: Sequence[str], *, context: Context = "action",
+                  outcome: Outcome = "state", min_samples: int = 10,
+                  top: int = 10) -> tuple[GroupDependence, ...]:
+    """The ``top`` (state, action) groups with the largest G statistic, each with the
+    outcomes that follow each context: where the history matters and how. The groups and
+    the outcome are those of :func:`markov_test` with the same arguments."""
+    if top < 1:
+        raise ValueError(f"top must be >= 1, not {top!r}")
+    prep = _prepare(runs, context, outcome, min_samples)
+    n = int(prep.group.size)
+    if n == 0:
+        return ()
+    per = np.array([g_statistic(np.zeros(int(k.sum()), dtype=np.int64),
+                                _codes(prep.ctx[k]), _codes(prep.out[k]))
+                    for k in (prep.group == g for g in range(int(prep.group.max()) + 1))])
+    total = float(per.sum())
+    scale = 2.0 * n * math.log(2.0)
+    found: list[GroupDependence] = []
+    for g in np.argsort(-per, kind="stable")[:top]:
+        rows = prep.rows[prep.group == g]
+        ctxs: list[ContextOutcomes] = []
+        values, counts = np.unique(rows[:, 2], return_counts=True)
+        for c in values[np.argsort(-counts, kind="stable")]:
+            sel = rows[rows[:, 2] == c]
+            outs, k = np.unique(sel[:, 3:5], axis=0, return_counts=True)
+            order = np.argsort(-k, kind="stable")
+            ctxs.append(ContextOutcomes(
+                int(c), int(sel.shape[0]),
+                tuple((int(outs[i, 0]), int(outs[i, 1]), int(k[i])) for i in order)))
+        found.append(GroupDependence(
+            int(rows[0, 0]), int(rows[0, 1]), int(rows.shape[0]), round(float(per[g]), 4),
+            round(float(per[g]) / total, 6) if total > 0 else 0.0,
+            round(float(per[g]) / scale, 6), tuple(ctxs)))
+    return tuple(found)

@@ -74,9 +74,13 @@ def test_audit_goals_take_a_value_or_none_as_deds_learn_does(
     class StopError(Exception):
         pass
 
-    def fake(*args: object, goals: object = None, **kw: object) -> object:
+    def fake(*args: object, goals: object = None, thresholds: object = None,
+             **kw: object) -> object:
         seen.append(goals)
+        lifts.append(getattr(thresholds, "contact_margin_lift", None))
         raise StopError
+
+    lifts: list[object] = []
 
     monkeypatch.setattr(sim.audit, "run_audit", fake)
     for argv, goals in (([], None), (["--stride", "none", "--shift-margin", "none"], None),
@@ -91,6 +95,12 @@ def test_audit_goals_take_a_value_or_none_as_deds_learn_does(
         assert seen.pop() == goals, argv
     assert main(["audit", str(SPEC), "--shift-margin", "nope"]) == 2
     assert main(["audit", str(SPEC), "--shift-from", "stance"]) == 2  # no margin
+    assert set(lifts) == {None}
+    for argv, lift in ((["--lift-margin", "0.016"], 0.016), (["--lift-margin", "none"], None)):
+        with pytest.raises(StopError):
+            main(["audit", str(SPEC), "--steps", "3", *argv])
+        assert lifts.pop() == lift, argv
+    assert main(["audit", str(SPEC), "--lift-margin", "0.03"]) == 2  # above the strict margin
 
 
 def test_a_run_with_a_feature_resumes_exactly_and_draws_its_gait(tmp_path: Path) -> None:

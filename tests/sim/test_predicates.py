@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -15,6 +16,8 @@ from sim.kinematics import Measurement, Reference
 from sim.predicates import PredicateEvaluator, Thresholds, decode, encode, holds
 from sim.robot import RobotParams
 from sim.spec import quadruped_spec
+from supervisor import load_spec
+from tests.paths import SPECS
 
 P = RobotParams()
 TH = Thresholds()
@@ -280,21 +283,32 @@ def test_stride_predicates_are_the_feet_at_their_footholds(
     """p6..p9 under stride goals against the offsets the feet were put at: true exactly when
     the foot is down within stride_tol (stride_tol × posture_hold while it holds); the
     one-pass state equals :func:`holds` on every rule."""
+    _check_foot_predicates(EVS, ("p6", "p7", "p8", "p9"), dx, dy, dphi, off, contact,
+                           previous, lambda held: TH.stride_tol * (TH.posture_hold
+                                                                   if held else 1.0))
+
+
+def _check_foot_predicates(ev: PredicateEvaluator, names: tuple[str, ...], dx: float,
+                           dy: float, dphi: float, off: list[tuple[float, float]],
+                           contact: list[bool], previous: int,
+                           tolerance: Callable[[bool], float]) -> None:
+    """Each named foot predicate (leg order) is its foot down within ``tolerance(held)`` of
+    where :func:`strided` put it from; the one-pass state equals :func:`holds`."""
     m = strided(dx, dy, dphi, off, contact)
     if m is None:
         return
     for prev in (None, previous):
         bits = 0 if prev is None else prev
-        got = EVS.state(m, prev)
-        for leg, name in enumerate(("p6", "p7", "p8", "p9")):
-            i = EVS.names.index(name)
-            tol = TH.stride_tol * (TH.posture_hold if bits >> i & 1 else 1.0)
+        got = ev.state(m, prev)
+        for leg, name in enumerate(names):
+            i = ev.names.index(name)
+            tol = tolerance(bool(bits >> i & 1))
             d = float(np.hypot(*off[leg]))
             if abs(d - tol) < 1e-9:
                 continue
             assert bool(got >> i & 1) == (contact[leg] and d <= tol), (name, d, tol)
         want = encode([holds(r, m, P, TH, bool(bits >> i & 1), GOALS)
-                       for i, r in enumerate(EVS.rules)])
+                       for i, r in enumerate(ev.rules)])
         assert got == want
 
 
@@ -306,3 +320,78 @@ def test_stride_goals_leave_the_other_predicates_alone() -> None:
     b = dict(zip(EVS.names, EVS.values(m), strict=True))
     assert {n: a[n] for n in keep} == {n: b[n] for n in keep}
     assert not any(b[n] for n in ("p6", "p7", "p8", "p9"))  # neutral feet: not at a stride
+
+
+# ---- reach predicates: a foot within reach of its posture goal -----------------------------
+WALK = load_spec(SPECS / "quadruped_walk.toml")
+EVW = PredicateEvaluator(WALK.predicates, P, TH, GOALS)
+EVW_PAPER = PredicateEvaluator(WALK.predicates, P, TH)
+reach_offsets = st.lists(st.tuples(st.floats(-0.12, 0.05), st.floats(-0.03, 0.03)),
+                         min_size=4, max_size=4)
+
+
+@given(st.floats(-0.03, 0.03), st.floats(-0.03, 0.03), st.floats(-0.2, 0.2), reach_offsets,
+       st.lists(st.booleans(), min_size=4, max_size=4), st.integers(0, 2**14 - 1))
+def test_reach_predicates_are_the_feet_within_reach_of_their_posture_goals(
+        dx: float, dy: float, dphi: float, off: list[tuple[float, float]],
+        contact: list[bool], previous: int) -> None:
+    """p11..p14 against the offsets the feet were put at from their stride footholds: true
+    exactly when the foot is down within reach_tol (reach_hold while it holds); the
+    one-pass state equals :func:`holds` on every rule."""
+    _check_foot_predicates(EVW, ("p11", "p12", "p13", "p14"), dx, dy, dphi, off, contact,
+                           previous, lambda held: TH.reach_hold if held else TH.reach_tol)
+
+
+def test_reach_without_stride_goals_is_measured_from_the_neutral_place() -> None:
+    """Oracle: the body moved by d with the feet left where they are puts every foot d
+    from its neutral place (body frame)."""
+    names = ("p11", "p12", "p13", "p14")
+    for d, within in ((TH.reach_tol - 0.005, True), (TH.reach_tol + 0.005, False)):
+        m = pose(d, 0.0)
+        got = dict(zip(EVW_PAPER.names, EVW_PAPER.values(m), strict=True))
+        assert all(got[n] is within for n in names), (d, got)
+    lifted = dict(zip(EVW_PAPER.names, EVW_PAPER.values(pose(lifted=(2,))), strict=True))
+    assert not lifted["p13"] and lifted["p11"]  # a lifted foot is not within reach
+
+
+def test_reach_predicates_are_of_one_leg_and_their_thresholds_are_checked() -> None:
+    from supervisor.ir import Predicate
+
+    with pytest.raises(ValueError, match="one leg"):
+        PredicateEvaluator([Predicate("q", controller="reach", inputs=("0", "1"))], P, TH)
+    with pytest.raises(ValueError, match="reach_tol"):
+        Thresholds(reach_tol=0.01)  # below a held stride foothold: p6 would not imply p11
+    with pytest.raises(ValueError, match="reach_hold"):
+        Thresholds(reach_tol=0.08, reach_hold=0.07)
+
+
+# ---- the lift margin: a stance that holds at the end of a body motion can carry a swing ----
+LIFT = Thresholds(contact_margin_lift=0.016)
+EVL = PredicateEvaluator(quadruped_spec().predicates, P, LIFT)
+
+
+def test_lift_margin_a_driven_stance_needs_it_at_the_end() -> None:
+    band = _pose_with_margin_123(LIFT.contact_margin_hold, 0.016)
+    ok = _pose_with_margin_123(0.016, LIFT.contact_margin)
+    # driven and held at the last tick: kept at the hold threshold without the option ...
+    assert EV.latch(band, start=P1, last=P1, frame=P1) & P1
+    # ... and only from the lift margin with it
+    assert not EVL.latch(band, start=P1, last=P1, frame=P1) & P1
+    assert EVL.latch(ok, start=P1, last=P1, frame=P1) & P1
+    # the ticks keep the hold threshold: a stance held during a motion is not lost there
+    assert EVL.state(band, previous=P1) & P1
+    # a stance outside the frame (its free leg's own swing) keeps the frame-drift rule
+    assert EVL.latch(band, start=P1, last=P1, frame=0) & P1
+
+
+def test_lift_margin_is_the_swing_guard_and_is_checked() -> None:
+    from sim.env import QuadrupedDedsEnv
+
+    env = QuadrupedDedsEnv(backend="kinematic", thresholds=Thresholds(contact_margin_lift=0.013))
+    try:
+        assert env.control.support_margin == 0.013
+    finally:
+        env.close()
+    for bad in (0.005, 0.025):
+        with pytest.raises(ValueError, match="contact_margin_lift"):
+            Thresholds(contact_margin_lift=bad)

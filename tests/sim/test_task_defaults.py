@@ -44,11 +44,33 @@ def test_the_walking_basis_generates_exactly_the_crawl_subset_of_the_full_basis(
     assert {s: a.allowed(s) for s in a.states} == {s: b.allowed(s) for s in b.states}
 
 
+def test_the_reach_predicates_refine_the_walking_basis_and_restrict_nothing() -> None:
+    """Oracle: the crawl spec's own supervisor. The walking spec with reach predicates has
+    the same 12 actions; its supervisor allows in each state exactly what the crawl's allows
+    in the state's first ten predicates (the reach predicates restrict no action), and
+    reaches every crawl state."""
+    walk = load_spec(SPECS / "quadruped_walk.toml")
+    crawl = load_spec(SPECS / "quadruped_crawl.toml")
+    assert [a.name for a in walk.actions] == [a.name for a in crawl.actions]
+    assert [a.bindings for a in walk.actions] == [a.bindings for a in crawl.actions]
+    assert walk.predicates[:10] == crawl.predicates
+    reach = walk.predicates[10:]
+    assert [(p.controller, p.inputs) for p in reach] == [("reach", (str(i),)) for i in range(4)]
+    a, b = compile_spec(walk), compile_spec(crawl)
+    low = (1 << 10) - 1
+    assert {s & low for s in a.states} == set(b.states)
+    for s in a.states:
+        assert a.allowed(s) == b.allowed(s & low), walk.format_state(s)
+        # a foot at its posture goal is within reach of it (the domain constraint)
+        assert all(s >> (10 + leg) & 1 for leg in range(4) if s >> (5 + leg) & 1)
+
+
 def test_walk_defaults_are_the_walking_basis_crawl_goals_stance_reward_and_optimism() -> None:
     cfg = _config("--task", "walk")
     assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped_crawl.toml")
     assert tuple(cfg.env["stride"]) == (0.02, 0.04)
     assert cfg.env["shift_margin"] == 0.02 and cfg.env["shift_from"] == "stance"
+    assert cfg.env["lift_margin"] == 0.016
     assert "actions" not in cfg.env  # every action of the spec: no subset
     assert cfg.q0 == 20.0
     assert cfg.method == "q" and cfg.memory == "none" and cfg.feature == "none"
@@ -60,7 +82,7 @@ def test_walk_defaults_are_the_walking_basis_crawl_goals_stance_reward_and_optim
 def test_turn_defaults_are_the_full_basis_and_the_paper_objectives() -> None:
     cfg = _config("--task", "turn")
     assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped.toml")
-    assert not {"stride", "shift_margin", "shift_from"} & set(cfg.env)
+    assert not {"stride", "shift_margin", "shift_from", "lift_margin"} & set(cfg.env)
     assert cfg.q0 == 2.0
     assert cfg.weights == DEFAULT_WEIGHTS.to_dict()
     assert (cfg.explore_until, cfg.steps) == (20_000, 25_000)
@@ -68,10 +90,10 @@ def test_turn_defaults_are_the_full_basis_and_the_paper_objectives() -> None:
 
 def test_flags_override_the_walk_defaults_and_none_restores_the_paper_objectives() -> None:
     cfg = _config("--task", "walk", "--spec", "quadruped", "--stride", "none",
-                  "--shift-margin", "none", "--q0", "2", "--weight", "walk_forward=100",
-                  "--weight", "walk_stance=0")
+                  "--shift-margin", "none", "--lift-margin", "none", "--q0", "2",
+                  "--weight", "walk_forward=100", "--weight", "walk_stance=0")
     assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped.toml")
-    assert not {"stride", "shift_margin", "shift_from"} & set(cfg.env)
+    assert not {"stride", "shift_margin", "shift_from", "lift_margin"} & set(cfg.env)
     assert cfg.q0 == 2.0
     assert cfg.weights == DEFAULT_WEIGHTS.to_dict()
     cfg = _config("--task", "walk", "--stride", "0.04,0.08", "--weight", "walk_rotation=3")
@@ -83,13 +105,19 @@ def test_flags_override_the_walk_defaults_and_none_restores_the_paper_objectives
                    "--shift-from", "stance").env["shift_from"] == "stance"
     with pytest.raises(LearnArgsError, match="--shift-from stance needs a shift margin"):
         _config("--task", "walk", "--shift-margin", "none", "--shift-from", "stance")
+    assert _config("--task", "walk", "--lift-margin", "0.012").env["lift_margin"] == 0.012
+    assert _config("--task", "turn", "--lift-margin", "0.02").env["lift_margin"] == 0.02
+    with pytest.raises(LearnArgsError, match="contact_margin_lift"):  # above the strict margin
+        _config("--task", "walk", "--lift-margin", "0.03")
 
 
 def test_the_abstract_env_takes_no_controller_goals() -> None:
     cfg = _config("--task", "walk", "--env", "abstract")
-    assert not {"stride", "shift_margin", "shift_from"} & set(cfg.env)
+    assert not {"stride", "shift_margin", "shift_from", "lift_margin"} & set(cfg.env)
     with pytest.raises(LearnArgsError, match="needs a robot"):
         _config("--task", "walk", "--env", "abstract", "--stride", "0.02,0.04")
+    with pytest.raises(LearnArgsError, match="--lift-margin needs a robot"):
+        _config("--task", "walk", "--env", "abstract", "--lift-margin", "0.016")
     _config("--task", "walk", "--env", "abstract", "--stride", "none")  # nothing to refuse
 
 

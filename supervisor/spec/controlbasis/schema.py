@@ -318,10 +318,12 @@ def _parse_outputs(ctx: SourceContext, res: _Resolver, key: str, value: object,
                    inputs: list[Resources], default_effect: EffectMode,
                    ) -> tuple[dict[Resources, tuple[Resources, ...]],
                               set[tuple[Resources, Resources]]]:
-    """Output bindings per input binding, and the (inputs, outputs) whose effect is attempted."""
-    if not isinstance(value, list) or not value:
-        raise err(ctx, key, f"{key} must be a non-empty array of output rules, "
-                   f"got {typename(value)}")
+    """Output bindings per input binding, and the (inputs, outputs) whose effect is attempted.
+
+    An empty array declares a controller that generates no action: its predicates only say
+    whether it would be converged, and change as the actions move what it depends on."""
+    if not isinstance(value, list):
+        raise err(ctx, key, f"{key} must be an array of output rules, got {typename(value)}")
     out: dict[Resources, list[Resources]] = {inp: [] for inp in inputs}
     mode: dict[tuple[Resources, Resources], tuple[EffectMode, str]] = {}
 

@@ -3,6 +3,7 @@ logs whose outcomes depend on the previous action by construction."""
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 from typing import Any
@@ -10,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from supervisor.learning.markov import g_statistic, markov_test
+from supervisor.learning.markov import g_statistic, markov_groups, markov_test
 
 
 def _write(run: Path, rows: list[dict[str, Any]]) -> Path:
@@ -114,7 +115,49 @@ def test_cli(tmp_path: Path) -> None:
     res = deds(str(run), "--json")
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["p_value"] < 0.01
-    bad = deds(str(run), "--permutations", "10")
-    assert bad.returncode == 2 and "at least 99" in bad.stderr
+    for few in ("10", "99"):  # 99 permutations: p is never below 1 / 100
+        bad = deds(str(run), "--permutations", few)
+        assert bad.returncode == 2 and "at least 100" in bad.stderr
+    shown = deds(str(run), "--groups", "2")
+    assert shown.returncode == 0, shown.stderr
+    assert "add most to G" in shown.stdout and "after action 0" in shown.stdout
+    top = json.loads(deds(str(run), "--groups", "2", "--json").stdout)["top_groups"]
+    assert len(top) == 2 and top[0]["share"] >= top[1]["share"]
+    assert deds(str(run), "--groups", "-1").returncode == 2
     missing = deds(str(tmp_path / "nope"))
     assert missing.returncode == 2 and "not a run directory" in missing.stderr
+
+
+def test_groups_split_the_statistic_and_show_what_depends(tmp_path: Path) -> None:
+    """The groups' G values sum to the test's; the dependent group is found and its outcome
+    counts per previous action are the log's own, counted here by hand."""
+    rng = np.random.default_rng(5)
+    rows: list[dict[str, Any]] = []
+    prev_a = 0
+    for t in range(4000):
+        s = int(rng.integers(2))
+        a = int(rng.integers(2))
+        # in state 1 the outcome copies the previous action; in state 0 it is a coin flip
+        s2 = prev_a if s == 1 else int(rng.integers(2))
+        rows.append({"t": t, "s": s, "a": a, "s2": s2, "r": 0.0, "reset": False})
+        prev_a = a
+    run = str(_write(tmp_path / "g", rows))
+    res = markov_test([run], permutations=100)
+    groups = markov_groups([run], top=10)
+    assert len(groups) == 4
+    assert sum(g.g for g in groups) == pytest.approx(res.g, rel=1e-6)
+    assert sum(g.share for g in groups) == pytest.approx(1.0, abs=1e-5)
+    assert {(g.state, g.action) for g in groups[:2]} == {(1, 0), (1, 1)}
+    assert all(g.share > 0.4 for g in groups[:2])
+    by_hand: dict[tuple[int, int, int], dict[int, int]] = {}
+    for prev, row in itertools.pairwise(rows):
+        key = (row["s"], row["a"], prev["a"])
+        by_hand.setdefault(key, {}).setdefault(row["s2"], 0)
+        by_hand[key][row["s2"]] += 1
+    for g in groups:
+        assert g.samples == sum(c.samples for c in g.contexts)
+        for c in g.contexts:
+            assert {s2: k for s2, _r, k in c.outcomes} == by_hand[(g.state, g.action, c.context)]
+    assert markov_groups([run], top=1) == groups[:1]
+    with pytest.raises(ValueError, match="top"):
+        markov_groups([run], top=0)

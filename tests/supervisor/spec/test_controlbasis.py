@@ -654,3 +654,40 @@ def test_literal_conjunction_is_sympys_and(names: list[str], data: st.DataObject
     assert got.args == want.args
     assert hash(got) == hash(want)
     assert str(got) == str(want)
+
+
+# -- a controller without output bindings: predicates only --------------------------------------
+REACH = """
+[controllers.reach]
+symbol = "R"
+inputs = [{ subsets = "legs", size = 1 }]
+outputs = []
+depends = ["inputs", "x"]
+falsified_by_moving = "legs"
+
+[composition]"""
+REACH_PREDICATES = "".join(f'r{i} = {{ controller = "reach", inputs = ["{i}"] }}\n'
+                           for i in range(3))
+
+
+def test_a_controller_without_outputs_adds_predicates_and_no_action() -> None:
+    """Oracle: the same spec without the controller, and the modifies and lift rules of
+    docs/control-basis.md applied by hand: an action modifies r_l when it moves leg l or
+    the body x (the objective's resources), and holds r_l false while it moves leg l."""
+    base = tri()
+    text = TRI % {"contact_extra": "", "posture_extra": "", "max_concurrent": 2,
+                  "outputs": "disjoint", "same": "false"}
+    text = text.replace("[composition]", REACH) + REACH_PREDICATES
+    spec = loads_spec(text)
+    assert [p.name for p in spec.predicates][-3:] == ["r0", "r1", "r2"]
+    assert [a.name for a in spec.actions] == [a.name for a in base.actions]
+    for a, b in zip(spec.actions, base.actions, strict=True):
+        moved = {r for bnd in a.bindings for r in bnd.outputs}
+        want = set(b.modifies) | ({"r0", "r1", "r2"} if "x" in moved else set()) | {
+            f"r{leg}" for leg in "012" if leg in moved}
+        assert a.modifies == frozenset(want), a.name
+        for leg in "012":
+            if leg in moved:  # false throughout the move of its leg
+                assert sympy.satisfiable(a.during & sympy.Symbol(f"r{leg}")) is False, a.name
+    with pytest.raises(SpecError, match="must be an array of output rules"):
+        loads_spec(text.replace("outputs = []", 'outputs = "x"'))
