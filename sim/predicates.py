@@ -194,13 +194,20 @@ def posture_of(params: RobotParams, m: Measurement, legs: Sequence[int]) -> floa
     return sum(posture_cost(params, m.joints[leg]) for leg in legs)
 
 
-def stride_error(params: RobotParams, m: Measurement, leg: int, stride: float) -> float:
-    """Distance (m) of leg ``leg``'s measured foot from its stride foothold (``stride`` 0:
-    from its neutral place)."""
+def goal_offset(params: RobotParams, m: Measurement, leg: int,
+                stride: float = 0.0) -> tuple[float, float]:
+    """(forward, left) offset (m, body frame) of leg ``leg``'s measured foot from its stride
+    foothold ``stride`` ahead of its neutral place (0: from the neutral place)."""
     c, s = math.cos(m.yaw), math.sin(m.yaw)
     dx, dy = m.feet[leg][0] - m.body[0], m.feet[leg][1] - m.body[1]
     nx, ny, _ = params.neutral_foot_body(leg)
-    return math.hypot(c * dx + s * dy - nx - stride, -s * dx + c * dy - ny)
+    return c * dx + s * dy - nx - stride, -s * dx + c * dy - ny
+
+
+def stride_error(params: RobotParams, m: Measurement, leg: int, stride: float) -> float:
+    """Distance (m) of leg ``leg``'s measured foot from its stride foothold (``stride`` 0:
+    from its neutral place)."""
+    return math.hypot(*goal_offset(params, m, leg, stride))
 
 
 def holds(

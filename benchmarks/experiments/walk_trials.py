@@ -566,14 +566,11 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
 def _goal_offsets(env: Any, goals: Any) -> tuple[float, ...]:
     """Each foot's fore-aft offset (m) from its posture goal in the body frame (the stride
     foothold, or its neutral place without stride goals)."""
-    m = env.measurement
-    c, s = math.cos(m.yaw), math.sin(m.yaw)
-    out = []
-    for leg in range(4):
-        dx, dy = m.feet[leg][0] - m.body[0], m.feet[leg][1] - m.body[1]
-        stride = (goals.stride_of(leg) if goals is not None else None) or 0.0
-        out.append(c * dx + s * dy - env.robot.neutral_foot_body(leg)[0] - stride)
-    return tuple(out)
+    from sim.predicates import goal_offset
+
+    return tuple(goal_offset(env.robot, env.measurement, leg,
+                             (goals.stride_of(leg) if goals is not None else None) or 0.0)[0]
+                 for leg in range(4))
 
 
 @dataclass(frozen=True)
