@@ -20,6 +20,7 @@ subordinate body motion stops with the dominant; a subordinate swing is complete
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -85,6 +86,25 @@ class ActivationResult:
     lost_contact: tuple[int, ...] = ()
 
 
+def shift_makes_stance(ref: Reference, ctrl: Controller, cp: ControlParams,
+                       dt: float) -> bool:
+    """Whether the body shift ``ctrl``, run on the model (the ideal robot from ``ref``, the
+    controllers' own kinematics), ends with the COM inside its stance by the goal's margin
+    (``Goals.shift_margin``, the margin at which the stance's predicate becomes true). The
+    shift guard (``MotionOptions.shift_guard``) starts a shift only where it does: a shift
+    then makes its stance or does not move, instead of stopping short of it at a foot's
+    reach limit, at a place that depends on where the body came from."""
+    from sim.backend import KinematicBackend
+
+    if ctrl.shift_margin is None:
+        raise AssertionError("the shift guard needs a shift with a margin goal")
+    model = ref.copy()
+    free = dataclasses.replace(cp, options=dataclasses.replace(cp.options, shift_guard=False))
+    run_activation(KinematicBackend(model, control_dt=dt), [ctrl], model, free)
+    tri = [(model.feet[i][0], model.feet[i][1]) for i in ctrl.legs]
+    return stability_margin(model.com_xy(), tri) >= ctrl.shift_margin
+
+
 def run_activation(
     backend: Backend,
     ctrls: Sequence[Controller],
@@ -131,6 +151,15 @@ def run_activation(
                 at_limit = True
                 continue
             legs[c.output.leg] = Leg(LIFT, True)
+    # ... and which body shifts: with the shift guard, a shift onto a stance that, run first on
+    # the model, would stop short of making its stance does not start
+    refused = [
+        cp.shift_guard and c.output.kind == "xy" and c.shift_from == "stance"
+        and c.shift_margin is not None and not shift_makes_stance(ref, c, cp, dt)
+        for c in ctrls
+    ]
+    if any(refused):
+        at_limit = True
 
     fell = False
     timed_out = False
@@ -163,7 +192,9 @@ def run_activation(
         # (every change of ``ref`` below invalidates its kinematics: the cache is current)
         dirs = [direction(ref, c) for c in ctrls]
         movable = np.zeros(N_COORDS)
-        for c in ctrls:
+        for c, no in zip(ctrls, refused, strict=True):
+            if no:
+                continue
             if c.output.kind != "leg" or legs[c.output.leg].phase == TRANSFER:
                 movable[list(c.output.coords)] = 1.0
         steps: list[np.ndarray] = []

@@ -27,13 +27,20 @@ class MotionOptions:
     a smaller region leaves every placed foot room for the body to move before the foot
     reaches the edge of ``reach``, which still bounds the body's motion;
     ``viable_margin`` (m, None: no check) stops a swing foot before a placement that would
-    leave no support triangle the body can be moved into with this margin (see ``viable``).
+    leave no support triangle the body can be moved into with this margin (see ``viable``);
+    ``shift_guard`` on starts a body shift onto a stance with a goal that the feet fix
+    (``Goals.shift_from = "stance"``) only where the same shift, run first on the model,
+    ends with the COM inside the stance by the goal's margin (``Goals.shift_margin``;
+    ``sim.activation.shift_makes_stance``): a shift then makes its stance or does not
+    move, instead of stopping short of it at a foot's reach limit, at a place that
+    depends on where the body came from.
     """
 
     lift_guard: bool = True
     yaw_servo_gain: float = 0.0
     placement_reach: Reach | None = None
     viable_margin: float | None = None
+    shift_guard: bool = False
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.yaw_servo_gain <= 1.0:
@@ -108,3 +115,7 @@ class ControlParams:
     @property
     def viable_margin(self) -> float | None:
         return self.options.viable_margin
+
+    @property
+    def shift_guard(self) -> bool:
+        return self.options.shift_guard

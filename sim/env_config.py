@@ -36,7 +36,9 @@ class EnvConfig:
     ``yaw_servo_gain`` (``MotionOptions.yaw_servo_gain``), and the ablations
     ``lift_guard`` (false: the swing controllers lift a foot whatever the support),
     ``placement_reach`` (r_max of the region a swing may place a foot in) and
-    ``viable_margin``. ``servo_gain`` (PyBullet only): the joint servos' stiffness
+    ``viable_margin``; ``shift_guard`` (true: a body shift onto a stance starts only where
+    it makes its stance, ``MotionOptions.shift_guard``; needs ``shift_from = "stance"``).
+    ``servo_gain`` (PyBullet only): the joint servos' stiffness
     (``PhysicsParams.position_gain``; 0.3 reproduces runs made before the servos were
     softened). Controller goals (robots only, :class:`sim.controllers.Goals`): ``stride``
     (front, rear forward offsets of the single-leg posture goals, m), ``shift_margin`` (m)
@@ -59,6 +61,7 @@ class EnvConfig:
     shift_margin: float | None = None
     shift_from: str | None = None
     lift_margin: float | None = None
+    shift_guard: bool | None = None
     world_seed: int = 1234
     delay: float = 0.0
 
@@ -70,7 +73,8 @@ class EnvConfig:
                   "yaw_servo_gain": self.yaw_servo_gain,
                   "placement_reach": self.placement_reach, "viable_margin": self.viable_margin,
                   "stride": self.stride, "shift_margin": self.shift_margin,
-                  "shift_from": self.shift_from, "lift_margin": self.lift_margin}
+                  "shift_from": self.shift_from, "lift_margin": self.lift_margin,
+                  "shift_guard": self.shift_guard}
         if self.kind == "abstract":
             set_ = [k for k, v in motion.items() if v is not None]
             if set_:
@@ -89,6 +93,11 @@ class EnvConfig:
             if isinstance(g, bool) or not (isinstance(g, (int, float)) and math.isfinite(g)
                                            and 0.0 < g <= 1.0):
                 raise EnvConfigError(f"servo_gain must be a number in (0, 1], not {g!r}")
+        if self.shift_guard is not None and not isinstance(self.shift_guard, bool):
+            raise EnvConfigError(f"shift_guard must be true or false, not {self.shift_guard!r}")
+        if self.shift_guard and self.shift_from != "stance":
+            raise EnvConfigError("shift_guard needs shifts to goals that the feet fix "
+                                 f"(shift_from 'stance'), not shift_from {self.shift_from!r}")
         if not (math.isfinite(self.delay) and self.delay >= 0):
             raise EnvConfigError(f"delay must be >= 0 (s), not {self.delay!r}")
         if self.kind != "abstract":
@@ -120,7 +129,7 @@ class EnvConfig:
         out: dict[str, Any] = {"kind": self.kind, "spec": self.spec}
         for k in ("lift_guard", "swing_speed", "yaw_servo_gain", "placement_reach",
                   "viable_margin", "servo_gain", "stride", "shift_margin", "shift_from",
-                  "lift_margin"):
+                  "lift_margin", "shift_guard"):
             v = getattr(self, k)
             if v is not None:
                 out[k] = list(v) if k == "stride" else v
@@ -137,7 +146,7 @@ class EnvConfig:
     def control_params(self) -> ControlParams | None:
         """The ``ControlParams`` these options ask for (None: the defaults)."""
         motion = (self.lift_guard, self.swing_speed, self.yaw_servo_gain,
-                  self.placement_reach, self.viable_margin)
+                  self.placement_reach, self.viable_margin, self.shift_guard)
         if all(v is None for v in motion):
             return None
         from sim.control_params import ControlParams, MotionOptions
@@ -155,6 +164,8 @@ class EnvConfig:
             opts["placement_reach"] = Reach(r_max=float(self.placement_reach))
         if self.viable_margin is not None:
             opts["viable_margin"] = float(self.viable_margin)
+        if self.shift_guard is not None:
+            opts["shift_guard"] = self.shift_guard
         try:
             return ControlParams(options=MotionOptions(**opts), **kw)
         except ValueError as exc:

@@ -388,3 +388,52 @@ def test_lift_probe_bins_placements_by_the_margin_the_swing_guard_reads() -> Non
                 assert low < guard, (guard, low)
             if reached:
                 assert low + 0.002 > guard, (guard, low)
+
+
+def test_the_radius_model_is_scored_by_the_learners_reward() -> None:
+    """walk_trials radius estimates its model with deds learn --task walk's reward (the
+    stance's progress, weights written out here), not the env's default (the body's): the
+    model's summed reward per (state, action) against a hand loop over the same seeded
+    activations."""
+    import numpy as np
+
+    from benchmarks.experiments.walk_trials import (
+        perturbed_action,
+        perturbed_model,
+        policy_table,
+        walk_reward,
+    )
+    from sim.env_config import EnvConfig
+    from sim.runs import robot_env
+    from supervisor import compile_spec, load_spec
+
+    path = str(ROOT / "specs/quadruped_crawl.toml")
+    spec = load_spec(path)
+    sup = compile_spec(spec)
+    table = policy_table(spec, json.loads(
+        (ROOT / "docs/results/paper-walk-policy.json").read_text()), path)
+    cfg = EnvConfig(kind="kinematic", spec=path, stride=(0.02, 0.04), shift_margin=0.02,
+                    shift_from="stance", lift_margin=0.016)
+    env = robot_env(cfg, spec, backend="kinematic", task="walk")
+    try:
+        model = perturbed_model(env, sup, table, 0.3, 120, 3, walk_reward())
+        body = perturbed_model(env, sup, table, 0.3, 120, 3,
+                               walk_reward({"walk_stance": 0.0, "walk_forward": 100.0}))
+        rng = np.random.default_rng(3)
+        env.reset(seed=3)
+        stance: dict[tuple[int, int], float] = {}
+        forward: dict[tuple[int, int], float] = {}
+        for _ in range(120):
+            s = env.state
+            a = perturbed_action(s, sup, table, 0.3, rng)
+            _, _, _, _, info = env.step(a)
+            rot = abs(info["rotation"])
+            stance[s, a] = stance.get((s, a), 0.0) + 100 * info["translation_stance"][0] - 2 * rot
+            forward[s, a] = forward.get((s, a), 0.0) + 100 * info["translation_body"][0] - 2 * rot
+    finally:
+        env.close()
+    for m, want in ((model, stance), (body, forward)):
+        got = {(int(m.pair_s[p]), int(m.pair_a[p])): float(m.pair_r[p]) for p in range(m.n_pairs)}
+        assert got.keys() == want.keys()
+        assert all(abs(got[k] - want[k]) < 1e-9 for k in want)
+    assert any(abs(stance[k] - forward[k]) > 0.1 for k in stance)  # the two rewards differ

@@ -503,13 +503,14 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
                    steps: int = 600, seed: int = 0, servo_gain: float | None = None,
                    stride: tuple[float, float] | None = None,
                    shift_margin: float | None = None, shift_from: str | None = None,
-                   lift_margin: float | None = None, epsilon: float = 0.0) -> PolicyRun:
+                   lift_margin: float | None = None, shift_guard: bool | None = None,
+                   epsilon: float = 0.0) -> PolicyRun:
     """Execute ``policy`` (state as text → action name) on the robot from a reset; a state
     it does not know, or whose action is not allowed there, gets a seeded uniform choice,
     and so does every activation with probability ``epsilon`` (a perturbation: does the
     policy find its gait again?). ``stride``, ``shift_margin``, ``shift_from``: the goals
-    (:class:`sim.controllers.Goals`); ``lift_margin``: the stances' (``EnvConfig``).
-    ``fallbacks`` counts the uniform choices of both kinds."""
+    (:class:`sim.controllers.Goals`); ``lift_margin``: the stances' and ``shift_guard`` the
+    shifts' (``EnvConfig``). ``fallbacks`` counts the uniform choices of both kinds."""
     import numpy as np
 
     from supervisor.learning.fsm import build_fsm, fsm_dot, most_likely_cycle
@@ -521,7 +522,7 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, servo_gain=servo_gain, stride=stride,
                         shift_margin=shift_margin, shift_from=shift_from,
-                        lift_margin=lift_margin)
+                        lift_margin=lift_margin, shift_guard=shift_guard)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
     goals = env_cfg.goals()
     rng = np.random.default_rng(seed)
@@ -684,12 +685,57 @@ class RadiusRow:
     rotation: float  # |rad| per activation
 
 
+def walk_reward(weights: Mapping[str, float] | None = None) -> Any:
+    """The learner's reward of an activation's ``info``: the walking task with ``weights``
+    over ``deds learn --task walk``'s (:func:`sim.tasks.task_weights`)."""
+    from sim.tasks import task, task_weights
+    from supervisor.learning.tasks import measures
+
+    learner = task("walk", task_weights("walk", weights).to_dict())
+    return lambda info: learner.reward(measures(info))
+
+
+def perturbed_action(state: int, sup: Any, table: Mapping[int, int], eps: float,
+                     rng: Any) -> int:
+    """``table``'s action in ``state``; a uniform allowed one where it has none or does
+    not allow it, and with probability ``eps``."""
+    allowed = tuple(sup.allowed(state))
+    a = table.get(state)
+    if a is None or a not in allowed or (eps > 0.0 and rng.random() < eps):
+        a = int(allowed[int(rng.integers(len(allowed)))])
+    return a
+
+
+def perturbed_model(env: Any, sup: Any, table: Mapping[int, int], eps: float, steps: int,
+                    seed: int, reward: Any) -> Any:
+    """The transition model of ``steps`` activations of ``table`` perturbed with ``eps``
+    (:func:`perturbed_action`) from ``env.reset(seed=seed)``, each scored by
+    ``reward(info)``; a terminated episode is reset with the same seed."""
+    import numpy as np
+
+    from supervisor.learning.transitions import TransitionModel
+
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    model = TransitionModel()
+    for _ in range(steps):
+        s = env.state
+        a = perturbed_action(s, sup, table, eps, rng)
+        _, _, terminated, _, info = env.step(a)
+        model.observe(s, a, env.state, float(reward(info)))
+        if terminated:
+            env.reset(seed=seed)
+    return model
+
+
 def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "paper",
                  epsilons: tuple[float, ...] = (0.0, 0.1, 0.3, 1.0), steps: int = 4000,
                  eval_steps: int = 600, seed: int = 0, backend: str = "kinematic",
                  stride: tuple[float, float] | None = None, shift_margin: float | None = None,
                  shift_from: str | None = None, lift_margin: float | None = None,
-                 gamma: float = 0.95, min_count: int = 5) -> list[RadiusRow]:
+                 shift_guard: bool | None = None, gamma: float = 0.95,
+                 min_count: int = 5,
+                 weights: Mapping[str, float] | None = None) -> list[RadiusRow]:
     """How far from a walking policy's own distribution the predicate model still says walk.
 
     Per ``epsilon``: ``steps`` activations of ``policy`` from a reset, each replaced by a
@@ -697,47 +743,35 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
     activations (counts and walking rewards); value iteration on it (``gamma``, pairs
     tried ``min_count`` times); that policy executed from a reset for ``eval_steps``
     activations (second half measured). A Markov abstraction gives the same answer at every
-    ``epsilon``; the learner's exploration is the large-``epsilon`` end."""
+    ``epsilon``; the learner's exploration is the large-``epsilon`` end. The model's reward
+    is the learner's: the walking task with ``weights`` over ``deds learn --task walk``'s
+    (:func:`sim.tasks.task_weights`)."""
     import numpy as np
 
     from supervisor.learning.model_score import model_optimal_policy
-    from supervisor.learning.transitions import TransitionModel
 
     spec = action_set(spec_path, actions)
     sup = compile_spec(spec)
     pi = policy_table(spec, policy, spec.name)
+    reward = walk_reward(weights)
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, stride=stride, shift_margin=shift_margin,
-                        shift_from=shift_from, lift_margin=lift_margin)
+                        shift_from=shift_from, lift_margin=lift_margin,
+                        shift_guard=shift_guard)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
-
-    def act(rng: np.random.Generator, table: Mapping[int, int], eps: float) -> int:
-        allowed = tuple(sup.allowed(env.state))
-        a = table.get(env.state)
-        if a is None or a not in allowed or (eps > 0.0 and rng.random() < eps):
-            a = int(allowed[int(rng.integers(len(allowed)))])
-        return a
 
     rows: list[RadiusRow] = []
     try:
         for eps in epsilons:
-            rng = np.random.default_rng(seed)
-            env.reset(seed=seed)
-            model = TransitionModel()
-            for _ in range(steps):
-                s = env.state
-                a = act(rng, pi, eps)
-                _, r, terminated, _, _ = env.step(a)
-                model.observe(s, a, env.state, float(r))
-                if terminated:
-                    env.reset(seed=seed)
+            model = perturbed_model(env, sup, pi, eps, steps, seed, reward)
             best = model_optimal_policy(model, gamma, min_count)
             rng = np.random.default_rng(seed)
             env.reset(seed=seed)
             fwd: list[float] = []
             rot: list[float] = []
             for _ in range(eval_steps):
-                _, _, terminated, _, info = env.step(act(rng, best, 0.0))
+                _, _, terminated, _, info = env.step(
+                    perturbed_action(env.state, sup, best, 0.0, rng))
                 fwd.append(info["translation_body"][0])
                 rot.append(abs(info["rotation"]))
                 if terminated:
@@ -761,13 +795,21 @@ def cmd_radius(args: argparse.Namespace) -> int:
         raise SystemExit(f"{args.fsc}: {exc}") from None
     if not all(0.0 <= e <= 1.0 for e in eps):
         raise SystemExit(f"--epsilons must be in [0, 1], not {args.epsilons}")
+    weights: dict[str, float] = {}
+    for w in args.weight:
+        name, _, value = w.partition("=")
+        try:
+            weights[name] = float(value)
+        except ValueError:
+            raise SystemExit(f"--weight {w}: NAME=VALUE with a number") from None
     try:
         rows = model_radius(policy, args.spec, actions=args.actions, epsilons=eps,
                             steps=args.steps, eval_steps=args.eval_steps, seed=args.seed,
                             backend=args.backend, stride=args.stride,
                             shift_margin=args.shift_margin, shift_from=args.shift_from,
-                            lift_margin=args.lift_margin, gamma=args.gamma,
-                            min_count=args.min_count)
+                            lift_margin=args.lift_margin, shift_guard=args.shift_guard,
+                            gamma=args.gamma, min_count=args.min_count,
+                            weights=weights)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     print(f"| data: the policy, uniform with probability | model-optimal policy: states | "
@@ -836,6 +878,7 @@ def cmd_policy(args: argparse.Namespace) -> int:
         args.shift_margin = env.shift_margin if args.shift_margin is None else args.shift_margin
         args.shift_from = env.shift_from if args.shift_from is None else args.shift_from
         args.lift_margin = env.lift_margin if args.lift_margin is None else args.lift_margin
+        args.shift_guard = env.shift_guard if args.shift_guard is None else args.shift_guard
     if args.spec is None:
         args.spec = default_spec_path()
     if args.write is not None:
@@ -846,7 +889,8 @@ def cmd_policy(args: argparse.Namespace) -> int:
         r = execute_policy(policy, args.spec, backend=args.backend, steps=args.steps,
                            seed=args.seed, servo_gain=args.servo_gain, stride=args.stride,
                            shift_margin=args.shift_margin, shift_from=args.shift_from,
-                           lift_margin=args.lift_margin, epsilon=args.epsilon)
+                           lift_margin=args.lift_margin, shift_guard=args.shift_guard,
+                           epsilon=args.epsilon)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     print(f"a policy of {len(policy)} DEDS states on {args.backend} ({r.activations} "
@@ -865,7 +909,7 @@ def cmd_policy(args: argparse.Namespace) -> int:
         env = _robot(load_spec(args.spec), args.spec, "pybullet", task="none",
                      servo_gain=args.servo_gain, stride=args.stride,
                      shift_margin=args.shift_margin, shift_from=args.shift_from,
-                     lift_margin=args.lift_margin)
+                     lift_margin=args.lift_margin, shift_guard=args.shift_guard)
         try:
             render_gif(r.actions[:args.gif_steps], args.gif, env=env, seed=args.seed, every=10)
         finally:
@@ -878,14 +922,15 @@ def _robot(spec: Spec, spec_path: str, backend: str, *, task: str = "walk",
            placement_reach: float | None = None, servo_gain: float | None = None,
            stride: tuple[float, float] | None = None,
            shift_margin: float | None = None, shift_from: str | None = None,
-           lift_margin: float | None = None) -> Any:
+           lift_margin: float | None = None, shift_guard: bool | None = None) -> Any:
     """The robot a run's env config with these options rebuilds; a bad option exits with
     its message."""
     try:
         cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, placement_reach=placement_reach,
                         servo_gain=servo_gain, stride=stride, shift_margin=shift_margin,
-                        shift_from=shift_from, lift_margin=lift_margin)
+                        shift_from=shift_from, lift_margin=lift_margin,
+                        shift_guard=shift_guard)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     return robot_env(cfg, spec, backend=backend, task=task)
@@ -903,6 +948,9 @@ def _goal_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lift-margin", type=float, default=None, metavar="M",
                    help="a stance an activation drives holds at its end only with this "
                         "margin (m), the one its free leg's swing needs (EnvConfig)")
+    p.add_argument("--shift-guard", action="store_const", const=True, default=None,
+                   help="a body shift onto a stance starts only where it makes the stance "
+                        "(EnvConfig.shift_guard; needs --shift-from stance)")
 
 
 @dataclass(frozen=True)
@@ -925,7 +973,8 @@ class LiftProbe:
 def lift_probe(spec_path: str, *, steps: int = 3000, seed: int = 0,
                backend: str = "kinematic", stride: tuple[float, float] | None = None,
                shift_margin: float | None = None, shift_from: str | None = None,
-               lift_margin: float | None = None, guard: float | None = None) -> LiftProbe:
+               lift_margin: float | None = None, shift_guard: bool | None = None,
+               guard: float | None = None) -> LiftProbe:
     """Uniform supervised exploration, measuring each single-leg placement (module doc)."""
     import collections
     import dataclasses
@@ -938,7 +987,7 @@ def lift_probe(spec_path: str, *, steps: int = 3000, seed: int = 0,
     spec = load_spec(spec_path)
     sup = compile_spec(spec)
     env = _robot(spec, spec_path, backend, stride=stride, shift_margin=shift_margin,
-                 shift_from=shift_from, lift_margin=lift_margin)
+                 shift_from=shift_from, lift_margin=lift_margin, shift_guard=shift_guard)
     if guard is not None:
         env.control = dataclasses.replace(env.control, support_margin=guard)
     # per action: (leg, its posture bit, its triangle's contact bit) of a lone placement
@@ -1005,7 +1054,8 @@ def cmd_lift(args: argparse.Namespace) -> int:
     """Print :func:`lift_probe` as a markdown table and a summary line."""
     r = lift_probe(args.spec, steps=args.steps, seed=args.seed, backend=args.backend,
                    stride=args.stride, shift_margin=args.shift_margin,
-                   shift_from=args.shift_from, lift_margin=args.lift_margin, guard=args.guard)
+                   shift_from=args.shift_from, lift_margin=args.lift_margin,
+                   shift_guard=args.shift_guard, guard=args.guard)
     print("| triangle's margin at the start | placements refused | reached |")
     print("| --- | ---: | ---: |")
     for b, refused, reached in r.placements:
@@ -1230,6 +1280,10 @@ def main(argv: list[str] | None = None) -> int:
     ra.add_argument("--backend", default="kinematic", choices=("pybullet", "kinematic"))
     ra.add_argument("--gamma", type=float, default=0.95)
     ra.add_argument("--min-count", type=int, default=5)
+    ra.add_argument("--weight", action="append", default=[], metavar="NAME=VALUE",
+                    help="the model's reward: a weight of the walking task over deds learn "
+                         "--task walk's (e.g. walk_stance=0 --weight walk_forward=1: the "
+                         "body's progress)")
     _goal_options(ra)
     li = sub.add_parser("lift", help="does a stance that holds let its free leg be lifted?")
     li.add_argument("--spec", default=default_spec_path())

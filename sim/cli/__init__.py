@@ -208,6 +208,12 @@ def add_learn(sub: Any) -> None:
                         "only with this margin (m), the one at which its free leg's swing "
                         "may start, so a stable stance always lets its free leg be lifted; "
                         "'none': off (default: 0.016 walk, none turn)")
+    p.add_argument("--shift-guard", action=_Given, choices=("on", "off"),
+                   help="a body shift onto a stance starts only where the same shift, run "
+                        "first on the model, brings the COM its goal's margin inside the "
+                        "stance, so it makes the stance or does not move, instead of "
+                        "stopping short at a foot's reach limit (MotionOptions.shift_guard; "
+                        "needs --shift-from stance; default: off)")
     p.add_argument("--seed", action=_Given, type=_nonnegative_int, default=0,
                    help="seeds the learner's exploration and the environment")
     p.add_argument("--out", required=True, help="run directory to write (e.g. runs/NAME)")
@@ -320,6 +326,8 @@ def add_audit(sub: Any) -> None:
                    help="controller goals, as deds learn --shift-from")
     p.add_argument("--lift-margin", type=margin_or_none, default=None, metavar="M",
                    help="predicates, as deds learn --lift-margin (default: none, off)")
+    p.add_argument("--shift-guard", action="store_true",
+                   help="motion, as deds learn --shift-guard on (needs --shift-from stance)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress bar (there is none when stderr is not a terminal)")

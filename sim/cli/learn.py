@@ -83,7 +83,8 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
                   "--stride": args.stride not in (None, NO_GOAL),
                   "--shift-margin": args.shift_margin not in (None, NO_GOAL),
                   "--shift-from": args.shift_from,
-                  "--lift-margin": args.lift_margin not in (None, NO_GOAL)}
+                  "--lift-margin": args.lift_margin not in (None, NO_GOAL),
+                  "--shift-guard": args.shift_guard == "on"}
     if args.env == "abstract":
         given = [k for k, v in robot_only.items() if v not in (None, False)]
         if given:
@@ -91,9 +92,11 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
                                  "kinematic)")
         stride, margin, shift_from = None, None, None  # the abstract env has no controllers
         lift = None
+        guard = None
     else:
         stride, margin, shift_from = _goals(args)
         lift = _lift_margin(args)
+        guard = True if args.shift_guard == "on" else None  # off: not written
     kw: dict[str, Any] = {"kind": args.env, "spec": resolve_spec(args.spec, args.task)}
     if args.no_lift_guard:
         kw["lift_guard"] = False
@@ -107,6 +110,8 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
         kw["shift_from"] = shift_from
     if lift is not None:
         kw["lift_margin"] = lift
+    if guard is not None:
+        kw["shift_guard"] = guard
     if args.servo_gain is not None:
         if args.env != "pybullet":
             raise LearnArgsError(f"--servo-gain is the PyBullet joint servos' stiffness: it "

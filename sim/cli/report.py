@@ -101,11 +101,19 @@ def cmd_audit(args: argparse.Namespace) -> int:
             thresholds = Thresholds(contact_margin_lift=goal_of(args.lift_margin))
         except ValueError as exc:
             raise ReportArgsError(str(exc)) from None
+    control = None
+    if args.shift_guard:
+        if goals is None or goals.shift_from != "stance":
+            raise ReportArgsError("--shift-guard needs shifts to goals that the feet fix "
+                                  f"(--shift-from stance), not --shift-from {args.shift_from}")
+        from sim.control_params import ControlParams, MotionOptions
+
+        control = ControlParams(options=MotionOptions(shift_guard=True))
     sup = compile_spec(spec)
     bar = progress_bar(args, args.steps, f"audit {spec.name}")
     try:
         rep = run_audit(spec, sup, args.steps, args.seed, stick=args.stick, goals=goals,
-                        thresholds=thresholds,
+                        thresholds=thresholds, control=control,
                         progress=None if bar is None else lambda i, n: bar.update(1))
     finally:
         if bar is not None:

@@ -524,3 +524,85 @@ def test_stride_gradient_is_the_objectives_derivative() -> None:
         num = (objective(a, ctrl) - objective(b, ctrl)) / (2 * h)
         # φ: the turn is about the COM, which the legs' masses move a little as it turns
         assert g[k] == pytest.approx(num, abs=1e-6, rel=0.02 if k == PHI_IDX else 0.0), k
+
+
+# ---- the shift guard: a body shift makes a stance that can carry a swing, or does not move --
+GUARD = ControlParams(options=MotionOptions(shift_guard=True))
+STANCE_GOAL = Goals(shift_margin=0.02, shift_from="stance")
+#: the walkers' dead end of docs/results.md (feet in the body frame, mm): no triangle can be
+#: made stable within the legs' reach
+SPLIT = [(181.5, 219.1), (188.7, -237.5), (-237.6, -213.9), (-229.6, 222.6)]
+
+
+def _stance_shift(legs: tuple[int, int, int]) -> Controller:
+    (ctrl,) = controllers_of(Action(f"phi1[xy|{''.join(map(str, legs))}]", bindings=(
+        Binding(CONTACT, "Φ1", tuple(map(str, legs)), ("x", "y")),)), STANCE_GOAL)
+    return ctrl
+
+
+def _start(jitter: list[tuple[float, float]], body: tuple[float, float]) -> Reference:
+    ref = Reference.neutral(P)
+    for leg, (dx, dy) in enumerate(jitter):
+        ref.feet[leg][0] += dx
+        ref.feet[leg][1] += dy
+    ref.x += body[0]
+    ref.y += body[1]
+    ref.invalidate()
+    return ref
+
+
+@given(jitter=st.lists(st.tuples(st.floats(-0.07, 0.07), st.floats(-0.07, 0.07)),
+                       min_size=4, max_size=4),
+       body=st.tuples(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05)),
+       legs=st.sampled_from([(1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2)]))
+def test_a_guarded_shift_makes_its_stance_or_does_not_move(
+        jitter: list[tuple[float, float]], body: tuple[float, float],
+        legs: tuple[int, int, int]) -> None:
+    """Against the unguarded shift on the ideal robot: where it ends with the COM its
+    goal's margin inside its stance (edge lines written out), the guarded shift is the
+    same motion; where it stops short, the guarded one does not move and reports a limit."""
+    free = _start(jitter, body)
+    if not free.feasible():
+        return
+    run_activation(KinematicBackend(free), [_stance_shift(legs)], free, CP)
+    made = _triangle_margin(free.com_xy(), [(free.feet[i][0], free.feet[i][1])
+                                             for i in legs]) >= 0.02 - 1e-9
+    guarded = _start(jitter, body)
+    pose0 = (guarded.x, guarded.y, guarded.phi)
+    res = run_activation(KinematicBackend(guarded), [_stance_shift(legs)], guarded, GUARD)
+    if made:
+        assert (guarded.x, guarded.y, guarded.phi) == (free.x, free.y, free.phi)
+    else:
+        assert (guarded.x, guarded.y, guarded.phi) == pose0
+        assert res.at_limit and not res.timed_out
+
+
+def test_the_dead_end_refuses_a_shift_that_would_stop_short() -> None:
+    """In the walkers' dead end (feet spread wide) some unguarded shift moves the body
+    part of the way and stops short of its goal's margin; guarded, it does not move."""
+    split = [(x / 1000, y / 1000) for x, y in SPLIT]
+    neutral = Reference.neutral(P)
+    jitter = [(x - neutral.feet[i][0], y - neutral.feet[i][1]) for i, (x, y) in enumerate(split)]
+    stopped_short = 0
+    for legs in ((1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2)):
+        free, guarded = _start(jitter, (0.0, 0.0)), _start(jitter, (0.0, 0.0))
+        run_activation(KinematicBackend(free), [_stance_shift(legs)], free, CP)
+        run_activation(KinematicBackend(guarded), [_stance_shift(legs)], guarded, GUARD)
+        moved = math.hypot(free.x, free.y) > 0.001
+        short = _triangle_margin(free.com_xy(), [split[i] for i in legs]) < 0.02
+        if moved and short:
+            stopped_short += 1
+            assert (guarded.x, guarded.y, guarded.phi) == (0.0, 0.0, 0.0)
+    assert stopped_short >= 1
+
+
+def test_a_guarded_shift_that_can_make_its_stance_is_the_unguarded_one() -> None:
+    """From the neutral stance every triangle's goal is in reach: the guard changes nothing."""
+    for legs in ((1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2)):
+        poses = []
+        for cp in (CP, GUARD):
+            ref = Reference.neutral(P)
+            run_activation(KinematicBackend(ref), [_stance_shift(legs)], ref, cp)
+            poses.append((ref.x, ref.y, ref.phi))
+        assert poses[0] == poses[1]
+        assert math.dist(poses[0][:2], (Reference.neutral(P).x, Reference.neutral(P).y)) > 0.01

@@ -406,3 +406,51 @@ def test_the_stance_does_not_move_in_a_body_shift_and_moves_a_quarter_of_a_step(
     assert info["translation_stance"] == pytest.approx(
         ((c * dx + s * dy) / 4, (-s * dx + c * dy) / 4), abs=1e-9)
     env.close()
+
+
+def _shift_outcomes(guard: bool, steps: int = 500) -> tuple[int, int, int]:
+    """Uniform supervised exploration of the walking defaults on the ideal robot, with or
+    without the shift guard: of the body shifts onto a triangle, (moved the body and left
+    their stance true, moved it and left the stance false, did not move it)."""
+    from sim.controllers import controllers_of
+    from sim.env_config import EnvConfig
+    from sim.runs import robot_env
+    from sim.spec import shipped_spec_path
+    from supervisor import load_spec
+
+    path = str(shipped_spec_path("quadruped_crawl"))
+    cfg = EnvConfig(kind="kinematic", spec=path, stride=(0.02, 0.04), shift_margin=0.02,
+                    shift_from="stance", lift_margin=0.016, shift_guard=True if guard else None)
+    spec = load_spec(path)
+    sup = compile_spec(spec)
+    env = robot_env(cfg, spec, backend="kinematic", task="walk")
+    bit: dict[int, int] = {}  # a shift action -> its stance's predicate bit
+    for a, act in enumerate(spec.actions):
+        (c, *rest) = controllers_of(act)
+        if not rest and c.controller == CONTACT and c.output.kind == "xy":
+            bit[a] = next(i for i, r in enumerate(env.evaluator.rules)
+                          if r.controller == CONTACT and r.legs == c.legs)
+    counts = [0, 0, 0]
+    rng = np.random.default_rng(7)
+    env.reset(seed=7)
+    try:
+        for _ in range(steps):
+            allowed = tuple(sup.allowed(env.state))
+            a = int(allowed[int(rng.integers(len(allowed)))])
+            _, _, _, _, info = env.step(a)
+            if a in bit:
+                if math.hypot(*info["translation_body"]) < 1e-4:
+                    counts[2] += 1
+                else:
+                    counts[0 if env.state >> bit[a] & 1 else 1] += 1
+    finally:
+        env.close()
+    return counts[0], counts[1], counts[2]
+
+
+def test_the_shift_guard_leaves_no_shift_short_of_its_stance() -> None:
+    """With the guard every body shift that moves the body makes its stance true (the
+    env's own predicates, with the lift margin); without it some stop short."""
+    made, short, still = _shift_outcomes(guard=True)
+    assert short == 0 and made > 20 and still > 0
+    assert _shift_outcomes(guard=False)[1] > 0

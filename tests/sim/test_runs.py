@@ -56,6 +56,21 @@ def test_env_config_refuses_unknown_keys_and_bad_values() -> None:
         EnvConfig(spec, kind="kinematc")  # type: ignore[arg-type]
 
 
+def test_the_shift_guard_is_a_motion_option_of_stance_shifts_only() -> None:
+    spec = default_spec_path()
+    goals = {"spec": spec, "shift_margin": 0.02, "shift_from": "stance"}
+    cfg = EnvConfig.from_dict({**goals, "shift_guard": True})
+    assert control_params(cfg) == ControlParams(options=MotionOptions(shift_guard=True))
+    assert EnvConfig.from_dict(cfg.to_dict()) == cfg and cfg.to_dict()["shift_guard"] is True
+    assert "shift_guard" not in EnvConfig.from_dict(goals).to_dict()
+    with pytest.raises(EnvConfigError, match=r"shift_guard needs .*'stance'.*not shift_from None"):
+        EnvConfig(spec, shift_guard=True, shift_margin=0.02)
+    with pytest.raises(EnvConfigError, match="shift_guard must be true or false, not 'yes'"):
+        EnvConfig.from_dict({**goals, "shift_guard": "yes"})
+    with pytest.raises(EnvConfigError, match="shift_guard needs a robot"):
+        EnvConfig(spec, kind="abstract", shift_guard=True)
+
+
 def test_servo_gain_sets_the_pybullet_joint_servos_of_the_run() -> None:
     from sim.physics import PhysicsParams
     from sim.runs import make_env

@@ -111,6 +111,16 @@ def test_flags_override_the_walk_defaults_and_none_restores_the_paper_objectives
         _config("--task", "walk", "--lift-margin", "0.03")
 
 
+def test_the_shift_guard_flag() -> None:
+    assert "shift_guard" not in _config("--task", "walk").env  # off by default
+    assert "shift_guard" not in _config("--task", "walk", "--shift-guard", "off").env
+    assert _config("--task", "walk", "--shift-guard", "on").env["shift_guard"] is True
+    with pytest.raises(LearnArgsError, match="shift_guard needs shifts to goals that the feet"):
+        _config("--task", "walk", "--shift-from", "body", "--shift-guard", "on")
+    with pytest.raises(LearnArgsError, match="--shift-guard needs a robot"):
+        _config("--task", "walk", "--env", "abstract", "--shift-guard", "on")
+
+
 def test_the_abstract_env_takes_no_controller_goals() -> None:
     cfg = _config("--task", "walk", "--env", "abstract")
     assert not {"stride", "shift_margin", "shift_from", "lift_margin"} & set(cfg.env)
