@@ -17,6 +17,23 @@ if TYPE_CHECKING:
 EXIT_OK = 0
 
 
+def parse_window(text: str) -> tuple[int, int | None]:
+    """``FIRST:LAST`` (either may be empty: 0, the end) as a window of activations."""
+    first_s, sep, last_s = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        first = int(first_s) if first_s.strip() else 0
+        last = int(last_s) if last_s.strip() else None
+    except ValueError:
+        raise RunError(f"--steps {text!r}: expected FIRST:LAST, activations FIRST <= t < "
+                       "LAST (e.g. 0:40000 for the exploring part, 40000: for the rest)"
+                       ) from None
+    if first < 0 or (last is not None and last <= first):
+        raise RunError(f"--steps {text!r}: needs 0 <= FIRST < LAST")
+    return first, last
+
+
 def cmd_markov_test(args: argparse.Namespace) -> int:
     import json
 
@@ -29,18 +46,20 @@ def cmd_markov_test(args: argparse.Namespace) -> int:
         raise RunError(f"--groups {args.groups}: at least 0")
     if args.min_samples < 2:
         raise RunError(f"--min-samples {args.min_samples}: at least 2")
+    window = parse_window(args.steps) if args.steps is not None else None
     for run in args.runs:
         if not (Path(run) / "log.jsonl").is_file():
             raise RunError(f"{run}: not a run directory (no log.jsonl)")
     res = markov_test(list(args.runs), context=args.context, outcome=args.outcome,
                       permutations=args.permutations, min_samples=args.min_samples,
-                      seed=args.seed)
+                      seed=args.seed, window=window)
     groups: tuple[GroupDependence, ...] = ()
     if args.groups:
         from supervisor.learning.markov import markov_groups
 
         groups = markov_groups(list(args.runs), context=args.context, outcome=args.outcome,
-                               min_samples=args.min_samples, top=args.groups)
+                               min_samples=args.min_samples, top=args.groups,
+                               window=window)
     if args.json:
         out = res.to_dict()
         if args.groups:
@@ -50,9 +69,13 @@ def cmd_markov_test(args: argparse.Namespace) -> int:
     floor = "<= " if res.p_value <= 1 / (res.permutations + 1) + 1e-12 else "= "
     verdict = ("no evidence that it does (p >= 0.01)" if res.markov
                else "it does (p < 0.01): the state is not Markov for these runs")
+    where = ""
+    if window is not None:
+        end = "the end" if window[1] is None else f"{window[1]:,}"
+        where = f" (activations {window[0]:,} to {end})"
     sys.stdout.write(
         f"does the {res.outcome} outcome of (state, action) depend on the previous "
-        f"{res.context}? {verdict}\n"
+        f"{res.context}{where}? {verdict}\n"
         f"  {res.samples:,} activations in {res.tested_groups:,} of {res.groups:,} "
         f"(state, action) groups with >= {args.min_samples} samples, two contexts and two "
         "outcomes\n"
@@ -133,6 +156,11 @@ def add_parsers(sub: Any) -> None:
                    help="test (state, action) groups with at least this many activations "
                         "(default: 10)")
     p.add_argument("--seed", type=int, default=0, help="seeds the permutations (default: 0)")
+    p.add_argument("--steps", metavar="FIRST:LAST", default=None,
+                   help="test only the activations FIRST <= t < LAST of each run (either "
+                        "may be empty: from the start, to the end), e.g. 0:40000 for a "
+                        "walking trial's exploration, 40000: for its greedy tail "
+                        "(default: all)")
     p.add_argument("--groups", type=int, default=0, metavar="N",
                    help="also show the N (state, action) groups that add most to the "
                         "statistic, with the outcomes after each previous action or state "

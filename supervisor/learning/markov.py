@@ -16,6 +16,9 @@ the *context*, the previous action or the previous state, within the groups:
   observed information minus its mean under the permutations (the plug-in estimate's
   bias: small samples look dependent by chance).
 
+``window`` restricts the test to the activations ``t`` with ``first <= t < last`` (``last``
+``None``: to the end), e.g. the exploring part of a trial or its greedy tail.
+
 The outcome is the successor state (``"state"``), the activation's reward binned into
 terciles over the runs (``"reward"``: whether the step went well, poorly or in between),
 or both.
@@ -53,6 +56,7 @@ class MarkovTest:
     excess_bits: float
     p_value: float
     permutations: int
+    window: Window | None = None  # the activations tested (None: all)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -63,14 +67,34 @@ class MarkovTest:
         return self.p_value >= 0.01
 
 
-def transitions(rows: Sequence[dict[str, Any]], context: Context = "action"
-                ) -> np.ndarray:
+#: activations ``first <= t < last``; ``last`` None: to the end of the run
+Window = tuple[int, int | None]
+
+
+def check_window(window: Window | None) -> None:
+    """Raise ValueError unless ``window`` is None or ``(first, last)`` with
+    ``0 <= first < last`` (``last`` may be None)."""
+    if window is None:
+        return
+    first, last = window
+    if first < 0 or (last is not None and last <= first):
+        raise ValueError(f"window {first}:{'' if last is None else last}: needs 0 <= FIRST "
+                         "< LAST (activations FIRST <= t < LAST; LAST empty for the end)")
+
+
+def transitions(rows: Sequence[dict[str, Any]], context: Context = "action",
+                window: Window | None = None) -> np.ndarray:
     """(state, action, context, successor, reward) of every activation that follows
-    another in the same episode, as a float array of shape (n, 5)."""
+    another in the same episode (and lies in ``window``), as a float array of shape
+    (n, 5). The context of the window's first activation is the one before it."""
+    check_window(window)
+    first, last = window if window is not None else (0, None)
     out: list[tuple[float, float, float, float, float]] = []
     prev: dict[str, Any] | None = None
-    for row in rows:
-        if prev is not None and not prev["reset"] and "error" not in row:
+    for i, row in enumerate(rows):
+        t = int(row.get("t", i))
+        inside = t >= first and (last is None or t < last)
+        if inside and prev is not None and not prev["reset"] and "error" not in row:
             c = prev["a"] if context == "action" else prev["s"]
             out.append((row["s"], row["a"], c, row["s2"], row["r"]))
         prev = None if "error" in row else row
@@ -117,12 +141,12 @@ class _Prepared:
 
 
 def _prepare(runs: Sequence[str], context: Context, outcome: Outcome,
-             min_samples: int) -> _Prepared:
+             min_samples: int, window: Window | None = None) -> _Prepared:
     if context not in CONTEXTS:
         raise ValueError(f"context must be one of {', '.join(CONTEXTS)}, not {context!r}")
     if outcome not in OUTCOMES:
         raise ValueError(f"outcome must be one of {', '.join(OUTCOMES)}, not {outcome!r}")
-    parts = [transitions(read_log(r), context) for r in runs]
+    parts = [transitions(read_log(r), context, window) for r in runs]
     data = np.concatenate(parts) if parts else np.zeros((0, 5))
     # pooled: the same (state, action) asks the same question in every run
     n_all = data.shape[0]
@@ -159,9 +183,10 @@ def _prepare(runs: Sequence[str], context: Context, outcome: Outcome,
 
 def markov_test(runs: Sequence[str], *, context: Context = "action",
                 outcome: Outcome = "state", permutations: int = 200,
-                min_samples: int = 10, seed: int = 0) -> MarkovTest:
+                min_samples: int = 10, seed: int = 0,
+                window: Window | None = None) -> MarkovTest:
     """Test the runs' logs for dependence of the outcome on the context (module doc)."""
-    prep = _prepare(runs, context, outcome, min_samples)
+    prep = _prepare(runs, context, outcome, min_samples, window)
     group, ctx, out, groups, tested = prep.group, prep.ctx, prep.out, prep.groups, prep.tested
     n = int(group.size)
     g_obs = g_statistic(group, ctx, out)
@@ -183,7 +208,7 @@ def markov_test(runs: Sequence[str], *, context: Context = "action",
     null_bits = float(null_arr.mean() / scale) if null else 0.0
     return MarkovTest(context, outcome, n, groups, tested, round(g_obs, 4), round(bits, 6),
                       round(null_bits, 6), round(bits - null_bits, 6), round(p, 6),
-                      permutations)
+                      permutations, window)
 
 
 @dataclass(frozen=True)
@@ -214,13 +239,14 @@ class GroupDependence:
 
 def markov_groups(runs: Sequence[str], *, context: Context = "action",
                   outcome: Outcome = "state", min_samples: int = 10,
-                  top: int = 10) -> tuple[GroupDependence, ...]:
+                  top: int = 10, window: Window | None = None
+                  ) -> tuple[GroupDependence, ...]:
     """The ``top`` (state, action) groups with the largest G statistic, each with the
     outcomes that follow each context: where the history matters and how. The groups and
     the outcome are those of :func:`markov_test` with the same arguments."""
     if top < 1:
         raise ValueError(f"top must be >= 1, not {top!r}")
-    prep = _prepare(runs, context, outcome, min_samples)
+    prep = _prepare(runs, context, outcome, min_samples, window)
     n = int(prep.group.size)
     if n == 0:
         return ()

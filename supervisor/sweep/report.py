@@ -1,6 +1,7 @@
 """A sweep's report: per recipe, the seeds that met the criterion (scored by execution), the
 success fraction with a 95 % Wilson interval, held-out seeds apart, learning speeds, falls,
-unpredicted outcomes and wall time (Markdown, and JSON as docs/json-schema.md describes).
+unpredicted outcomes, compute and elapsed time (Markdown, and JSON as docs/json-schema.md
+describes).
 """
 
 from __future__ import annotations
@@ -9,7 +10,8 @@ import json
 import math
 import os
 import statistics
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +30,9 @@ REPORT_VERSION = 1
 #: z of a two-sided 95 % interval
 Z95 = 1.959963984540054
 #: report fields that depend on the machine and the moment, not on the runs' results
-TIMING_FIELDS = ("wall_seconds", "wall_seconds_total")
+TIMING_FIELDS = ("wall_seconds", "wall_seconds_total", "elapsed_seconds")
+#: how a sweep's job.json stamps an attempt's start (supervisor.sweep.run)
+STARTED_FORMAT = "%Y-%m-%dT%H:%M:%S%z"
 
 
 def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -63,6 +67,36 @@ def _wall(run: Path, summary: dict[str, Any]) -> float:
     return float(summary.get("wall_seconds", 0.0))
 
 
+def attempt_spans(run: Path) -> list[tuple[float, float]]:
+    """(start, end) in seconds since the epoch of each ended attempt of a run that has its
+    start stamped (``job.json``)."""
+    job = run / JOB_FILE
+    if not job.is_file():
+        return []
+    spans = []
+    for a in json.loads(job.read_text()).get("attempts", []):
+        wall = a.get("wall_seconds")
+        if wall is None or "started" not in a:
+            continue
+        try:
+            start = datetime.strptime(a["started"], STARTED_FORMAT).timestamp()
+        except (TypeError, ValueError):
+            continue
+        spans.append((start, start + float(wall)))
+    return spans
+
+
+def covered_seconds(spans: Iterable[tuple[float, float]]) -> float:
+    """The length of the union of the intervals: the time in which at least one ran."""
+    total, end = 0.0, -math.inf
+    for a, b in sorted(spans):
+        if b <= end:
+            continue
+        total += b - max(a, end)
+        end = b
+    return total
+
+
 def recipe_of(recipe_dir: str | os.PathLike[str]) -> Recipe:
     d = Path(recipe_dir)
     copy = d / RECIPE_COPY
@@ -83,6 +117,7 @@ def recipe_report(recipe_dir: str | os.PathLike[str]) -> dict[str, Any]:
     falls: dict[str, int] = {}
     unpredicted: dict[str, int] = {}
     wall: dict[str, float] = {}
+    spans: list[tuple[float, float]] = []
     final: dict[str, dict[str, float]] = {}
     random: dict[str, dict[str, float]] = {}
     curves: dict[str, list[list[float]]] = {}
@@ -103,6 +138,7 @@ def recipe_report(recipe_dir: str | os.PathLike[str]) -> dict[str, Any]:
         falls[k] = int(summary["falls"])
         unpredicted[k] = int(summary["unpredicted_transitions"])
         wall[k] = round(_wall(run, summary), 1)
+        spans += attempt_spans(run)
         greedy = greedy_evaluations(evals)
         base = baseline_of(evals)
         if not greedy or (base is None and crit.error_below == "random"):
@@ -148,6 +184,7 @@ def recipe_report(recipe_dir: str | os.PathLike[str]) -> dict[str, Any]:
         "curves": curves,
         "wall_seconds": wall,
         "wall_seconds_total": round(sum(wall.values()), 1),
+        "elapsed_seconds": round(covered_seconds(spans), 1) if spans else None,
     }
 
 
@@ -176,11 +213,16 @@ def _frac_cell(f: dict[str, Any]) -> str:
     return f"{f['k']}/{f['n']} = {_pct(f['fraction'])} [{_pct(lo)}, {_pct(hi)}]"
 
 
+def _minutes(rep: dict[str, Any]) -> str:
+    elapsed = rep.get("elapsed_seconds")
+    return "–" if elapsed is None else f"{elapsed / 60:.0f} min"
+
+
 def markdown(reports: Sequence[dict[str, Any]]) -> str:
     """The reports as one Markdown table (a row per recipe)."""
     head = ("| recipe | task | seeds | success (95 % Wilson) | held out | learning speed, "
-            "median (range) | falls | unpredicted | wall |\n"
-            "|---|---|---|---|---|---|---|---|---|\n")
+            "median (range) | falls | unpredicted | compute | elapsed |\n"
+            "|---|---|---|---|---|---|---|---|---|---|\n")
     rows = []
     for rep in reports:
         rng = rep["learning_speed_range"]
@@ -191,5 +233,5 @@ def markdown(reports: Sequence[dict[str, Any]]) -> str:
         rows.append(f"| {rep['recipe']} | {rep['task']} | {seeds} | {_frac_cell(rep['all'])} | "
                     f"{_frac_cell(rep['held_out'])} | {sp} | {sum(rep['falls'].values())} | "
                     f"{sum(rep['unpredicted'].values())} | "
-                    f"{rep['wall_seconds_total'] / 60:.0f} min |")
+                    f"{rep['wall_seconds_total'] / 60:.0f} min | {_minutes(rep)} |")
     return head + "\n".join(rows) + "\n"

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from supervisor.sweep.report import TIMING_FIELDS
 from tests.paths import ROOT
 
 TINY = """\
@@ -58,7 +59,7 @@ def _report(out: Path) -> list[dict[str, object]]:
     assert res.returncode == 0, res.stderr
     reports: list[dict[str, object]] = json.loads(res.stdout)
     for r in reports:
-        for k in ("wall_seconds", "wall_seconds_total"):
+        for k in TIMING_FIELDS:
             r.pop(k)
     return reports
 
@@ -116,6 +117,10 @@ def test_report_counts_what_the_evaluations_say(pool_sweep: Path, tmp_path: Path
                 "falls", "unpredicted"):
         assert key in rep
     assert set(rep["learning_speed"]) == {str(s) for s in expected}
+    # the time at least one run ran: no less than the longest run (stamped to the second),
+    # no more than the runs' sum
+    walls = rep["wall_seconds"].values()
+    assert max(walls) - 1 <= rep["elapsed_seconds"] <= rep["wall_seconds_total"] + 1
 
 
 @pytest.mark.ray

@@ -161,3 +161,47 @@ def test_groups_split_the_statistic_and_show_what_depends(tmp_path: Path) -> Non
     assert markov_groups([run], top=1) == groups[:1]
     with pytest.raises(ValueError, match="top"):
         markov_groups([run], top=0)
+
+
+def test_a_window_tests_only_its_activations(tmp_path: Path) -> None:
+    """A log dependent in its first half and Markov in its second: each half's window gets
+    that half's verdict, and its sample count is the half's, counted here by hand."""
+    first = _log(2000, 6, depends=True)
+    second = _log(2000, 7, depends=False)
+    for r in second:
+        r["t"] += 2000
+    run = str(_write(tmp_path / "mixed", first + second))
+    dep = markov_test([run], permutations=100, window=(0, 2000))
+    ind = markov_test([run], permutations=100, window=(2000, None))
+    assert not dep.markov and dep.excess_bits > 0.3
+    assert ind.markov and abs(ind.excess_bits) < 0.01
+    # every activation after the first has a context; the window's first borrows the one
+    # before it
+    assert dep.samples == 1999 and ind.samples == 2000
+    assert ind.window == (2000, None)
+    top = markov_groups([run], window=(0, 2000), top=1)
+    assert sum(c.samples for c in top[0].contexts) == top[0].samples
+    with pytest.raises(ValueError, match="FIRST < LAST"):
+        markov_test([run], window=(5, 5))
+
+
+def test_cli_window(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    from tests.paths import ROOT
+
+    run = _write(tmp_path / "dep", _log(1500, 4, depends=True))
+
+    def deds(*a: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "supervisor", "markov-test", *a],
+                              capture_output=True, text=True, cwd=ROOT, check=False)
+
+    res = deds(str(run), "--steps", "500:", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["samples"] == 1000 and out["window"] == [500, None]
+    assert "activations 500 to the end" in deds(str(run), "--steps", "500:").stdout
+    for bad in ("abc", "7", "9:3", "-1:4"):
+        r = deds(str(run), "--steps", bad)
+        assert r.returncode == 2 and "--steps" in r.stderr, (bad, r.stderr)

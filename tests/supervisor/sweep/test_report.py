@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import json
 import math
+from datetime import UTC, datetime
+from pathlib import Path
 
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
 from supervisor.learning.evaluation import Criterion, Evaluation, learning_speed
-from supervisor.sweep.report import Z95, wilson
+from supervisor.sweep.report import Z95, attempt_spans, covered_seconds, wilson
 
 
 def _wilson_by_inversion(k: int, n: int) -> tuple[float, float]:
@@ -78,3 +81,24 @@ def test_numeric_error_bound_needs_no_baseline() -> None:
     crit = Criterion(0.1, 0.5)
     assert learning_speed([_ev(0, 0.2, 0.4), _ev(100, 0.2, 0.6)], crit) is None
     assert learning_speed([_ev(0, 0.0, 0.4), _ev(100, 0.2, 0.4)], crit) == 100
+
+
+@given(st.lists(st.tuples(st.integers(0, 200), st.integers(0, 60)), max_size=12))
+def test_covered_seconds_is_the_measure_of_the_union(pairs: list[tuple[int, int]]) -> None:
+    """Against counting, second by second, the seconds that some interval covers."""
+    spans = [(float(a), float(a + d)) for a, d in pairs]
+    covered = {t for a, b in spans for t in range(int(a), int(b))}
+    assert covered_seconds(spans) == len(covered)
+
+
+def test_attempt_spans_read_the_job_record(tmp_path: Path) -> None:
+    run = tmp_path / "seed-0"
+    run.mkdir()
+    (run / "job.json").write_text(json.dumps({"attempts": [
+        {"started": "2026-01-02T03:04:05+0000", "returncode": 0, "wall_seconds": 10.5},
+        {"started": "2026-01-02T03:04:30+0000", "returncode": None},  # never ended
+        {"returncode": 0, "wall_seconds": 3.0},  # no start stamp
+    ]}))
+    t0 = datetime(2026, 1, 2, 3, 4, 5, tzinfo=UTC).timestamp()
+    assert attempt_spans(run) == [(t0, t0 + 10.5)]
+    assert attempt_spans(tmp_path / "missing") == []
