@@ -30,7 +30,7 @@ from typing import Any
 import pydot
 import pytest
 import sympy
-from hypothesis import Phase, assume, example, given, note, settings
+from hypothesis import Phase, example, given, note, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import (
     RuleBasedStateMachine,
@@ -758,14 +758,25 @@ class GatedRun(RuleBasedStateMachine):
 
     @initialize(spec=specs(max_predicates=4, max_actions=4, marked=None, docs=False))
     def compile(self, spec: Spec) -> None:
+        # no assume() on a supervised initial state: about a third of the generated specs
+        # have none, and filtering them trips the filter_too_much health check on unlucky
+        # seeds; such a run only checks the invariant
         self.sup = compile_spec(spec)
         self.brute = Brute(spec)
-        assume(self.sup.initial)
 
+    @precondition(lambda self: self.sup is not None and bool(self.sup.initial))
     @rule(data=st.data())
     def start(self, data: st.DataObject) -> None:
         assert self.sup is not None
         self.state = data.draw(st.sampled_from(self.sup.initial), label="initial")
+
+    @precondition(lambda self: self.sup is not None and not self.sup.initial)
+    @rule()
+    def no_supervised_start(self) -> None:
+        """Without a supervised initial state there is no run: then no initial state of
+        the spec lies in the greatest valid set, found by exhaustive search."""
+        assert self.brute is not None
+        assert not self.brute.initial & self.brute.greatest_valid(), "initial state lost"
 
     @precondition(lambda self: self.state is not None)
     @rule(data=st.data())
