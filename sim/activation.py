@@ -105,6 +105,20 @@ def shift_makes_stance(ref: Reference, ctrl: Controller, cp: ControlParams,
     return stability_margin(model.com_xy(), tri) >= ctrl.shift_margin
 
 
+def shift_distance(ref: Reference, ctrl: Controller, cp: ControlParams, dt: float) -> float:
+    """How far (m) the body shift ``ctrl``, run on the model (the ideal robot from ``ref``),
+    moves the body: below a few mm, the contact controller is at a fixed point (at its goal,
+    or at a foot's reach limit short of it). The limit predicates read it
+    (:mod:`sim.predicates`)."""
+    from sim.backend import KinematicBackend
+
+    if ctrl.output.kind != "xy":
+        raise AssertionError("shift_distance needs a body shift")
+    model = ref.copy()
+    run_activation(KinematicBackend(model, control_dt=dt), [ctrl], model, cp)
+    return math.hypot(model.x - ref.x, model.y - ref.y)
+
+
 def run_activation(
     backend: Backend,
     ctrls: Sequence[Controller],

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from sim.controllers import CONTACT, POSTURE, REACH, Controller
+from sim.controllers import CONTACT, LIMIT, POSTURE, REACH, Controller
 from sim.predicates import PredicateRule
 
 ALL_LEGS = (0, 1, 2, 3)
@@ -42,6 +42,11 @@ def predicate_role(rule: PredicateRule, ctrls: Sequence[Controller]) -> str:
         if any(i in legs for i in lifted):
             return "contact(other, with moved leg)"
         return "contact(other)"
+    if rule.controller == LIMIT:
+        for c in ctrls:
+            if c.controller == CONTACT and c.output.kind == "xy" and set(c.legs) == legs:
+                return "limit(its shift)"
+        return "limit(moved leg)" if legs & set(lifted) else "limit(other)"
     if rule.controller == REACH:
         if next(iter(legs)) in lifted:
             return "reach(moved leg)"

@@ -43,6 +43,10 @@ POSTURE = "posture"
 #: posture with a loose goal: a predicate-only controller (no action of its own) whose
 #: convergence says that a foot stands within reach of its posture goal
 REACH = "reach"
+#: contact at a fixed point: a predicate-only controller (no action of its own) whose
+#: convergence says that a body shift onto its stance would not move the body, at the
+#: shift's goal or at a foot's reach limit (evaluated by running the shift on the model)
+LIMIT = "limit"
 SYMBOL: dict[str, str] = {CONTACT: "Φ1", POSTURE: "Φ2"}
 ASCII_SYMBOL: dict[str, str] = {"Φ1": "phi1", "Φ2": "phi2"}
 LEGS: tuple[str, ...] = ("0", "1", "2", "3")

@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sim.activation import ActivationResult, run_activation
+from sim.activation import ActivationResult, run_activation, shift_distance
 from sim.backend import Backend, KinematicBackend
 from sim.control_params import ControlParams
 from sim.controllers import PAPER_GOALS, Controller, Goals, controllers_of
@@ -147,6 +147,17 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             controllers_of(a, self.goals, th.stride_tol * th.posture_hold)
             for a in self.spec_.actions
         )
+        #: the body shift onto each limit predicate's stance (the spec's own action)
+        self._shift_of: dict[tuple[int, ...], Controller] = {}
+        for _bit, legs in self.evaluator.limit_rules:
+            found = [cs[0] for cs in self.controllers
+                     if len(cs) == 1 and cs[0].output.kind == "xy" and cs[0].legs == legs]
+            if not found:
+                raise ValueError(
+                    f"spec {self.spec_.name!r}: a limit predicate on legs "
+                    f"{''.join(map(str, legs))} needs the spec's body shift onto them (an "
+                    "action of Φ1 alone on those legs, bound to x, y)")
+            self._shift_of[legs] = found[0]
         #: per action, the bitmask of the predicates it may change (its frame)
         self.frames: tuple[int, ...] = tuple(
             self.spec_.modifies_mask(a) for a in self.spec_.actions
@@ -300,12 +311,28 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
             self._meas = kb.measure()
             self._backend = kb
         self._monitor.reset()
-        self._state = self.evaluator.state(self._meas)
+        self._state = self.limit_state(self.evaluator.state(self._meas))
         self._steps = 0
         self.falls = 0
         self.last_record = None
         return self._obs(), {"state": self._state, "predicates": self.true_names(self._state),
                              "foot_bands": foot_bands(self.robot, self._meas)}
+
+    def limit_state(self, state: int) -> int:
+        """``state`` with the spec's limit predicates set (:mod:`sim.predicates`): each one
+        holds when its stance's body shift, run on the model from the command the next
+        activation starts from, moves the body less than ``Thresholds.limit_move``."""
+        rules = self.evaluator.limit_rules
+        if not rules:
+            return state
+        ref = self.start_reference()
+        dt = self.physics.time_step * self.physics.substeps
+        state &= ~self.evaluator.limit_mask
+        for bit, legs in rules:
+            if shift_distance(ref, self._shift_of[legs], self.control, dt) \
+                    < self.thresholds.limit_move:
+                state |= 1 << bit
+        return state
 
     def step(self, action: int) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
         if self._backend is None or self._meas is None:
@@ -336,7 +363,8 @@ class QuadrupedDedsEnv(gym.Env[Obs, int]):
         result = run_activation(self._backend, self.controllers[a], ref, self.control, on_tick)
         self._meas = result.final
         self._ref = ref
-        self._state = self.evaluator.latch(self._meas, s0, last[0], self.frames[a])
+        self._state = self.limit_state(
+            self.evaluator.latch(self._meas, s0, last[0], self.frames[a]))
         self._steps += 1
         safety = self._monitor.report()
         if safety.fall:

@@ -13,9 +13,18 @@
   relative to the body once the body has moved on from it, which the stance and posture
   predicates do not.
 
-Both are Schmitt triggers (hold thresholds while true), see :class:`Thresholds`.
+* ``p(limit, S)``: a body shift onto the three legs S, run on the model from the command
+  the next activation starts from, would move the body less than ``Thresholds.limit_move``:
+  the contact controller ``Φ1[xy|S]`` is at a fixed point, at its goal or at a foot's reach
+  limit short of it. The stance predicate says whether the objective holds; this one says
+  whether running the controller again would change anything. It is evaluated by the env
+  at the end of each activation (:meth:`sim.env.QuadrupedDedsEnv.limit_state`); during an
+  activation it keeps its value.
 
-Predicates never look at the commanded reference, only at the measurement.
+The first three are Schmitt triggers (hold thresholds while true), see :class:`Thresholds`.
+
+Except the limit predicates, predicates never look at the commanded reference, only at
+the measurement.
 """
 
 from __future__ import annotations
@@ -26,6 +35,7 @@ from dataclasses import dataclass
 
 from sim.controllers import (
     CONTACT,
+    LIMIT,
     PAPER_GOALS,
     POSTURE,
     REACH,
@@ -79,6 +89,9 @@ class Thresholds:
     reach_tol, reach_hold
         max. distance (m) of a foot on the ground from its posture goal for its reach
         predicate to become true / to keep holding.
+    limit_move
+        a limit predicate holds when the shift onto its stance, run on the model, would
+        move the body less than this (m).
     frame_drift
         at the end of an activation, a three-leg stance the action does not drive (not in
         its frame: no foot of the stance moves and the body does not translate) becomes
@@ -117,6 +130,7 @@ class Thresholds:
     stride_tol: float = 0.01
     reach_tol: float = 0.08
     reach_hold: float = 0.09
+    limit_move: float = 0.002
     frame_drift: float = 0.001
     contact_margin_lift: float | None = None
     tilt_max: float = 0.10
@@ -124,6 +138,8 @@ class Thresholds:
     com_outside_time: float = 0.10
 
     def __post_init__(self) -> None:
+        if not self.limit_move > 0.0:
+            raise ValueError(f"Thresholds: need limit_move > 0, got {self.limit_move}")
         if not 0.0 < self.contact_margin_hold <= self.contact_margin:
             raise ValueError("Thresholds: need 0 < contact_margin_hold <= contact_margin, got "
                              f"{self.contact_margin_hold} and {self.contact_margin}")
@@ -171,14 +187,18 @@ class PredicateRule:
 
     @classmethod
     def from_predicate(cls, pred: Predicate) -> PredicateRule:
-        if pred.controller not in (CONTACT, POSTURE, REACH):
+        if pred.controller not in (CONTACT, POSTURE, REACH, LIMIT):
             raise ValueError(
                 f"predicate {pred.name!r}: the simulator evaluates only predicates of the "
-                f"'contact', 'posture' and 'reach' controllers, not {pred.controller!r}"
+                f"'contact', 'posture', 'reach' and 'limit' controllers, not "
+                f"{pred.controller!r}"
             )
         legs = _parse_legs(pred.inputs)
         if pred.controller == CONTACT and len(legs) < 3:
             raise ValueError(f"predicate {pred.name!r}: a contact stance needs 3 or 4 legs")
+        if pred.controller == LIMIT and len(legs) != 3:
+            raise ValueError(f"predicate {pred.name!r}: a limit predicate is of a body shift "
+                             f"onto three legs, not {len(legs)}")
         if pred.controller == REACH and len(legs) != 1:
             raise ValueError(f"predicate {pred.name!r}: a reach predicate is of one leg, "
                              f"not {len(legs)}")
@@ -214,7 +234,10 @@ def holds(
     rule: PredicateRule, m: Measurement, params: RobotParams, th: Thresholds, was: bool = False,
     goals: Goals = PAPER_GOALS,
 ) -> bool:
-    """The predicate's value on ``m``; ``was`` is its previous value (hysteresis)."""
+    """The predicate's value on ``m``; ``was`` is its previous value (hysteresis). A limit
+    predicate keeps ``was``: it is not a function of the measurement (module doc)."""
+    if rule.controller == LIMIT:
+        return was
     if rule.controller == REACH:
         leg = rule.legs[0]
         tol = th.reach_hold if was else th.reach_tol
@@ -278,6 +301,11 @@ class PredicateEvaluator:
             for i, r in enumerate(self.rules) if r.controller == REACH
         )
 
+        #: the limit rules (bit, stance legs), set by the env at an activation's end
+        self.limit_rules: tuple[tuple[int, tuple[int, ...]], ...] = tuple(
+            (i, r.legs) for i, r in enumerate(self.rules) if r.controller == LIMIT)
+        self.limit_mask = sum(1 << i for i, _legs in self.limit_rules)
+
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(r.name for r in self.rules)
@@ -328,7 +356,7 @@ class PredicateEvaluator:
             if contacts[leg] and stride_error(self.params, m, leg, d) <= (
                     hold if prev >> i & 1 else strict):
                 out |= 1 << i
-        return out
+        return out | prev & self.limit_mask
 
 
     def latch(self, m: Measurement, start: int, last: int, frame: int) -> int:

@@ -24,8 +24,10 @@ from supervisor.spec.controlbasis.basis import VARIANT_ASCII, VARIANT_SYMBOL
 #: the specs shipped with the package (``sim/data``, links to ``specs/``), by name:
 #: ``quadruped`` is the paper's full control basis (482 actions), ``quadruped_crawl`` its
 #: walking basis (12 actions: body shifts onto a triangle, single legs to their posture),
-#: ``quadruped_walk`` the walking basis with reach predicates (the same 12 actions)
-SHIPPED_SPECS: tuple[str, ...] = ("quadruped", "quadruped_crawl", "quadruped_walk")
+#: ``quadruped_walk`` the walking basis with reach predicates, ``quadruped_limit`` with limit
+#: predicates (both the same 12 actions)
+SHIPPED_SPECS: tuple[str, ...] = ("quadruped", "quadruped_crawl", "quadruped_walk",
+                                  "quadruped_limit")
 
 
 def shipped_spec_path(name: str) -> str:

@@ -222,7 +222,8 @@ def add_learn(sub: Any) -> None:
                    help="control-basis spec of the robot: a file, or a shipped spec's name "
                         "(quadruped: the full basis, specs/quadruped.toml; quadruped_crawl: "
                         "the walking basis, specs/quadruped_crawl.toml; quadruped_walk: the "
-                        "walking basis with reach predicates, specs/quadruped_walk.toml). "
+                        "walking basis with reach predicates, specs/quadruped_walk.toml; "
+                        "quadruped_limit: with limit predicates, specs/quadruped_limit.toml). "
                         "Default: quadruped_crawl for walk, quadruped for turn")
     p.add_argument("--env", action=_Given, choices=ENV_KINDS, default="pybullet",
                    help="pybullet (physics), kinematic (ideal robot) or abstract (no robot)")
