@@ -86,6 +86,16 @@ class ActivationResult:
     lost_contact: tuple[int, ...] = ()
 
 
+def _on_model(ref: Reference, ctrl: Controller, cp: ControlParams, dt: float) -> Reference:
+    """Where the activation of ``ctrl`` alone leaves the model (the ideal robot, the
+    controllers' own kinematics) started from a copy of ``ref``."""
+    from sim.backend import KinematicBackend
+
+    model = ref.copy()
+    run_activation(KinematicBackend(model, control_dt=dt), [ctrl], model, cp)
+    return model
+
+
 def shift_makes_stance(ref: Reference, ctrl: Controller, cp: ControlParams,
                        dt: float) -> bool:
     """Whether the body shift ``ctrl``, run on the model (the ideal robot from ``ref``, the
@@ -94,13 +104,10 @@ def shift_makes_stance(ref: Reference, ctrl: Controller, cp: ControlParams,
     shift guard (``MotionOptions.shift_guard``) starts a shift only where it does: a shift
     then makes its stance or does not move, instead of stopping short of it at a foot's
     reach limit, at a place that depends on where the body came from."""
-    from sim.backend import KinematicBackend
-
     if ctrl.shift_margin is None:
         raise AssertionError("the shift guard needs a shift with a margin goal")
-    model = ref.copy()
     free = dataclasses.replace(cp, options=dataclasses.replace(cp.options, shift_guard=False))
-    run_activation(KinematicBackend(model, control_dt=dt), [ctrl], model, free)
+    model = _on_model(ref, ctrl, free, dt)
     tri = [(model.feet[i][0], model.feet[i][1]) for i in ctrl.legs]
     return stability_margin(model.com_xy(), tri) >= ctrl.shift_margin
 
@@ -110,12 +117,9 @@ def shift_distance(ref: Reference, ctrl: Controller, cp: ControlParams, dt: floa
     moves the body: below a few mm, the contact controller is at a fixed point (at its goal,
     or at a foot's reach limit short of it). The limit predicates read it
     (:mod:`sim.predicates`)."""
-    from sim.backend import KinematicBackend
-
     if ctrl.output.kind != "xy":
         raise AssertionError("shift_distance needs a body shift")
-    model = ref.copy()
-    run_activation(KinematicBackend(model, control_dt=dt), [ctrl], model, cp)
+    model = _on_model(ref, ctrl, cp, dt)
     return math.hypot(model.x - ref.x, model.y - ref.y)
 
 

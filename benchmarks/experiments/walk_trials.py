@@ -795,13 +795,13 @@ def cmd_radius(args: argparse.Namespace) -> int:
         raise SystemExit(f"{args.fsc}: {exc}") from None
     if not all(0.0 <= e <= 1.0 for e in eps):
         raise SystemExit(f"--epsilons must be in [0, 1], not {args.epsilons}")
-    weights: dict[str, float] = {}
-    for w in args.weight:
-        name, _, value = w.partition("=")
-        try:
-            weights[name] = float(value)
-        except ValueError:
-            raise SystemExit(f"--weight {w}: NAME=VALUE with a number") from None
+    from sim.cli.learn import weights_with
+    from sim.errors import LearnArgsError
+
+    try:
+        weights = weights_with(args.weight, "walk")
+    except LearnArgsError as exc:
+        raise SystemExit(str(exc)) from None
     try:
         rows = model_radius(policy, args.spec, actions=args.actions, epsilons=eps,
                             steps=args.steps, eval_steps=args.eval_steps, seed=args.seed,

@@ -19,6 +19,8 @@ EXIT_OK = 0
 
 def parse_window(text: str) -> tuple[int, int | None]:
     """``FIRST:LAST`` (either may be empty: 0, the end) as a window of activations."""
+    from supervisor.learning.markov import check_window
+
     first_s, sep, last_s = text.partition(":")
     try:
         if not sep:
@@ -29,8 +31,10 @@ def parse_window(text: str) -> tuple[int, int | None]:
         raise RunError(f"--steps {text!r}: expected FIRST:LAST, activations FIRST <= t < "
                        "LAST (e.g. 0:40000 for the exploring part, 40000: for the rest)"
                        ) from None
-    if first < 0 or (last is not None and last <= first):
-        raise RunError(f"--steps {text!r}: needs 0 <= FIRST < LAST")
+    try:
+        check_window((first, last))
+    except ValueError:
+        raise RunError(f"--steps {text!r}: needs 0 <= FIRST < LAST") from None
     return first, last
 
 
