@@ -27,13 +27,14 @@ gradient (restricted to the coordinates that can currently move).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from sim.geometry import stability_margin
+from sim.geometry import convex_hull, hull_margin, stability_margin
 from sim.kinematics import Reference
 from sim.robot import N_LEGS, RobotParams, leg_ik_gradient
 from supervisor.ir import Action, Binding
@@ -444,21 +445,31 @@ def shift_target(feet: Sequence[tuple[float, float]], legs: Sequence[int],
     "stance"``: the first point of the segment from the centre of all four ``feet`` (x, y)
     to the triangle's centroid that lies ``margin`` inside the triangle (the centre itself
     if it does, the centroid if no point does). The feet alone fix it, not the body."""
+    return _shift_target(tuple((float(f[0]), float(f[1])) for f in feet),
+                         tuple(int(i) for i in legs), float(margin))
+
+
+@functools.lru_cache(maxsize=256)
+def _shift_target(feet: tuple[tuple[float, float], ...], legs: tuple[int, ...],
+                  margin: float) -> tuple[float, float]:
+    """:func:`shift_target`, memoised: a shift asks for it at every tick, and its feet stand
+    still while it runs."""
     tri = [feet[i] for i in legs]
+    hull = convex_hull(tri)
     n = len(feet)
     c4 = (sum(f[0] for f in feet) / n, sum(f[1] for f in feet) / n)
     gs = (sum(f[0] for f in tri) / len(tri), sum(f[1] for f in tri) / len(tri))
-    if stability_margin(c4, tri) >= margin:
+    if hull_margin(c4, hull) >= margin:
         return c4
-    if stability_margin(gs, tri) <= margin:
+    if hull_margin(gs, hull) <= margin:
         return gs
     # the margin is concave along the segment, so {λ: margin >= m} is an interval ending at
     # 1; bisect for its start
     lo, hi = 0.0, 1.0
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        if stability_margin((c4[0] + mid * (gs[0] - c4[0]), c4[1] + mid * (gs[1] - c4[1])),
-                            tri) >= margin:
+        if hull_margin((c4[0] + mid * (gs[0] - c4[0]), c4[1] + mid * (gs[1] - c4[1])),
+                       hull) >= margin:
             hi = mid
         else:
             lo = mid

@@ -57,11 +57,13 @@ def stability_margin(p: Point, support: Sequence[Point]) -> float:
     to the hull). With fewer than three non-collinear points the hull has no interior and
     the margin is minus the distance to the segment or point.
     """
-    return _hull_margin(p, convex_hull(support))
+    return hull_margin(p, convex_hull(support))
 
 
-def _hull_margin(p: Point, hull: list[Point]) -> float:
-    """Signed distance from ``p`` to the boundary of a counter-clockwise convex hull."""
+def hull_margin(p: Point, hull: list[Point]) -> float:
+    """Signed distance from ``p`` to the boundary of a counter-clockwise convex hull
+    (:func:`convex_hull`'s): :func:`stability_margin` with the hull computed once, for
+    many points of one support."""
     if not hull:
         return -math.inf
     if len(hull) == 1:
