@@ -13,6 +13,10 @@ Rows:
   audit              random actions allowed by the compiled specs/quadruped.toml supervisor
                      (the workload of ``deds audit``), outcomes checked
   kinematic backend  the same random run on the ideal rigid robot (no physics)
+  walking basis      uniform supervised activations of the walking basis
+                     (specs/quadruped_crawl.toml) with deds learn --task walk's goals
+  limit predicates   the same on specs/quadruped_limit.toml: four model runs of a body
+                     shift after every activation (sim.activation.shift_distance)
 The random and audit rows time their whole run (env, resets, bookkeeping included).
 Every row runs ``--repeats`` times (the trajectories are identical, the timings are not):
 the median with the spread (min-max). Rates are given per wall-clock second and per CPU
@@ -119,6 +123,42 @@ def audit(n: int, seed: int) -> Callable[[], tuple[int, int]]:
     return run
 
 
+def walking_basis(spec_name: str, n: int, seed: int) -> Callable[[], tuple[int, int]]:
+    """``n`` uniform allowed activations of ``specs/SPEC_NAME.toml`` on PyBullet with the
+    walking trial's controller goals and predicate thresholds (``deds learn --task
+    walk``'s defaults)."""
+    import numpy as np
+
+    from sim.env_config import EnvConfig
+    from sim.runs import robot_env
+    from supervisor import compile_spec, load_spec
+
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "specs",
+                        f"{spec_name}.toml")
+    spec = load_spec(path)
+    sup = compile_spec(spec)  # not timed
+    cfg = EnvConfig(kind="pybullet", spec=path, stride=(0.02, 0.04), shift_margin=0.02,
+                    shift_from="stance", lift_margin=0.016)
+
+    def run() -> tuple[int, int]:
+        env = robot_env(cfg, spec, backend="pybullet", task="walk")
+        rng = np.random.default_rng(seed)
+        steps = 0
+        try:
+            env.reset(seed=seed)
+            for _ in range(n):
+                allowed = tuple(sup.allowed(env.state))
+                _, _, terminated, _, info = env.step(int(allowed[int(rng.integers(len(allowed)))]))
+                steps += int(info["physics_steps"])
+                if terminated:
+                    env.reset(seed=seed)
+        finally:
+            env.close()
+        return n, steps
+
+    return run
+
+
 def spread(values: list[float]) -> tuple[float, float, float]:
     """Median, min and max."""
     return statistics.median(values), min(values), max(values)
@@ -144,6 +184,8 @@ def main(argv: list[str] | None = None) -> int:
         ("random safe", random_safe(args.activations, args.seed, "pybullet")),
         ("audit", audit(args.activations, args.seed)),
         ("kinematic backend", random_safe(args.activations, args.seed, "kinematic")),
+        ("walking basis", walking_basis("quadruped_crawl", args.activations, args.seed)),
+        ("limit predicates", walking_basis("quadruped_limit", args.activations, args.seed)),
     ):
         runs = []
         for _ in range(args.repeats):
