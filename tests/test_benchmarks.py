@@ -89,6 +89,23 @@ def test_model_radius_of_the_policys_own_data_is_the_policy() -> None:
     assert uniform.agree < uniform.states and uniform.forward < 0.005
 
 
+def test_model_radius_rows_of_several_min_counts_are_those_of_separate_runs() -> None:
+    """walk_trials radius --min-count 5,30 scores each count on the same data: oracle, one
+    run per count (the data are seeded, so a separate run sees the same activations)."""
+    from benchmarks.experiments.walk_trials import model_radius
+
+    policy = json.loads((ROOT / "docs/results/paper-walk-policy.json").read_text())
+    kw = {"epsilons": (0.3,), "steps": 400, "eval_steps": 60, "seed": 2,
+          "stride": (0.02, 0.04), "shift_margin": 0.02, "shift_from": "stance",
+          "lift_margin": 0.016}
+    spec = str(ROOT / "specs/quadruped_crawl.toml")
+    both = model_radius(policy, spec, min_counts=(5, 30), **kw)  # type: ignore[arg-type]
+    one = [model_radius(policy, spec, min_counts=(m,), **kw)[0]  # type: ignore[arg-type]
+           for m in (5, 30)]
+    assert [r.min_count for r in both] == [5, 30]
+    assert both == one
+
+
 def test_exploration_coverage_counts_what_the_log_holds(tmp_path: Path) -> None:
     """walk_trials coverage against a direct count of a real (short) trial's log.jsonl."""
     from benchmarks.experiments.walk_trials import exploration_coverage

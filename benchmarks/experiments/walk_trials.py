@@ -106,7 +106,7 @@ import argparse
 import itertools
 import math
 import statistics
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -679,6 +679,7 @@ class RadiusRow:
     """The model of one perturbation level and what its optimal policy does."""
 
     epsilon: float  # the data: the policy, a uniform allowed action with this probability
+    min_count: int  # the model's pairs: those tried at least this often
     states: int  # DEDS states of the model-optimal policy
     agree: int  # of the policy's states, those where the model's optimum picks its action
     forward: float  # m per activation, the model-optimal policy executed from a reset
@@ -734,15 +735,16 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
                  stride: tuple[float, float] | None = None, shift_margin: float | None = None,
                  shift_from: str | None = None, lift_margin: float | None = None,
                  shift_guard: bool | None = None, gamma: float = 0.95,
-                 min_count: int = 5,
+                 min_counts: Sequence[int] = (5,),
                  weights: Mapping[str, float] | None = None) -> list[RadiusRow]:
     """How far from a walking policy's own distribution the predicate model still says walk.
 
     Per ``epsilon``: ``steps`` activations of ``policy`` from a reset, each replaced by a
     uniform allowed action with probability ``epsilon``; the transition model of those
     activations (counts and walking rewards); value iteration on it (``gamma``, pairs
-    tried ``min_count`` times); that policy executed from a reset for ``eval_steps``
-    activations (second half measured). A Markov abstraction gives the same answer at every
+    tried at least ``min_count`` times, one row per entry of ``min_counts``, all from the
+    same data); that policy executed from a reset for ``eval_steps`` activations (second
+    half measured). A Markov abstraction gives the same answer at every
     ``epsilon``; the learner's exploration is the large-``epsilon`` end. The model's reward
     is the learner's: the walking task with ``weights`` over ``deds learn --task walk``'s
     (:func:`sim.tasks.task_weights`)."""
@@ -764,21 +766,24 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
     try:
         for eps in epsilons:
             model = perturbed_model(env, sup, pi, eps, steps, seed, reward)
-            best = model_optimal_policy(model, gamma, min_count)
-            rng = np.random.default_rng(seed)
-            env.reset(seed=seed)
-            fwd: list[float] = []
-            rot: list[float] = []
-            for _ in range(eval_steps):
-                _, _, terminated, _, info = env.step(
-                    perturbed_action(env.state, sup, best, 0.0, rng))
-                fwd.append(info["translation_body"][0])
-                rot.append(abs(info["rotation"]))
-                if terminated:
-                    break
-            half = len(fwd) // 2
-            rows.append(RadiusRow(eps, len(best), sum(best.get(k) == v for k, v in pi.items()),
-                                  statistics.fmean(fwd[half:]), statistics.fmean(rot[half:])))
+            for min_count in min_counts:
+                best = model_optimal_policy(model, gamma, min_count)
+                rng = np.random.default_rng(seed)
+                env.reset(seed=seed)
+                fwd: list[float] = []
+                rot: list[float] = []
+                for _ in range(eval_steps):
+                    _, _, terminated, _, info = env.step(
+                        perturbed_action(env.state, sup, best, 0.0, rng))
+                    fwd.append(info["translation_body"][0])
+                    rot.append(abs(info["rotation"]))
+                    if terminated:
+                        break
+                half = len(fwd) // 2
+                rows.append(RadiusRow(eps, min_count, len(best),
+                                      sum(best.get(k) == v for k, v in pi.items()),
+                                      statistics.fmean(fwd[half:]),
+                                      statistics.fmean(rot[half:])))
     finally:
         env.close()
     return rows
@@ -795,6 +800,13 @@ def cmd_radius(args: argparse.Namespace) -> int:
         raise SystemExit(f"{args.fsc}: {exc}") from None
     if not all(0.0 <= e <= 1.0 for e in eps):
         raise SystemExit(f"--epsilons must be in [0, 1], not {args.epsilons}")
+    try:
+        counts = tuple(int(x) for x in args.min_count.split(","))
+    except ValueError:
+        counts = ()
+    if not counts or min(counts) < 1:
+        raise SystemExit(f"--min-count must be positive integers (N or N,N,...), "
+                         f"not {args.min_count!r}")
     from sim.cli.learn import weights_with
     from sim.errors import LearnArgsError
 
@@ -808,17 +820,17 @@ def cmd_radius(args: argparse.Namespace) -> int:
                             backend=args.backend, stride=args.stride,
                             shift_margin=args.shift_margin, shift_from=args.shift_from,
                             lift_margin=args.lift_margin, shift_guard=args.shift_guard,
-                            gamma=args.gamma, min_count=args.min_count,
+                            gamma=args.gamma, min_counts=counts,
                             weights=weights)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
-    print(f"| data: the policy, uniform with probability | model-optimal policy: states | "
-          f"agrees with the policy (of {len(policy)}) | its forward (mm/act.) | "
-          f"its \\|rotation\\| (rad/act.) |")
-    print("| ---: | ---: | ---: | ---: | ---: |")
+    print(f"| data: the policy, uniform with probability | pairs tried at least | "
+          f"model-optimal policy: states | agrees with the policy (of {len(policy)}) | "
+          f"its forward (mm/act.) | its \\|rotation\\| (rad/act.) |")
+    print("| ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in rows:
-        print(f"| {r.epsilon:g} | {r.states} | {r.agree} | {1000 * r.forward:.2f} | "
-              f"{r.rotation:.4f} |")
+        print(f"| {r.epsilon:g} | {r.min_count} | {r.states} | {r.agree} | "
+              f"{1000 * r.forward:.2f} | {r.rotation:.4f} |")
     return 0
 
 
@@ -1279,7 +1291,9 @@ def main(argv: list[str] | None = None) -> int:
     ra.add_argument("--seed", type=int, default=0)
     ra.add_argument("--backend", default="kinematic", choices=("pybullet", "kinematic"))
     ra.add_argument("--gamma", type=float, default=0.95)
-    ra.add_argument("--min-count", type=int, default=5)
+    ra.add_argument("--min-count", default="5", metavar="N[,N...]",
+                    help="the model's pairs: those tried at least N times; several: one row "
+                         "each, from the same data (default: 5)")
     ra.add_argument("--weight", action="append", default=[], metavar="NAME=VALUE",
                     help="the model's reward: a weight of the walking task over deds learn "
                          "--task walk's (e.g. walk_stance=0 --weight walk_forward=1: the "
