@@ -311,6 +311,25 @@ def test_the_committed_paper_walk_crawl_walks_with_shifts_from_the_stance() -> N
     assert body.forward < 0.002
 
 
+def test_the_committed_limit_crawl_walks_on_the_limit_basis() -> None:
+    """docs/results/limit-policy.json (the eight-state crawl plain Q learns on
+    specs/quadruped_limit.toml, ideal robot, seed 5) walks the ideal robot under the default
+    goals: its states name the limit predicates p11-p14, so it executes only on the limit
+    basis."""
+    from benchmarks.experiments.walk_trials import execute_policy
+    from sim.tasks import TASK_DEFAULTS
+
+    policy = json.loads((ROOT / "docs/results/limit-policy.json").read_text())
+    assert any("p11" in s for s in policy) and len(policy) == 8
+    d = TASK_DEFAULTS["walk"]
+    walk = execute_policy(policy, str(ROOT / "specs/quadruped_limit.toml"),
+                          backend="kinematic", steps=300, stride=d.stride,
+                          shift_margin=d.shift_margin, shift_from=d.shift_from,
+                          lift_margin=d.lift_margin)
+    assert walk.falls == 0 and walk.forward >= 0.005 and walk.rotation < 0.001
+    assert walk.fallbacks <= 30  # uniform choices until the crawl's first state
+
+
 def test_policy_of_a_run_executes_on_the_runs_spec_and_goals(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """``walk_trials policy RUN`` takes the run's spec and controller goals (so a state the
