@@ -104,6 +104,10 @@ def test_model_radius_rows_of_several_min_counts_are_those_of_separate_runs() ->
            for m in (5, 30)]
     assert [r.min_count for r in both] == [5, 30]
     assert both == one
+    for r in both:  # the trace is the executed chain: each activation starts where the last ended
+        assert len(r.trace) == 60
+        assert all(a[2] == b[0] for a, b in zip(r.trace, r.trace[1:], strict=False))
+        assert abs(sum(f for *_, f, _ in r.trace[30:]) / 30 - r.forward) < 1e-12
 
 
 def test_exploration_coverage_counts_what_the_log_holds(tmp_path: Path) -> None:

@@ -684,6 +684,9 @@ class RadiusRow:
     agree: int  # of the policy's states, those where the model's optimum picks its action
     forward: float  # m per activation, the model-optimal policy executed from a reset
     rotation: float  # |rad| per activation
+    #: the execution's activations as (state, action, next state, forward m, known: the
+    #: model's optimum has the state, else a uniform choice)
+    trace: tuple[tuple[int, int, int, float, bool], ...] = ()
 
 
 def walk_reward(weights: Mapping[str, float] | None = None) -> Any:
@@ -772,18 +775,21 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
                 env.reset(seed=seed)
                 fwd: list[float] = []
                 rot: list[float] = []
+                trace: list[tuple[int, int, int, float, bool]] = []
                 for _ in range(eval_steps):
-                    _, _, terminated, _, info = env.step(
-                        perturbed_action(env.state, sup, best, 0.0, rng))
+                    s = env.state
+                    a = perturbed_action(s, sup, best, 0.0, rng)
+                    _, _, terminated, _, info = env.step(a)
                     fwd.append(info["translation_body"][0])
                     rot.append(abs(info["rotation"]))
+                    trace.append((s, a, env.state, fwd[-1], best.get(s) == a))
                     if terminated:
                         break
                 half = len(fwd) // 2
                 rows.append(RadiusRow(eps, min_count, len(best),
                                       sum(best.get(k) == v for k, v in pi.items()),
                                       statistics.fmean(fwd[half:]),
-                                      statistics.fmean(rot[half:])))
+                                      statistics.fmean(rot[half:]), tuple(trace)))
     finally:
         env.close()
     return rows
@@ -831,6 +837,15 @@ def cmd_radius(args: argparse.Namespace) -> int:
     for r in rows:
         print(f"| {r.epsilon:g} | {r.min_count} | {r.states} | {r.agree} | "
               f"{1000 * r.forward:.2f} | {r.rotation:.4f} |")
+    if args.trace > 0:
+        spec = action_set(args.spec, args.actions)
+        for r in rows:
+            print(f"\nthe model-optimal policy of epsilon {r.epsilon:g}, pairs tried at least "
+                  f"{r.min_count} times, executed from a reset:")
+            for i, (s, a, s2, fwd, known) in enumerate(r.trace[:args.trace]):
+                print(f"  {i:4d} {spec.format_state(s)}  {spec.actions[a].name}  -> "
+                      f"{spec.format_state(s2)}  {1000 * fwd:+.1f} mm"
+                      f"{'' if known else '  (uniform: not in the model)'}")
     return 0
 
 
@@ -1294,6 +1309,9 @@ def main(argv: list[str] | None = None) -> int:
     ra.add_argument("--min-count", default="5", metavar="N[,N...]",
                     help="the model's pairs: those tried at least N times; several: one row "
                          "each, from the same data (default: 5)")
+    ra.add_argument("--trace", type=int, default=0, metavar="K",
+                    help="also print the first K activations of each model-optimal policy's "
+                         "execution (state, action, next state, forward)")
     ra.add_argument("--weight", action="append", default=[], metavar="NAME=VALUE",
                     help="the model's reward: a weight of the walking task over deds learn "
                          "--task walk's (e.g. walk_stance=0 --weight walk_forward=1: the "
