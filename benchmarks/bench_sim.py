@@ -124,21 +124,23 @@ def audit(n: int, seed: int) -> Callable[[], tuple[int, int]]:
 
 
 def walking_basis(spec_name: str, n: int, seed: int) -> Callable[[], tuple[int, int]]:
-    """``n`` uniform allowed activations of ``specs/SPEC_NAME.toml`` on PyBullet with the
-    walking trial's controller goals and predicate thresholds (``deds learn --task
-    walk``'s defaults)."""
+    """``n`` uniform allowed activations of the shipped spec ``spec_name`` on PyBullet with
+    the walking trial's controller goals and predicate thresholds (``deds learn --task
+    walk``'s defaults, :data:`sim.tasks.TASK_DEFAULTS`)."""
     import numpy as np
 
     from sim.env_config import EnvConfig
     from sim.runs import robot_env
+    from sim.spec import shipped_spec_path
+    from sim.tasks import TASK_DEFAULTS
     from supervisor import compile_spec, load_spec
 
-    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "specs",
-                        f"{spec_name}.toml")
+    path = shipped_spec_path(spec_name)
     spec = load_spec(path)
     sup = compile_spec(spec)  # not timed
-    cfg = EnvConfig(kind="pybullet", spec=path, stride=(0.02, 0.04), shift_margin=0.02,
-                    shift_from="stance", lift_margin=0.016)
+    d = TASK_DEFAULTS["walk"]
+    cfg = EnvConfig(kind="pybullet", spec=path, stride=d.stride, shift_margin=d.shift_margin,
+                    shift_from=d.shift_from, lift_margin=d.lift_margin)
 
     def run() -> tuple[int, int]:
         env = robot_env(cfg, spec, backend="pybullet", task="walk")
