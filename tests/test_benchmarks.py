@@ -334,6 +334,23 @@ def test_the_committed_limit_crawl_walks_on_the_limit_basis() -> None:
     assert walk.fallbacks <= 30  # uniform choices until the crawl's first state
 
 
+def test_policy_dot_writes_the_executed_controller_as_dot_text(tmp_path: Path) -> None:
+    """walk_trials policy --dot FILE.dot writes the DOT text (no rendering): the same text as
+    the library's execution of the policy with the same arguments."""
+    from benchmarks.experiments.walk_trials import execute_policy, main
+
+    fsc = ROOT / "docs/results/limit-policy.json"
+    spec = str(ROOT / "specs/quadruped_limit.toml")
+    out = tmp_path / "crawl.dot"
+    assert main(["policy", "--fsc", str(fsc), "--spec", spec, "--backend", "kinematic",
+                 "--steps", "40", "--stride", "0.02,0.04", "--shift-margin", "0.02",
+                 "--shift-from", "stance", "--lift-margin", "0.016", "--dot", str(out)]) == 0
+    run = execute_policy(json.loads(fsc.read_text()), spec, backend="kinematic", steps=40,
+                         stride=(0.02, 0.04), shift_margin=0.02, shift_from="stance",
+                         lift_margin=0.016)
+    assert out.read_text() == run.fsm_dot and run.fsm_dot.startswith("digraph")
+
+
 def test_policy_of_a_run_executes_on_the_runs_spec_and_goals(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """``walk_trials policy RUN`` takes the run's spec and controller goals (so a state the

@@ -926,9 +926,14 @@ def cmd_policy(args: argparse.Namespace) -> int:
           f"{r.falls} falls; the feet {1000 * r.foot_range[0]:+.1f} to "
           f"{1000 * r.foot_range[1]:+.1f} mm forward of their posture goals")
     if args.dot is not None:
-        from supervisor.export.render import render_file
+        if Path(args.dot).suffix.lower() == ".dot":  # the DOT text itself
+            from supervisor.fileio import atomic_write_text
 
-        render_file(r.fsm_dot, args.dot)
+            atomic_write_text(args.dot, r.fsm_dot)
+        else:
+            from supervisor.export.render import render_file
+
+            render_file(r.fsm_dot, args.dot)
         print(f"wrote {args.dot}")
     if args.gif is not None:
         from sim.gif import render_gif
