@@ -44,7 +44,8 @@ class EnvConfig:
     (front, rear forward offsets of the single-leg posture goals, m), ``shift_margin`` (m)
     and ``shift_from`` (``"body"`` or ``"stance"``; None: ``"body"``). Predicates (robots
     only): ``lift_margin`` (m, :attr:`sim.predicates.Thresholds.contact_margin_lift`; None:
-    off). ``world_seed`` and ``delay``: the abstract env's.
+    off) and ``stride_tol`` (m, :attr:`sim.predicates.Thresholds.stride_tol`; None: its
+    default). ``world_seed`` and ``delay``: the abstract env's.
     """
 
     spec: str
@@ -61,6 +62,7 @@ class EnvConfig:
     shift_margin: float | None = None
     shift_from: str | None = None
     lift_margin: float | None = None
+    stride_tol: float | None = None
     shift_guard: bool | None = None
     world_seed: int = 1234
     delay: float = 0.0
@@ -74,7 +76,7 @@ class EnvConfig:
                   "placement_reach": self.placement_reach, "viable_margin": self.viable_margin,
                   "stride": self.stride, "shift_margin": self.shift_margin,
                   "shift_from": self.shift_from, "lift_margin": self.lift_margin,
-                  "shift_guard": self.shift_guard}
+                  "stride_tol": self.stride_tol, "shift_guard": self.shift_guard}
         if self.kind == "abstract":
             set_ = [k for k, v in motion.items() if v is not None]
             if set_:
@@ -103,7 +105,17 @@ class EnvConfig:
         if self.kind != "abstract":
             self.goals()  # Goals holds the rules for valid controller goals
             self.thresholds()  # Thresholds holds the rules for valid predicate thresholds
-            self.control_params()  # ControlParams holds the rules for valid motion settings
+            control = self.control_params()  # ControlParams: the rules for motion settings
+            if self.stride_tol is not None:
+                from sim.control_params import ControlParams
+
+                tol_foot = (control or ControlParams()).tol_foot
+                if self.stride_tol < tol_foot:
+                    raise EnvConfigError(
+                        f"stride_tol {self.stride_tol!r} m is below the swing's tolerance "
+                        f"(ControlParams.tol_foot, {tol_foot} m): a foot that close to its "
+                        "foothold is not lifted, so its posture predicate could never "
+                        f"become true; use at least {tol_foot}")
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> EnvConfig:
@@ -129,7 +141,7 @@ class EnvConfig:
         out: dict[str, Any] = {"kind": self.kind, "spec": self.spec}
         for k in ("lift_guard", "swing_speed", "yaw_servo_gain", "placement_reach",
                   "viable_margin", "servo_gain", "stride", "shift_margin", "shift_from",
-                  "lift_margin", "shift_guard"):
+                  "lift_margin", "stride_tol", "shift_guard"):
             v = getattr(self, k)
             if v is not None:
                 out[k] = list(v) if k == "stride" else v
@@ -185,15 +197,20 @@ class EnvConfig:
 
     def thresholds(self) -> Thresholds | None:
         """The predicate ``Thresholds`` these options ask for (None: the defaults)."""
-        if self.lift_margin is None:
+        if self.lift_margin is None and self.stride_tol is None:
             return None
         from sim.predicates import Thresholds
 
-        m = self.lift_margin
-        if isinstance(m, bool) or not isinstance(m, (int, float)) or not math.isfinite(m):
-            raise EnvConfigError(f"lift_margin must be a margin in m, not {m!r}")
+        kw: dict[str, float] = {}
+        for key, name in (("lift_margin", "contact_margin_lift"), ("stride_tol", "stride_tol")):
+            m = getattr(self, key)
+            if m is None:
+                continue
+            if isinstance(m, bool) or not isinstance(m, (int, float)) or not math.isfinite(m):
+                raise EnvConfigError(f"{key} must be a distance in m, not {m!r}")
+            kw[name] = float(m)
         try:
-            return Thresholds(contact_margin_lift=float(m))
+            return Thresholds(**kw)
         except ValueError as exc:
             raise EnvConfigError(str(exc)) from None
 

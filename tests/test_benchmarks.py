@@ -360,7 +360,8 @@ def test_policy_of_a_run_executes_on_the_runs_spec_and_goals(
 
     run = tmp_path / "run"
     assert main(["learn", "--task", "walk", "--env", "kinematic", "--steps", "30",
-                 "--explore-until", "20", "--no-progress", "--out", str(run)]) == 0
+                 "--explore-until", "20", "--stride-tol", "0.006", "--no-progress",
+                 "--out", str(run)]) == 0
     seen: dict[str, object] = {}
 
     def fake(policy: object, spec_path: str, **kw: object) -> object:
@@ -373,6 +374,7 @@ def test_policy_of_a_run_executes_on_the_runs_spec_and_goals(
     assert Path(str(seen["spec"])).name == "quadruped_crawl.toml"
     assert seen["stride"] == (0.02, 0.04) and seen["shift_margin"] == 0.02
     assert seen["shift_from"] == "stance" and seen["lift_margin"] == 0.016
+    assert seen["stride_tol"] == 0.006
     seen.clear()
     with pytest.raises(SystemExit, match="stop here"):
         walk_trials.main(["policy", str(run), "--backend", "kinematic", "--spec",

@@ -503,7 +503,8 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
                    steps: int = 600, seed: int = 0, servo_gain: float | None = None,
                    stride: tuple[float, float] | None = None,
                    shift_margin: float | None = None, shift_from: str | None = None,
-                   lift_margin: float | None = None, shift_guard: bool | None = None,
+                   lift_margin: float | None = None,
+                   stride_tol: float | None = None, shift_guard: bool | None = None,
                    epsilon: float = 0.0) -> PolicyRun:
     """Execute ``policy`` (state as text → action name) on the robot from a reset; a state
     it does not know, or whose action is not allowed there, gets a seeded uniform choice,
@@ -522,7 +523,7 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, servo_gain=servo_gain, stride=stride,
                         shift_margin=shift_margin, shift_from=shift_from,
-                        lift_margin=lift_margin, shift_guard=shift_guard)
+                        lift_margin=lift_margin, stride_tol=stride_tol, shift_guard=shift_guard)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
     goals = env_cfg.goals()
     rng = np.random.default_rng(seed)
@@ -737,6 +738,7 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
                  eval_steps: int = 600, seed: int = 0, backend: str = "kinematic",
                  stride: tuple[float, float] | None = None, shift_margin: float | None = None,
                  shift_from: str | None = None, lift_margin: float | None = None,
+                 stride_tol: float | None = None,
                  shift_guard: bool | None = None, gamma: float = 0.95,
                  min_counts: Sequence[int] = (5,),
                  weights: Mapping[str, float] | None = None) -> list[RadiusRow]:
@@ -761,7 +763,7 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
     reward = walk_reward(weights)
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, stride=stride, shift_margin=shift_margin,
-                        shift_from=shift_from, lift_margin=lift_margin,
+                        shift_from=shift_from, lift_margin=lift_margin, stride_tol=stride_tol,
                         shift_guard=shift_guard)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
 
@@ -825,7 +827,8 @@ def cmd_radius(args: argparse.Namespace) -> int:
                             steps=args.steps, eval_steps=args.eval_steps, seed=args.seed,
                             backend=args.backend, stride=args.stride,
                             shift_margin=args.shift_margin, shift_from=args.shift_from,
-                            lift_margin=args.lift_margin, shift_guard=args.shift_guard,
+                            lift_margin=args.lift_margin,
+                            stride_tol=args.stride_tol, shift_guard=args.shift_guard,
                             gamma=args.gamma, min_counts=counts,
                             weights=weights)
     except ValueError as exc:
@@ -905,6 +908,7 @@ def cmd_policy(args: argparse.Namespace) -> int:
         args.shift_margin = env.shift_margin if args.shift_margin is None else args.shift_margin
         args.shift_from = env.shift_from if args.shift_from is None else args.shift_from
         args.lift_margin = env.lift_margin if args.lift_margin is None else args.lift_margin
+        args.stride_tol = env.stride_tol if args.stride_tol is None else args.stride_tol
         args.shift_guard = env.shift_guard if args.shift_guard is None else args.shift_guard
     if args.spec is None:
         args.spec = default_spec_path()
@@ -916,7 +920,8 @@ def cmd_policy(args: argparse.Namespace) -> int:
         r = execute_policy(policy, args.spec, backend=args.backend, steps=args.steps,
                            seed=args.seed, servo_gain=args.servo_gain, stride=args.stride,
                            shift_margin=args.shift_margin, shift_from=args.shift_from,
-                           lift_margin=args.lift_margin, shift_guard=args.shift_guard,
+                           lift_margin=args.lift_margin,
+                           stride_tol=args.stride_tol, shift_guard=args.shift_guard,
                            epsilon=args.epsilon)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
@@ -941,7 +946,8 @@ def cmd_policy(args: argparse.Namespace) -> int:
         env = _robot(load_spec(args.spec), args.spec, "pybullet", task="none",
                      servo_gain=args.servo_gain, stride=args.stride,
                      shift_margin=args.shift_margin, shift_from=args.shift_from,
-                     lift_margin=args.lift_margin, shift_guard=args.shift_guard)
+                     lift_margin=args.lift_margin,
+                     stride_tol=args.stride_tol, shift_guard=args.shift_guard)
         try:
             render_gif(r.actions[:args.gif_steps], args.gif, env=env, seed=args.seed, every=10)
         finally:
@@ -954,14 +960,15 @@ def _robot(spec: Spec, spec_path: str, backend: str, *, task: str = "walk",
            placement_reach: float | None = None, servo_gain: float | None = None,
            stride: tuple[float, float] | None = None,
            shift_margin: float | None = None, shift_from: str | None = None,
-           lift_margin: float | None = None, shift_guard: bool | None = None) -> Any:
+           lift_margin: float | None = None,
+           stride_tol: float | None = None, shift_guard: bool | None = None) -> Any:
     """The robot a run's env config with these options rebuilds; a bad option exits with
     its message."""
     try:
         cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, placement_reach=placement_reach,
                         servo_gain=servo_gain, stride=stride, shift_margin=shift_margin,
-                        shift_from=shift_from, lift_margin=lift_margin,
+                        shift_from=shift_from, lift_margin=lift_margin, stride_tol=stride_tol,
                         shift_guard=shift_guard)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
@@ -980,6 +987,9 @@ def _goal_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lift-margin", type=float, default=None, metavar="M",
                    help="a stance an activation drives holds at its end only with this "
                         "margin (m), the one its free leg's swing needs (EnvConfig)")
+    p.add_argument("--stride-tol", type=float, default=None, metavar="M",
+                   help="a single leg's posture predicate holds within this distance (m) of "
+                        "its stride foothold (EnvConfig.stride_tol; default 0.01)")
     p.add_argument("--shift-guard", action="store_const", const=True, default=None,
                    help="a body shift onto a stance starts only where it makes the stance "
                         "(EnvConfig.shift_guard; needs --shift-from stance)")
@@ -1005,7 +1015,8 @@ class LiftProbe:
 def lift_probe(spec_path: str, *, steps: int = 3000, seed: int = 0,
                backend: str = "kinematic", stride: tuple[float, float] | None = None,
                shift_margin: float | None = None, shift_from: str | None = None,
-               lift_margin: float | None = None, shift_guard: bool | None = None,
+               lift_margin: float | None = None,
+               stride_tol: float | None = None, shift_guard: bool | None = None,
                guard: float | None = None) -> LiftProbe:
     """Uniform supervised exploration, measuring each single-leg placement (module doc)."""
     import collections
@@ -1019,7 +1030,8 @@ def lift_probe(spec_path: str, *, steps: int = 3000, seed: int = 0,
     spec = load_spec(spec_path)
     sup = compile_spec(spec)
     env = _robot(spec, spec_path, backend, stride=stride, shift_margin=shift_margin,
-                 shift_from=shift_from, lift_margin=lift_margin, shift_guard=shift_guard)
+                 shift_from=shift_from, lift_margin=lift_margin,
+                 stride_tol=stride_tol, shift_guard=shift_guard)
     if guard is not None:
         env.control = dataclasses.replace(env.control, support_margin=guard)
     # per action: (leg, its posture bit, its triangle's contact bit) of a lone placement
@@ -1087,6 +1099,7 @@ def cmd_lift(args: argparse.Namespace) -> int:
     r = lift_probe(args.spec, steps=args.steps, seed=args.seed, backend=args.backend,
                    stride=args.stride, shift_margin=args.shift_margin,
                    shift_from=args.shift_from, lift_margin=args.lift_margin,
+                   stride_tol=args.stride_tol,
                    shift_guard=args.shift_guard, guard=args.guard)
     print("| triangle's margin at the start | placements refused | reached |")
     print("| --- | ---: | ---: |")

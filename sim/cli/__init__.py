@@ -208,6 +208,12 @@ def add_learn(sub: Any) -> None:
                         "only with this margin (m), the one at which its free leg's swing "
                         "may start, so a stable stance always lets its free leg be lifted; "
                         "'none': off (default: 0.016 walk, none turn)")
+    p.add_argument("--stride-tol", action=_Given, type=_positive, metavar="M",
+                   help="predicates (sim.predicates.Thresholds.stride_tol): with stride "
+                        "goals, a single leg's posture predicate becomes true once its foot "
+                        "stands within this distance (m) of its foothold, and holds up to "
+                        "1.5 times it; at least the swing's 0.005, below which a foot is not "
+                        "lifted (default: 0.01)")
     p.add_argument("--shift-guard", action=_Given, choices=("on", "off"),
                    help="a body shift onto a stance starts only where the same shift, run "
                         "first on the model, brings the COM its goal's margin inside the "
@@ -327,6 +333,8 @@ def add_audit(sub: Any) -> None:
                    help="controller goals, as deds learn --shift-from")
     p.add_argument("--lift-margin", type=margin_or_none, default=None, metavar="M",
                    help="predicates, as deds learn --lift-margin (default: none, off)")
+    p.add_argument("--stride-tol", type=_positive, default=None, metavar="M",
+                   help="predicates, as deds learn --stride-tol (default: 0.01)")
     p.add_argument("--shift-guard", action="store_true",
                    help="motion, as deds learn --shift-guard on (needs --shift-from stance)")
     p.add_argument("--json", action="store_true", help="machine-readable output")

@@ -75,6 +75,13 @@ def _lift_margin(args: argparse.Namespace) -> float | None:
     return None if lift is None else float(lift)
 
 
+def _stride_tol(args: argparse.Namespace) -> float | None:
+    """``--stride-tol``, or the task's default where not given (None: the threshold's)."""
+    d = TASK_DEFAULTS[args.task]
+    tol = d.stride_tol if args.stride_tol is None else args.stride_tol
+    return None if tol is None else float(tol)
+
+
 def env_config_of(args: argparse.Namespace) -> EnvConfig:
     """The env config the flags ask for (validated: motion options need a robot); the
     spec and the controller goals default to the task's (:data:`sim.tasks.TASK_DEFAULTS`)."""
@@ -84,6 +91,7 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
                   "--shift-margin": args.shift_margin not in (None, NO_GOAL),
                   "--shift-from": args.shift_from,
                   "--lift-margin": args.lift_margin not in (None, NO_GOAL),
+                  "--stride-tol": args.stride_tol,
                   "--shift-guard": args.shift_guard == "on"}
     if args.env == "abstract":
         given = [k for k, v in robot_only.items() if v not in (None, False)]
@@ -91,11 +99,18 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
             raise LearnArgsError(f"{', '.join(given)} needs a robot (--env pybullet or "
                                  "kinematic)")
         stride, margin, shift_from = None, None, None  # the abstract env has no controllers
-        lift = None
+        lift = tol = None
         guard = None
     else:
         stride, margin, shift_from = _goals(args)
         lift = _lift_margin(args)
+        tol = _stride_tol(args)
+        if tol is not None and stride is None:
+            if args.stride_tol is not None:
+                raise LearnArgsError(f"--stride-tol {args.stride_tol} needs stride goals "
+                                     "(--stride FRONT,REAR): it is their predicates' "
+                                     "tolerance")
+            tol = None
         guard = True if args.shift_guard == "on" else None  # off: not written
     kw: dict[str, Any] = {"kind": args.env, "spec": resolve_spec(args.spec, args.task)}
     if args.no_lift_guard:
@@ -110,6 +125,8 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
         kw["shift_from"] = shift_from
     if lift is not None:
         kw["lift_margin"] = lift
+    if tol is not None:
+        kw["stride_tol"] = tol
     if guard is not None:
         kw["shift_guard"] = guard
     if args.servo_gain is not None:

@@ -94,11 +94,20 @@ def cmd_audit(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise ReportArgsError(str(exc)) from None
     thresholds = None
-    if goal_of(args.lift_margin) is not None:
+    lift = goal_of(args.lift_margin)
+    if lift is not None or args.stride_tol is not None:
         from sim.predicates import Thresholds
 
+        if args.stride_tol is not None and (goals is None or goals.stride is None):
+            raise ReportArgsError(f"--stride-tol {args.stride_tol} needs stride goals "
+                                  "(--stride FRONT,REAR): it is their predicates' tolerance")
+        th: dict[str, float] = {}
+        if lift is not None:
+            th["contact_margin_lift"] = lift
+        if args.stride_tol is not None:
+            th["stride_tol"] = args.stride_tol
         try:
-            thresholds = Thresholds(contact_margin_lift=goal_of(args.lift_margin))
+            thresholds = Thresholds(**th)
         except ValueError as exc:
             raise ReportArgsError(str(exc)) from None
     control = None

@@ -78,9 +78,11 @@ def test_audit_goals_take_a_value_or_none_as_deds_learn_does(
              **kw: object) -> object:
         seen.append(goals)
         lifts.append(getattr(thresholds, "contact_margin_lift", None))
+        tols.append(getattr(thresholds, "stride_tol", None))
         raise StopError
 
     lifts: list[object] = []
+    tols: list[object] = []
 
     monkeypatch.setattr(sim.audit, "run_audit", fake)
     for argv, goals in (([], None), (["--stride", "none", "--shift-margin", "none"], None),
@@ -101,6 +103,12 @@ def test_audit_goals_take_a_value_or_none_as_deds_learn_does(
             main(["audit", str(SPEC), "--steps", "3", *argv])
         assert lifts.pop() == lift, argv
     assert main(["audit", str(SPEC), "--lift-margin", "0.03"]) == 2  # above the strict margin
+    tols.clear()
+    with pytest.raises(StopError):
+        main(["audit", str(SPEC), "--steps", "3", "--stride", "0.02,0.04", "--stride-tol",
+              "0.006"])
+    assert tols == [0.006]
+    assert main(["audit", str(SPEC), "--stride-tol", "0.006"]) == 2  # no stride goals
 
 
 def test_a_run_with_a_feature_resumes_exactly_and_draws_its_gait(tmp_path: Path) -> None:

@@ -288,10 +288,26 @@ def test_stride_predicates_are_the_feet_at_their_footholds(
                                                                    if held else 1.0))
 
 
+TH_TIGHT = Thresholds(stride_tol=0.005)
+EVS_TIGHT = PredicateEvaluator(quadruped_spec().predicates, P, TH_TIGHT, GOALS)
+
+
+@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-0.3, 0.3), offsets,
+       st.lists(st.booleans(), min_size=4, max_size=4), st.integers(0, 2**10 - 1))
+def test_a_tighter_stride_tolerance_is_the_one_the_predicates_read(
+        dx: float, dy: float, dphi: float, off: list[tuple[float, float]],
+        contact: list[bool], previous: int) -> None:
+    """``Thresholds.stride_tol`` (``--stride-tol``) is what p6..p9 read: 5 mm, 7.5 mm while
+    held, against the offsets the feet were put at."""
+    _check_foot_predicates(EVS_TIGHT, ("p6", "p7", "p8", "p9"), dx, dy, dphi, off, contact,
+                           previous, lambda held: 0.005 * (1.5 if held else 1.0), TH_TIGHT)
+
+
 def _check_foot_predicates(ev: PredicateEvaluator, names: tuple[str, ...], dx: float,
                            dy: float, dphi: float, off: list[tuple[float, float]],
                            contact: list[bool], previous: int,
-                           tolerance: Callable[[bool], float]) -> None:
+                           tolerance: Callable[[bool], float],
+                           th: Thresholds = TH) -> None:
     """Each named foot predicate (leg order) is its foot down within ``tolerance(held)`` of
     where :func:`strided` put it from; the one-pass state equals :func:`holds`."""
     m = strided(dx, dy, dphi, off, contact)
@@ -307,7 +323,7 @@ def _check_foot_predicates(ev: PredicateEvaluator, names: tuple[str, ...], dx: f
             if abs(d - tol) < 1e-9:
                 continue
             assert bool(got >> i & 1) == (contact[leg] and d <= tol), (name, d, tol)
-        want = encode([holds(r, m, P, TH, bool(bits >> i & 1), GOALS)
+        want = encode([holds(r, m, P, th, bool(bits >> i & 1), GOALS)
                        for i, r in enumerate(ev.rules)])
         assert got == want
 

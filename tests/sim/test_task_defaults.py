@@ -8,8 +8,10 @@ import pytest
 
 from sim.action_sets import action_subset
 from sim.cli.learn import config_of
-from sim.errors import LearnArgsError, TaskError
-from sim.runs import resolve_spec
+from sim.env_config import EnvConfig
+from sim.errors import EnvConfigError, LearnArgsError, TaskError
+from sim.predicates import Thresholds
+from sim.runs import resolve_spec, robot_env
 from sim.spec import SHIPPED_SPECS, shipped_spec_path
 from sim.tasks import DEFAULT_WEIGHTS, TASK_DEFAULTS, TaskDefaults, task_weights
 from supervisor import compile_spec, load_spec
@@ -119,6 +121,29 @@ def test_the_shift_guard_flag() -> None:
         _config("--task", "walk", "--shift-from", "body", "--shift-guard", "on")
     with pytest.raises(LearnArgsError, match="--shift-guard needs a robot"):
         _config("--task", "walk", "--env", "abstract", "--shift-guard", "on")
+
+
+def test_the_stride_tolerance_flag() -> None:
+    assert "stride_tol" not in _config("--task", "walk").env  # the threshold's default
+    cfg = _config("--task", "walk", "--stride-tol", "0.006")
+    assert cfg.env["stride_tol"] == 0.006
+    env = EnvConfig.from_dict(cfg.env)
+    assert env.thresholds() == Thresholds(contact_margin_lift=0.016, stride_tol=0.006)
+    assert EnvConfig.from_dict(env.to_dict()) == env
+    with pytest.raises(LearnArgsError, match=r"below the swing's tolerance.*0\.005"):
+        _config("--task", "walk", "--stride-tol", "0.003")
+    with pytest.raises(LearnArgsError, match=r"--stride-tol 0\.006 needs stride goals"):
+        _config("--task", "walk", "--stride", "none", "--stride-tol", "0.006")
+    with pytest.raises(LearnArgsError, match="--stride-tol needs a robot"):
+        _config("--task", "walk", "--env", "abstract", "--stride-tol", "0.006")
+    robot = robot_env(env, load_spec(env.spec), backend="kinematic", task="walk")
+    try:  # the env's predicates read it
+        assert robot.thresholds.stride_tol == 0.006
+        assert {(lo, hi) for _, _, _, lo, hi in robot.evaluator._stride} == {(0.006, 0.006 * 1.5)}
+    finally:
+        robot.close()
+    with pytest.raises(EnvConfigError, match="stride_tol must be a distance in m"):
+        EnvConfig(spec=env.spec, stride=(0.02, 0.04), stride_tol=True)
 
 
 def test_the_abstract_env_takes_no_controller_goals() -> None:
