@@ -57,6 +57,13 @@ class MarkovTest:
     p_value: float
     permutations: int
     window: Window | None = None  # the activations tested (None: all)
+    #: groups with at least ``min_samples`` activations, and those of them whose outcome
+    #: never varies or that always follow the same context: why a group is not tested (a
+    #: process whose every outcome is the same, or whose every state is reached one way
+    #: only, cannot show a dependence on the history)
+    sampled_groups: int = 0
+    single_outcome_groups: int = 0
+    single_context_groups: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -138,6 +145,9 @@ class _Prepared:
     rows: np.ndarray  # (n, 5): state, action, context, successor, reward tercile
     groups: int
     tested: int
+    sampled: int = 0  # groups with at least min_samples activations
+    single: int = 0  # of them, those with one outcome
+    one_context: int = 0  # of them, those with one context
 
 
 def _prepare(runs: Sequence[str], context: Context, outcome: Outcome,
@@ -168,17 +178,21 @@ def _prepare(runs: Sequence[str], context: Context, outcome: Outcome,
         return np.bincount(pairs[:, 0], minlength=groups)
 
     if n_all:
-        ok = ((np.bincount(group_all, minlength=groups) >= min_samples)
-              & (distinct(ctx_all) > 1) & (distinct(out_all) > 1))
+        big = np.bincount(group_all, minlength=groups) >= min_samples
+        outs, ctxs = distinct(out_all), distinct(ctx_all)
+        ok = big & (ctxs > 1) & (outs > 1)
+        sampled, single = int(big.sum()), int((big & (outs == 1)).sum())
+        one_context = int((big & (ctxs == 1)).sum())
     else:
         ok = np.zeros(0, dtype=bool)
+        sampled = single = one_context = 0
     keep = ok[group_all] if n_all else np.zeros(0, dtype=bool)
     tested = int(ok.sum())
     group = _codes(group_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
     ctx = _codes(ctx_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
     out = _codes(out_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
     rows = np.column_stack([data[:, :4], rbin])[keep] if n_all else np.zeros((0, 5))
-    return _Prepared(group, ctx, out, rows, groups, tested)
+    return _Prepared(group, ctx, out, rows, groups, tested, sampled, single, one_context)
 
 
 def markov_test(runs: Sequence[str], *, context: Context = "action",
@@ -208,7 +222,7 @@ def markov_test(runs: Sequence[str], *, context: Context = "action",
     null_bits = float(null_arr.mean() / scale) if null else 0.0
     return MarkovTest(context, outcome, n, groups, tested, round(g_obs, 4), round(bits, 6),
                       round(null_bits, 6), round(bits - null_bits, 6), round(p, 6),
-                      permutations, window)
+                      permutations, window, prep.sampled, prep.single, prep.one_context)
 
 
 @dataclass(frozen=True)

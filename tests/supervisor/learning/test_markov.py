@@ -205,3 +205,35 @@ def test_cli_window(tmp_path: Path) -> None:
     for bad in ("abc", "7", "9:3", "-1:4"):
         r = deds(str(run), "--steps", bad)
         assert r.returncode == 2 and "--steps" in r.stderr, (bad, r.stderr)
+
+
+def test_why_groups_are_not_tested_is_counted(tmp_path: Path) -> None:
+    """Oracle: the groups counted by hand from the log. A deterministic cycle (every
+    (state, action) one outcome, reached one way) tests nothing, and says why."""
+    rng = np.random.default_rng(5)
+    rows: list[dict[str, Any]] = []
+    s, t = 0, 0
+    for _ in range(400):  # a 3-state cycle, then a noisy tail of state 3
+        a = s
+        s2 = (s + 1) % 3 if t < 300 else int(rng.integers(3, 5))
+        rows.append({"t": t, "s": s if t < 300 else 3, "a": a if t < 300 else int(
+            rng.integers(2)), "s2": s2, "r": 0.0, "reset": False})
+        s, t = s2, t + 1
+    run = _write(tmp_path / "c", rows)
+    for window in (None, (0, 300), (300, None)):
+        res = markov_test([str(run)], permutations=100, window=window, min_samples=10)
+        first, last = window or (0, None)
+        kept = [(r, rows[i - 1]) for i, r in enumerate(rows)
+                if i > 0 and r["t"] >= first and (last is None or r["t"] < last)]
+        by: dict[tuple[int, int], list[tuple[int, int]]] = {}
+        for r, prev in kept:
+            by.setdefault((r["s"], r["a"]), []).append((prev["a"], r["s2"]))
+        big = [v for v in by.values() if len(v) >= 10]
+        assert res.sampled_groups == len(big)
+        assert res.single_outcome_groups == sum(len({o for _, o in v}) == 1 for v in big)
+        assert res.single_context_groups == sum(len({c for c, _ in v}) == 1 for v in big)
+        assert res.tested_groups == sum(len({o for _, o in v}) > 1 and len({c for c, _ in v}) > 1
+                                        for v in big)
+    cycle = markov_test([str(run)], permutations=100, window=(0, 300))
+    assert (cycle.tested_groups, cycle.sampled_groups) == (0, 3)
+    assert cycle.single_outcome_groups == cycle.single_context_groups == 3
