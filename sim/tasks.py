@@ -69,9 +69,7 @@ class TaskDefaults:
     ``spec``: a shipped spec (:data:`sim.spec.SHIPPED_SPECS`); ``stride`` /
     ``shift_margin`` / ``shift_from``: the controller goals (:class:`sim.controllers.Goals`,
     None: the paper's objectives); ``lift_margin``: the stances' margin at the end of a body
-    motion (:attr:`sim.predicates.Thresholds.contact_margin_lift`, None: off); ``stride_tol``:
-    the stride predicates' tolerance (:attr:`sim.predicates.Thresholds.stride_tol`, None:
-    its default); ``q0``: the
+    motion (:attr:`sim.predicates.Thresholds.contact_margin_lift`, None: off); ``q0``: the
     initial Q-value; ``weights``: overrides of
     :data:`DEFAULT_WEIGHTS`. Walking's were chosen on the ideal robot with seeds 0-15
     (docs/results.md, "The paper's walking trial", "Why these defaults").
@@ -83,7 +81,6 @@ class TaskDefaults:
     shift_margin: float | None = None
     shift_from: str | None = None
     lift_margin: float | None = None
-    stride_tol: float | None = None
     weights: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
@@ -97,10 +94,6 @@ class TaskDefaults:
             from sim.predicates import Thresholds
 
             Thresholds(contact_margin_lift=self.lift_margin)
-        if self.stride_tol is not None:
-            from sim.predicates import Thresholds
-
-            Thresholds(stride_tol=self.stride_tol)
 
 
 TASK_DEFAULTS: dict[TaskName, TaskDefaults] = {

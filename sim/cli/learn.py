@@ -75,13 +75,6 @@ def _lift_margin(args: argparse.Namespace) -> float | None:
     return None if lift is None else float(lift)
 
 
-def _stride_tol(args: argparse.Namespace) -> float | None:
-    """``--stride-tol``, or the task's default where not given (None: the threshold's)."""
-    d = TASK_DEFAULTS[args.task]
-    tol = d.stride_tol if args.stride_tol is None else args.stride_tol
-    return None if tol is None else float(tol)
-
-
 def env_config_of(args: argparse.Namespace) -> EnvConfig:
     """The env config the flags ask for (validated: motion options need a robot); the
     spec and the controller goals default to the task's (:data:`sim.tasks.TASK_DEFAULTS`)."""
@@ -104,13 +97,10 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
     else:
         stride, margin, shift_from = _goals(args)
         lift = _lift_margin(args)
-        tol = _stride_tol(args)
+        tol = args.stride_tol  # no task sets it: None is the threshold's default
         if tol is not None and stride is None:
-            if args.stride_tol is not None:
-                raise LearnArgsError(f"--stride-tol {args.stride_tol} needs stride goals "
-                                     "(--stride FRONT,REAR): it is their predicates' "
-                                     "tolerance")
-            tol = None
+            raise LearnArgsError(f"--stride-tol {tol} needs stride goals (--stride "
+                                 "FRONT,REAR): it is their predicates' tolerance")
         guard = True if args.shift_guard == "on" else None  # off: not written
     kw: dict[str, Any] = {"kind": args.env, "spec": resolve_spec(args.spec, args.task)}
     if args.no_lift_guard:
