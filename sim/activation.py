@@ -67,6 +67,11 @@ from sim.swing import (
     touchdown,
 )
 
+#: an exact body shift (``Controller.exact``) takes its remainder at most this many times,
+#: until its step is below EXACT_TOL (m)
+EXACT_ITERATIONS = 8
+EXACT_TOL = 1e-7
+
 
 @dataclass(frozen=True)
 class ActivationResult:
@@ -225,7 +230,8 @@ def run_activation(
             body_converged[k] = step_small(c, s, cp)
             if clamped and body_converged[k] and movable[c.output.coords[0]]:
                 at_limit = True  # a swing foot converged on the boundary of its reach
-            steps.append(saturate(c, s * frac, cp, dt))
+            # an exact controller's last tick takes the whole remainder (Controller.exact)
+            steps.append(saturate(c, s if c.exact and body_converged[k] else s * frac, cp, dt))
             if k == len(ctrls) - 1:
                 break  # no controller below this one needs its nullspace
             gm = d.gradient * movable
@@ -246,6 +252,14 @@ def run_activation(
         before = planar(ref) if airborne else None
         margin0 = support_margin(ref, legs) if airborne else 0.0
         limited = apply_body(ref, total, cp)
+        if not limited and ctrls[0].exact and body_converged[0] and ctrls[0].output.kind == "xy":
+            # the COM is not rigid with the body (the legs re-pose as it moves), so the
+            # last step leaves a remainder of a few percent: take it until the COM is on
+            # its goal
+            for _ in range(EXACT_ITERATIONS):
+                rest = direction(ref, ctrls[0]).step
+                if math.hypot(rest[0], rest[1]) < EXACT_TOL or apply_body(ref, rest, cp):
+                    break
         if limited:
             at_limit = True
             for k, c in enumerate(ctrls):

@@ -132,11 +132,22 @@ class Goals:
     centre of all four feet to S's centroid (:func:`shift_target`: the feet alone fix it).
     Together they make a crawl a policy of the predicate state alone (docs/results.md, "A
     crawl of the predicate state", "Shifts to a point the feet fix").
+
+    ``follow`` = L, m (instead of ``stride``): a single leg's posture controller places its
+    foot relative to the foot before it in the crawl's order 3, 0, 2, 1 (:data:`FOLLOWS`),
+    at the offset the two have in the neutral stance (body frame), leg 3 L further forward.
+    Its goal is then fixed by another foot, not by the body, so a body shift leaves it
+    where it is, and its predicate says that the two feet stand at that offset. The four
+    offsets add up to L forward, so at most three hold at a time; from the neutral stance,
+    where all but leg 3's hold, every placement that moves a foot makes its own offset and
+    breaks its follower's, and the feet stay in one of four stances, each foot of the crawl
+    L ahead of the neutral one in turn (docs/results.md, "Footholds that follow").
     """
 
     stride: tuple[float, float] | None = None
     shift_margin: float | None = None
     shift_from: str = "body"
+    follow: float | None = None
 
     def __post_init__(self) -> None:
         if self.stride is not None:
@@ -146,6 +157,15 @@ class Goals:
                     f"stride must be two forward offsets (front, rear) in [0, 0.12] m, "
                     f"not {self.stride!r}")
             object.__setattr__(self, "stride", (float(self.stride[0]), float(self.stride[1])))
+        if self.follow is not None:
+            if (isinstance(self.follow, bool) or not isinstance(self.follow, (int, float))
+                    or not 0.0 < self.follow <= 0.12):
+                raise ValueError(f"follow must be a stride per crawl cycle in (0, 0.12] m, "
+                                 f"not {self.follow!r}")
+            if self.stride is not None:
+                raise ValueError("follow and stride are two kinds of foothold: give one "
+                                 f"(stride {self.stride!r}, follow {self.follow!r})")
+            object.__setattr__(self, "follow", float(self.follow))
         if self.shift_margin is not None and not 0.0 < self.shift_margin <= 0.06:
             raise ValueError(
                 f"shift_margin must be in (0, 0.06] m, not {self.shift_margin!r}")
@@ -163,6 +183,26 @@ class Goals:
             return None
         return self.stride[0] if leg in FRONT_LEGS else self.stride[1]
 
+    def follow_of(self, leg: int, params: RobotParams | None = None) -> Follow | None:
+        """Leg ``leg``'s foothold relative to the foot it follows, or None without
+        ``follow``."""
+        if self.follow is None:
+            return None
+        p = params or RobotParams()
+        lead = FOLLOWS[leg]
+        nx, ny, _ = p.neutral_foot_body(leg)
+        lx, ly, _ = p.neutral_foot_body(lead)
+        return Follow(lead, nx - lx + (self.follow if leg == FOLLOWS_LAST else 0.0), ny - ly)
+
+
+@dataclass(frozen=True)
+class Follow:
+    """A foothold fixed by another foot: ``(dx, dy)`` (m, body frame) from foot ``lead``."""
+
+    lead: int
+    dx: float
+    dy: float
+
 
 #: where a shift's goal is taken (:class:`Goals`)
 SHIFT_FROM: tuple[str, ...] = ("body", "stance")
@@ -174,14 +214,22 @@ SHIFT_DEPTH = 0.004
 PAPER_GOALS = Goals()
 #: legs 0 and 1 point forward (+x in the body frame)
 FRONT_LEGS: tuple[int, ...] = (0, 1)
+#: with ``Goals.follow``, the foot each leg is placed from: the crawl's order 3, 0, 2, 1
+#: (rear left, front left, rear right, front right), each leg after the one before it
+FOLLOWS: dict[int, int] = {0: 3, 2: 0, 1: 2, 3: 1}
+#: the leg whose foothold carries the stride: the first the neutral stance lets move
+FOLLOWS_LAST = 3
 
 
 @dataclass(frozen=True)
 class Controller:
     """A bound controller: ``controller`` ∈ {contact, posture} on input legs, one output.
 
-    ``stride`` (a single leg's posture controller) and ``shift_margin`` (a body shift onto
-    three legs) are set from :class:`Goals` by :func:`controllers_of`; ``stride_hold``: a
+    ``stride`` or ``follow`` (a single leg's posture controller) and ``shift_margin`` (a
+    body shift onto three legs) are set from :class:`Goals` by :func:`controllers_of`;
+    ``exact``: the tick at which it converges takes its whole remaining step, so it ends
+    on its goal, not within its tolerance short of it by an amount that depends on where
+    it started (with ``Goals.follow``, whose goals the feet fix); ``stride_hold``: a
     turn towards a stride goal does nothing while the foot is this close to it (the
     predicate's hold threshold: a converged controller stays converged)."""
 
@@ -192,6 +240,8 @@ class Controller:
     shift_margin: float | None = None
     stride_hold: float = 0.0
     shift_from: str = "body"
+    follow: Follow | None = None
+    exact: bool = False
 
     @classmethod
     def from_binding(cls, b: Binding) -> Controller:
@@ -247,9 +297,13 @@ def with_goals(c: Controller, goals: Goals, stride_hold: float = 0.0) -> Control
     if c.controller == POSTURE and len(c.legs) == 1 and goals.stride is not None:
         # its predicate is the foot at its foothold
         return dataclasses.replace(c, stride=goals.stride_of(c.legs[0]), stride_hold=stride_hold)
+    if c.controller == POSTURE and len(c.legs) == 1 and goals.follow is not None:
+        return dataclasses.replace(c, follow=goals.follow_of(c.legs[0]), stride_hold=stride_hold,
+                                   exact=True)
     if c.controller == CONTACT and len(c.legs) == 3 and c.output.kind == "xy":
-        return dataclasses.replace(c, shift_margin=goals.shift_margin,
-                                   shift_from=goals.shift_from)
+        return dataclasses.replace(
+            c, shift_margin=goals.shift_margin, shift_from=goals.shift_from,
+            exact=goals.follow is not None and goals.shift_from == "stance")
     return c
 
 
@@ -300,10 +354,19 @@ def stride_target(ref: Reference, leg: int, stride: float) -> tuple[float, float
     return ref.body_to_world((bx + stride, by))
 
 
+def follow_target(ref: Reference, fol: Follow) -> tuple[float, float]:
+    """World position of a foothold fixed by foot ``fol.lead`` (its offset turns with the
+    body)."""
+    c, s = math.cos(ref.phi), math.sin(ref.phi)
+    lx, ly = ref.feet[fol.lead][0], ref.feet[fol.lead][1]
+    return lx + c * fol.dx - s * fol.dy, ly + s * fol.dx + c * fol.dy
+
+
 def objective(ref: Reference, ctrl: Controller) -> float:
     """The controller's objective evaluated on the model (reference) configuration."""
-    if ctrl.stride is not None:
-        tx, ty = stride_target(ref, ctrl.legs[0], ctrl.stride)
+    if ctrl.stride is not None or ctrl.follow is not None:
+        tx, ty = (follow_target(ref, ctrl.follow) if ctrl.follow is not None
+                  else stride_target(ref, ctrl.legs[0], ctrl.stride or 0.0))
         f = ref.feet[ctrl.legs[0]]
         return 0.5 * ((f[0] - tx) ** 2 + (f[1] - ty) ** 2)
     if ctrl.controller == CONTACT:
@@ -476,7 +539,35 @@ def _shift_target(feet: tuple[tuple[float, float], ...], legs: tuple[int, ...],
     return (c4[0] + hi * (gs[0] - c4[0]), c4[1] + hi * (gs[1] - c4[1]))
 
 
+def follow_direction(ref: Reference, ctrl: Controller, fol: Follow) -> Direction:
+    """Gradient of ``½ |f_l − t_l|²`` with t_l fixed by foot ``fol.lead`` (its offset turns
+    with the body) and the Gauss–Newton step on the output: the foot onto the foothold, or
+    the body's turn that brings the foothold nearest the foot."""
+    leg = ctrl.legs[0]
+    tx, ty = follow_target(ref, fol)
+    f = ref.feet[leg]
+    ex, ey = f[0] - tx, f[1] - ty
+    lx, ly = ref.feet[fol.lead][0], ref.feet[fol.lead][1]
+    jx, jy = ty - ly, -(tx - lx)  # d(f − t)/dφ = −ẑ × (t − f_lead)
+    g = np.zeros(N_COORDS)
+    step = np.zeros(N_COORDS)
+    a, b = LEG_IDX[leg]
+    c, d = LEG_IDX[fol.lead]
+    g[a], g[b] = ex, ey
+    g[c], g[d] = -ex, -ey
+    g[PHI_IDX] = ex * jx + ey * jy
+    if ctrl.output.kind == "leg":
+        step[a], step[b] = -ex, -ey
+    elif ctrl.output.kind == "phi" and math.hypot(ex, ey) > ctrl.stride_hold:
+        jj = jx * jx + jy * jy
+        if jj > 1e-12:
+            step[PHI_IDX] = -g[PHI_IDX] / jj
+    return Direction(g, step)
+
+
 def direction(ref: Reference, ctrl: Controller) -> Direction:
+    if ctrl.follow is not None:
+        return follow_direction(ref, ctrl, ctrl.follow)
     if ctrl.stride is not None:
         return stride_direction(ref, ctrl, ctrl.stride)
     if ctrl.controller == CONTACT:

@@ -42,7 +42,9 @@ class EnvConfig:
     (``PhysicsParams.position_gain``; 0.3 reproduces runs made before the servos were
     softened). Controller goals (robots only, :class:`sim.controllers.Goals`): ``stride``
     (front, rear forward offsets of the single-leg posture goals, m), ``shift_margin`` (m)
-    and ``shift_from`` (``"body"`` or ``"stance"``; None: ``"body"``). Predicates (robots
+    and ``shift_from`` (``"body"`` or ``"stance"``; None: ``"body"``), or instead of
+    ``stride`` ``follow`` (the crawl's stride, m per cycle, of footholds that follow the foot
+    before them). Predicates (robots
     only): ``lift_margin`` (m, :attr:`sim.predicates.Thresholds.contact_margin_lift`; None:
     off) and ``stride_tol`` (m, :attr:`sim.predicates.Thresholds.stride_tol`; None: its
     default). ``world_seed`` and ``delay``: the abstract env's.
@@ -64,6 +66,7 @@ class EnvConfig:
     lift_margin: float | None = None
     stride_tol: float | None = None
     shift_guard: bool | None = None
+    follow: float | None = None
     world_seed: int = 1234
     delay: float = 0.0
 
@@ -76,7 +79,8 @@ class EnvConfig:
                   "placement_reach": self.placement_reach, "viable_margin": self.viable_margin,
                   "stride": self.stride, "shift_margin": self.shift_margin,
                   "shift_from": self.shift_from, "lift_margin": self.lift_margin,
-                  "stride_tol": self.stride_tol, "shift_guard": self.shift_guard}
+                  "stride_tol": self.stride_tol, "shift_guard": self.shift_guard,
+                  "follow": self.follow}
         if self.kind == "abstract":
             set_ = [k for k, v in motion.items() if v is not None]
             if set_:
@@ -141,7 +145,7 @@ class EnvConfig:
         out: dict[str, Any] = {"kind": self.kind, "spec": self.spec}
         for k in ("lift_guard", "swing_speed", "yaw_servo_gain", "placement_reach",
                   "viable_margin", "servo_gain", "stride", "shift_margin", "shift_from",
-                  "lift_margin", "stride_tol", "shift_guard"):
+                  "lift_margin", "stride_tol", "shift_guard", "follow"):
             v = getattr(self, k)
             if v is not None:
                 out[k] = list(v) if k == "stride" else v
@@ -185,13 +189,18 @@ class EnvConfig:
 
     def goals(self) -> Goals | None:
         """The controller ``Goals`` these options ask for (None: the paper's)."""
-        if self.stride is None and self.shift_margin is None and self.shift_from is None:
+        if (self.stride is None and self.shift_margin is None and self.shift_from is None
+                and self.follow is None):
             return None
         from sim.controllers import Goals
 
+        if self.follow is not None and (isinstance(self.follow, bool)
+                                        or not isinstance(self.follow, (int, float))):
+            raise EnvConfigError(f"follow must be a distance in m, not {self.follow!r}")
         try:
             return Goals(stride=self.stride, shift_margin=self.shift_margin,
-                         shift_from="body" if self.shift_from is None else self.shift_from)
+                         shift_from="body" if self.shift_from is None else self.shift_from,
+                         follow=self.follow)
         except ValueError as exc:
             raise EnvConfigError(str(exc)) from None
 

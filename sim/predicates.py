@@ -39,6 +39,7 @@ from sim.controllers import (
     PAPER_GOALS,
     POSTURE,
     REACH,
+    Follow,
     Goals,
     _parse_legs,
     posture_cost,
@@ -230,6 +231,14 @@ def stride_error(params: RobotParams, m: Measurement, leg: int, stride: float) -
     return math.hypot(*goal_offset(params, m, leg, stride))
 
 
+def follow_error(m: Measurement, leg: int, fol: Follow) -> float:
+    """Distance (m) of leg ``leg``'s measured foot from its foothold fixed by foot
+    ``fol.lead`` (:attr:`sim.controllers.Goals.follow`)."""
+    c, s = math.cos(m.yaw), math.sin(m.yaw)
+    dx, dy = m.feet[leg][0] - m.feet[fol.lead][0], m.feet[leg][1] - m.feet[fol.lead][1]
+    return math.hypot(c * dx + s * dy - fol.dx, -s * dx + c * dy - fol.dy)
+
+
 def holds(
     rule: PredicateRule, m: Measurement, params: RobotParams, th: Thresholds, was: bool = False,
     goals: Goals = PAPER_GOALS,
@@ -242,6 +251,11 @@ def holds(
         leg = rule.legs[0]
         tol = th.reach_hold if was else th.reach_tol
         return m.contacts[leg] and stride_error(params, m, leg, goals.stride_of(leg) or 0.0) <= tol
+    fol = goals.follow_of(rule.legs[0], params) if rule.controller == POSTURE else None
+    if fol is not None and len(rule.legs) == 1:
+        tol = th.stride_tol * th.posture_hold if was else th.stride_tol
+        leg = rule.legs[0]
+        return m.contacts[leg] and m.contacts[fol.lead] and follow_error(m, leg, fol) <= tol
     stride = goals.stride_of(rule.legs[0]) if rule.controller == POSTURE else None
     if stride is not None and len(rule.legs) == 1:
         tol = th.stride_tol * th.posture_hold if was else th.stride_tol
@@ -282,7 +296,18 @@ class PredicateEvaluator:
             if r.controller == POSTURE and len(r.legs) == 1
             for d in (goals.stride_of(r.legs[0]),) if d is not None
         )
-        strided = {i for i, *_ in self._stride}
+        #: with follow goals, the single-leg posture rules: (bit, leg, foothold, strict, hold)
+        self._follow: tuple[tuple[int, int, Follow, float, float], ...] = tuple(
+            (i, r.legs[0], f, th.stride_tol, th.stride_tol * th.posture_hold)
+            for i, r in enumerate(self.rules)
+            if r.controller == POSTURE and len(r.legs) == 1
+            for f in (goals.follow_of(r.legs[0], params),) if f is not None
+        )
+        if goals.follow is not None and any(r.controller == REACH for r in self.rules):
+            raise ValueError("reach predicates measure a foot from its posture goal in the "
+                             "body frame; with follow goals a foothold is fixed by another "
+                             "foot, so there is none (use stride goals)")
+        strided = {i for i, *_ in self._stride} | {i for i, *_ in self._follow}
         # per rule, what :meth:`state` needs (the thresholds exactly as :func:`holds` forms
         # them): contact (legs, strict margin, hold margin), posture (legs, strict, hold)
         self._contact: tuple[tuple[int, tuple[int, ...], float, float], ...] = tuple(
@@ -354,6 +379,10 @@ class PredicateEvaluator:
                     out |= 1 << i
         for i, leg, d, strict, hold in self._stride + self._reach:
             if contacts[leg] and stride_error(self.params, m, leg, d) <= (
+                    hold if prev >> i & 1 else strict):
+                out |= 1 << i
+        for i, leg, fol, strict, hold in self._follow:
+            if contacts[leg] and contacts[fol.lead] and follow_error(m, leg, fol) <= (
                     hold if prev >> i & 1 else strict):
                 out |= 1 << i
         return out | prev & self.limit_mask

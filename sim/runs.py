@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sim.env_config import EnvConfig
+from sim.errors import EnvConfigError
 from sim.features import feature
 from sim.spec import SHIPPED_SPECS, default_spec_path, shipped_spec_path
 from sim.tasks import TASK_DEFAULTS, LocomotionTask, check_task, task
@@ -91,6 +92,11 @@ def robot_env(env_cfg: EnvConfig, spec: Spec, backend: str = "pybullet", **kwarg
     joint servos its env config asks for (``kwargs``: the env's other arguments, e.g. ``task``)."""
     from sim.env import QuadrupedDedsEnv
 
+    if env_cfg.follow is not None and any(p.controller == "reach" for p in spec.predicates):
+        raise EnvConfigError(
+            f"spec {spec.name!r} has reach predicates, which measure a foot from its posture "
+            "goal in the body frame; with follow goals a foothold is fixed by another foot, "
+            "so there is none: use stride goals (--stride FRONT,REAR) with this spec")
     return QuadrupedDedsEnv(spec=spec, backend=backend,
                             control=control_params(env_cfg), goals=env_cfg.goals(),
                             thresholds=env_cfg.thresholds(),

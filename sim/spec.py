@@ -25,9 +25,11 @@ from supervisor.spec.controlbasis.basis import VARIANT_ASCII, VARIANT_SYMBOL
 #: ``quadruped`` is the paper's full control basis (482 actions), ``quadruped_crawl`` its
 #: walking basis (12 actions: body shifts onto a triangle, single legs to their posture),
 #: ``quadruped_walk`` the walking basis with reach predicates, ``quadruped_limit`` with limit
-#: predicates (both the same 12 actions)
+#: predicates (both the same 12 actions), ``quadruped_follow`` the walking basis whose
+#: footholds follow the foot placed before them (the same predicates and actions; its start
+#: says which foothold is not held)
 SHIPPED_SPECS: tuple[str, ...] = ("quadruped", "quadruped_crawl", "quadruped_walk",
-                                  "quadruped_limit")
+                                  "quadruped_limit", "quadruped_follow")
 
 
 def shipped_spec_path(name: str) -> str:

@@ -66,13 +66,13 @@ PAPER_EXPLORE_UNTIL: dict[str, int] = {"turn": 20_000, "walk": 40_000}
 class TaskDefaults:
     """What ``deds learn --task T`` runs where a flag is not given: the paper's trial of T.
 
-    ``spec``: a shipped spec (:data:`sim.spec.SHIPPED_SPECS`); ``stride`` /
+    ``spec``: a shipped spec (:data:`sim.spec.SHIPPED_SPECS`); ``stride`` / ``follow`` /
     ``shift_margin`` / ``shift_from``: the controller goals (:class:`sim.controllers.Goals`,
     None: the paper's objectives); ``lift_margin``: the stances' margin at the end of a body
     motion (:attr:`sim.predicates.Thresholds.contact_margin_lift`, None: off); ``q0``: the
     initial Q-value; ``weights``: overrides of
-    :data:`DEFAULT_WEIGHTS`. Walking's were chosen on the ideal robot with seeds 0-15
-    (docs/results.md, "The paper's walking trial", "Why these defaults").
+    :data:`DEFAULT_WEIGHTS`. Walking's were chosen on the ideal robot (docs/results.md,
+    "The paper's walking trial", "Footholds that follow").
     """
 
     spec: str
@@ -82,14 +82,16 @@ class TaskDefaults:
     shift_from: str | None = None
     lift_margin: float | None = None
     weights: tuple[tuple[str, float], ...] = ()
+    follow: float | None = None
 
     def __post_init__(self) -> None:
         TaskWeights.from_dict(dict(self.weights))
-        if self.shift_from is not None:
+        if self.shift_from is not None or self.follow is not None:
             from sim.controllers import Goals
 
             Goals(stride=self.stride, shift_margin=self.shift_margin,
-                  shift_from=self.shift_from)
+                  shift_from="body" if self.shift_from is None else self.shift_from,
+                  follow=self.follow)
         if self.lift_margin is not None:
             from sim.predicates import Thresholds
 
@@ -99,9 +101,10 @@ class TaskDefaults:
 TASK_DEFAULTS: dict[TaskName, TaskDefaults] = {
     # the full basis, the body's progress and rotation, a small optimism
     "turn": TaskDefaults(spec="quadruped", q0=2.0),
-    # the walking basis, short crawl goals, stances that can carry a swing, the stance's
-    # progress, a large optimism
-    "walk": TaskDefaults(spec="quadruped_crawl", q0=20.0, stride=(0.02, 0.04),
+    # the walking basis with footholds that follow (a 60 mm stride per cycle), shifts to a
+    # point the feet fix, stances that can carry a swing, the stance's progress, a large
+    # optimism
+    "walk": TaskDefaults(spec="quadruped_follow", q0=20.0, follow=0.06,
                          shift_margin=0.02, shift_from="stance", lift_margin=0.016,
                          weights=(("walk_forward", 0.0), ("walk_stance", 100.0))),
 }

@@ -14,6 +14,10 @@ from supervisor import load_spec
 from supervisor.logic.valuations import Valuations
 from tests.paths import ROOT
 
+#: the stride goals of the walking basis (`--stride 0.02,0.04`), which the committed crawls
+#: of specs/quadruped_crawl.toml were learned with
+STRIDE = (0.02, 0.04)
+
 
 def test_engine_comparison_runs_on_a_small_spec() -> None:
     res = subprocess.run([sys.executable, "-m", "benchmarks.bench_symbolic", "--only",
@@ -94,7 +98,7 @@ def test_model_radius_rows_of_several_min_counts_are_those_of_separate_runs() ->
     run per count (the data are seeded, so a separate run sees the same activations)."""
     from benchmarks.experiments.walk_trials import model_radius
 
-    policy = json.loads((ROOT / "docs/results/paper-walk-policy.json").read_text())
+    policy = json.loads((ROOT / "docs/results/stride-walk-policy.json").read_text())
     kw = {"epsilons": (0.3,), "steps": 400, "eval_steps": 60, "seed": 2,
           "stride": (0.02, 0.04), "shift_margin": 0.02, "shift_from": "stance",
           "lift_margin": 0.016}
@@ -122,9 +126,9 @@ def test_exploration_coverage_counts_what_the_log_holds(tmp_path: Path) -> None:
                          cwd=ROOT, check=False, timeout=300)
     assert res.returncode == 0, res.stderr
     rows = [json.loads(ln) for ln in (run / "log.jsonl").read_text().splitlines()][:100]
-    spec = load_spec(ROOT / "specs/quadruped_crawl.toml")  # the walking default's
+    spec = load_spec(ROOT / "specs/quadruped_follow.toml")  # the walking default's
     assert json.loads((run / "config.json").read_text())["env"]["spec"].endswith(
-        "quadruped_crawl.toml")
+        "quadruped_follow.toml")
     first = rows[0]
     policy = {spec.format_state(first["s"]): spec.actions[first["a"]].name}
     c = exploration_coverage(str(run), policy)
@@ -278,7 +282,7 @@ def test_cycle_prints_what_running_the_gait_measures(reach: float | None) -> Non
 
 def test_the_committed_learned_crawl_walks_on_the_walking_basis_with_its_goals() -> None:
     """docs/results/stance-walk-policy.json (the crawl plain Q learns with the walking
-    defaults and shifts from the body, ``--shift-from body``) walks the ideal robot on
+    basis's stride goals and shifts from the body, ``--shift-from body``) walks the ideal robot on
     specs/quadruped_crawl.toml under those goals; under the paper's goals the same policy
     does not."""
     from benchmarks.experiments.walk_trials import execute_policy
@@ -287,7 +291,7 @@ def test_the_committed_learned_crawl_walks_on_the_walking_basis_with_its_goals()
     policy = json.loads((ROOT / "docs/results/stance-walk-policy.json").read_text())
     spec = str(ROOT / "specs/quadruped_crawl.toml")
     d = TASK_DEFAULTS["walk"]
-    walk = execute_policy(policy, spec, backend="kinematic", steps=300, stride=d.stride,
+    walk = execute_policy(policy, spec, backend="kinematic", steps=300, stride=STRIDE,
                           shift_margin=d.shift_margin)
     assert walk.falls == 0 and walk.forward >= 0.005 and walk.rotation < 0.001
     assert walk.fallbacks <= 2
@@ -297,8 +301,9 @@ def test_the_committed_learned_crawl_walks_on_the_walking_basis_with_its_goals()
 
 def test_the_committed_paper_walk_crawl_walks_with_shifts_from_the_stance() -> None:
     """docs/results/paper-walk-hold-policy.json (the crawl plain Q learns without the lift
-    margin, seed 300 of paper-walk-hold) walks the ideal robot under the default goals,
-    shifts from the stance; with shifts from the body it does not."""
+    margin, seed 300 of paper-walk-hold) walks the ideal robot under the stride goals it
+    learned with and the default shifts from the stance; with shifts from the body it does
+    not."""
     from benchmarks.experiments.walk_trials import execute_policy
     from sim.tasks import TASK_DEFAULTS
 
@@ -306,19 +311,19 @@ def test_the_committed_paper_walk_crawl_walks_with_shifts_from_the_stance() -> N
     spec = str(ROOT / "specs/quadruped_crawl.toml")
     d = TASK_DEFAULTS["walk"]
     assert d.shift_from == "stance"
-    walk = execute_policy(policy, spec, backend="kinematic", steps=300, stride=d.stride,
+    walk = execute_policy(policy, spec, backend="kinematic", steps=300, stride=STRIDE,
                           shift_margin=d.shift_margin, shift_from=d.shift_from)
     assert walk.falls == 0 and walk.forward >= 0.005 and walk.rotation < 0.001
     assert walk.fallbacks <= 2
-    body = execute_policy(policy, spec, backend="kinematic", steps=300, stride=d.stride,
+    body = execute_policy(policy, spec, backend="kinematic", steps=300, stride=STRIDE,
                           shift_margin=d.shift_margin, shift_from="body")
     assert body.forward < 0.002
 
 
 def test_the_committed_limit_crawl_walks_on_the_limit_basis() -> None:
     """docs/results/limit-policy.json (the eight-state crawl plain Q learns on
-    specs/quadruped_limit.toml, ideal robot, seed 5) walks the ideal robot under the default
-    goals: its states name the limit predicates p11-p14, so it executes only on the limit
+    specs/quadruped_limit.toml, ideal robot, seed 5) walks the ideal robot under the stride
+    goals it learned with: its states name the limit predicates p11-p14, so it executes only on the limit
     basis."""
     from benchmarks.experiments.walk_trials import execute_policy
     from sim.tasks import TASK_DEFAULTS
@@ -327,7 +332,7 @@ def test_the_committed_limit_crawl_walks_on_the_limit_basis() -> None:
     assert any("p11" in s for s in policy) and len(policy) == 8
     d = TASK_DEFAULTS["walk"]
     walk = execute_policy(policy, str(ROOT / "specs/quadruped_limit.toml"),
-                          backend="kinematic", steps=300, stride=d.stride,
+                          backend="kinematic", steps=300, stride=STRIDE,
                           shift_margin=d.shift_margin, shift_from=d.shift_from,
                           lift_margin=d.lift_margin)
     assert walk.falls == 0 and walk.forward >= 0.005 and walk.rotation < 0.001
@@ -371,8 +376,8 @@ def test_policy_of_a_run_executes_on_the_runs_spec_and_goals(
     monkeypatch.setattr(walk_trials, "execute_policy", fake)
     with pytest.raises(SystemExit, match="stop here"):
         walk_trials.main(["policy", str(run), "--backend", "kinematic"])
-    assert Path(str(seen["spec"])).name == "quadruped_crawl.toml"
-    assert seen["stride"] == (0.02, 0.04) and seen["shift_margin"] == 0.02
+    assert Path(str(seen["spec"])).name == "quadruped_follow.toml"
+    assert seen["follow"] == 0.06 and seen["stride"] is None and seen["shift_margin"] == 0.02
     assert seen["shift_from"] == "stance" and seen["lift_margin"] == 0.016
     assert seen["stride_tol"] == 0.006
     seen.clear()
@@ -380,6 +385,7 @@ def test_policy_of_a_run_executes_on_the_runs_spec_and_goals(
         walk_trials.main(["policy", str(run), "--backend", "kinematic", "--spec",
                           str(ROOT / "specs/quadruped.toml"), "--stride", "0.04,0.08"])
     assert Path(str(seen["spec"])).name == "quadruped.toml" and seen["stride"] == (0.04, 0.08)
+    assert seen["follow"] is None  # a given stride replaces the run's footholds
 
 
 def test_feet_prints_the_replayed_feet_and_the_activations_at_a_limit(
@@ -470,7 +476,7 @@ def test_the_radius_model_is_scored_by_the_learners_reward() -> None:
     spec = load_spec(path)
     sup = compile_spec(spec)
     table = policy_table(spec, json.loads(
-        (ROOT / "docs/results/paper-walk-policy.json").read_text()), path)
+        (ROOT / "docs/results/stride-walk-policy.json").read_text()), path)
     cfg = EnvConfig(kind="kinematic", spec=path, stride=(0.02, 0.04), shift_margin=0.02,
                     shift_from="stance", lift_margin=0.016)
     env = robot_env(cfg, spec, backend="kinematic", task="walk")

@@ -333,7 +333,7 @@ def cmd_cycle(args: argparse.Namespace) -> int:
     env = _robot(load_spec(args.spec), args.spec, args.backend,
                  placement_reach=args.placement_reach, stride=args.stride,
                  shift_margin=args.shift_margin, shift_from=args.shift_from,
-                 lift_margin=args.lift_margin)
+                 lift_margin=args.lift_margin, follow=args.follow)
     rep = run_gait(gait, args.cycles, env=env, seed=args.seed)
     env.close()
     for k, c in enumerate(rep.cycles, start=1):
@@ -505,13 +505,14 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
                    shift_margin: float | None = None, shift_from: str | None = None,
                    lift_margin: float | None = None,
                    stride_tol: float | None = None, shift_guard: bool | None = None,
-                   epsilon: float = 0.0) -> PolicyRun:
+                   epsilon: float = 0.0, follow: float | None = None) -> PolicyRun:
     """Execute ``policy`` (state as text → action name) on the robot from a reset; a state
     it does not know, or whose action is not allowed there, gets a seeded uniform choice,
     and so does every activation with probability ``epsilon`` (a perturbation: does the
-    policy find its gait again?). ``stride``, ``shift_margin``, ``shift_from``: the goals
-    (:class:`sim.controllers.Goals`); ``lift_margin``: the stances' and ``shift_guard`` the
-    shifts' (``EnvConfig``). ``fallbacks`` counts the uniform choices of both kinds."""
+    policy find its gait again?). ``stride``, ``follow``, ``shift_margin``, ``shift_from``:
+    the goals (:class:`sim.controllers.Goals`); ``lift_margin``: the stances' and
+    ``shift_guard`` the shifts' (``EnvConfig``). ``fallbacks`` counts the uniform choices
+    of both kinds."""
     import numpy as np
 
     from supervisor.learning.fsm import build_fsm, fsm_dot, most_likely_cycle
@@ -523,7 +524,8 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, servo_gain=servo_gain, stride=stride,
                         shift_margin=shift_margin, shift_from=shift_from,
-                        lift_margin=lift_margin, stride_tol=stride_tol, shift_guard=shift_guard)
+                        lift_margin=lift_margin, stride_tol=stride_tol, shift_guard=shift_guard,
+                        follow=follow)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
     goals = env_cfg.goals()
     rng = np.random.default_rng(seed)
@@ -567,9 +569,21 @@ def execute_policy(policy: Mapping[str, str], spec_path: str, *, backend: str = 
 
 def _goal_offsets(env: Any, goals: Any) -> tuple[float, ...]:
     """Each foot's fore-aft offset (m) from its posture goal in the body frame (the stride
-    foothold, or its neutral place without stride goals)."""
+    foothold, the foothold its lead foot fixes with follow goals, or its neutral place
+    without either)."""
+    import math
+
     from sim.predicates import goal_offset
 
+    if goals is not None and goals.follow is not None:
+        m = env.measurement
+        c, s = math.cos(m.yaw), math.sin(m.yaw)
+        out = []
+        for leg in range(4):
+            f = goals.follow_of(leg, env.robot)
+            dx, dy = m.feet[leg][0] - m.feet[f.lead][0], m.feet[leg][1] - m.feet[f.lead][1]
+            out.append(c * dx + s * dy - f.dx)
+        return tuple(out)
     return tuple(goal_offset(env.robot, env.measurement, leg,
                              (goals.stride_of(leg) if goals is not None else None) or 0.0)[0]
                  for leg in range(4))
@@ -741,7 +755,8 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
                  stride_tol: float | None = None,
                  shift_guard: bool | None = None, gamma: float = 0.95,
                  min_counts: Sequence[int] = (5,),
-                 weights: Mapping[str, float] | None = None) -> list[RadiusRow]:
+                 weights: Mapping[str, float] | None = None,
+                 follow: float | None = None) -> list[RadiusRow]:
     """How far from a walking policy's own distribution the predicate model still says walk.
 
     Per ``epsilon``: ``steps`` activations of ``policy`` from a reset, each replaced by a
@@ -764,7 +779,7 @@ def model_radius(policy: Mapping[str, str], spec_path: str, *, actions: str = "p
     env_cfg = EnvConfig(kind="kinematic" if backend == "kinematic" else "pybullet",
                         spec=spec_path, stride=stride, shift_margin=shift_margin,
                         shift_from=shift_from, lift_margin=lift_margin, stride_tol=stride_tol,
-                        shift_guard=shift_guard)
+                        shift_guard=shift_guard, follow=follow)
     env = robot_env(env_cfg, spec, backend=backend, task="walk")
 
     rows: list[RadiusRow] = []
@@ -830,7 +845,7 @@ def cmd_radius(args: argparse.Namespace) -> int:
                             lift_margin=args.lift_margin,
                             stride_tol=args.stride_tol, shift_guard=args.shift_guard,
                             gamma=args.gamma, min_counts=counts,
-                            weights=weights)
+                            weights=weights, follow=args.follow)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     print(f"| data: the policy, uniform with probability | pairs tried at least | "
@@ -904,7 +919,8 @@ def cmd_policy(args: argparse.Namespace) -> int:
         # the run's robot where not given: its spec and its controller goals
         env = env_config(read_config(Path(args.run)))
         args.spec = env.spec if args.spec is None else args.spec
-        args.stride = env.stride if args.stride is None else args.stride
+        if args.stride is None and args.follow is None:
+            args.stride, args.follow = env.stride, env.follow
         args.shift_margin = env.shift_margin if args.shift_margin is None else args.shift_margin
         args.shift_from = env.shift_from if args.shift_from is None else args.shift_from
         args.lift_margin = env.lift_margin if args.lift_margin is None else args.lift_margin
@@ -922,7 +938,7 @@ def cmd_policy(args: argparse.Namespace) -> int:
                            shift_margin=args.shift_margin, shift_from=args.shift_from,
                            lift_margin=args.lift_margin,
                            stride_tol=args.stride_tol, shift_guard=args.shift_guard,
-                           epsilon=args.epsilon)
+                           epsilon=args.epsilon, follow=args.follow)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     print(f"a policy of {len(policy)} DEDS states on {args.backend} ({r.activations} "
@@ -947,7 +963,8 @@ def cmd_policy(args: argparse.Namespace) -> int:
                      servo_gain=args.servo_gain, stride=args.stride,
                      shift_margin=args.shift_margin, shift_from=args.shift_from,
                      lift_margin=args.lift_margin,
-                     stride_tol=args.stride_tol, shift_guard=args.shift_guard)
+                     stride_tol=args.stride_tol, shift_guard=args.shift_guard,
+                     follow=args.follow)
         try:
             render_gif(r.actions[:args.gif_steps], args.gif, env=env, seed=args.seed, every=10)
         finally:
@@ -961,7 +978,8 @@ def _robot(spec: Spec, spec_path: str, backend: str, *, task: str = "walk",
            stride: tuple[float, float] | None = None,
            shift_margin: float | None = None, shift_from: str | None = None,
            lift_margin: float | None = None,
-           stride_tol: float | None = None, shift_guard: bool | None = None) -> Any:
+           stride_tol: float | None = None, shift_guard: bool | None = None,
+           follow: float | None = None) -> Any:
     """The robot a run's env config with these options rebuilds; a bad option exits with
     its message."""
     try:
@@ -969,7 +987,7 @@ def _robot(spec: Spec, spec_path: str, backend: str, *, task: str = "walk",
                         spec=spec_path, placement_reach=placement_reach,
                         servo_gain=servo_gain, stride=stride, shift_margin=shift_margin,
                         shift_from=shift_from, lift_margin=lift_margin, stride_tol=stride_tol,
-                        shift_guard=shift_guard)
+                        shift_guard=shift_guard, follow=follow)
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     return robot_env(cfg, spec, backend=backend, task=task)
@@ -979,6 +997,10 @@ def _goal_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stride", type=stride_pair, default=None, metavar="FRONT,REAR",
                    help="single-leg posture goals this far (m) forward of neutral "
                         "(sim.controllers.Goals)")
+    p.add_argument("--follow", type=float, default=None, metavar="L",
+                   help="instead of --stride: a leg's foothold is fixed by the foot placed "
+                        "before it in the crawl, the stride L (m) per cycle "
+                        "(sim.controllers.Goals.follow)")
     p.add_argument("--shift-margin", type=float, default=None, metavar="M",
                    help="body shifts onto three legs converge at this stability margin (m)")
     p.add_argument("--shift-from", choices=SHIFT_FROM, default=None,
@@ -1096,6 +1118,9 @@ def lift_probe(spec_path: str, *, steps: int = 3000, seed: int = 0,
 
 def cmd_lift(args: argparse.Namespace) -> int:
     """Print :func:`lift_probe` as a markdown table and a summary line."""
+    if args.follow is not None:
+        raise SystemExit("lift: --follow is not supported (it measures placements against "
+                         "stride goals)")
     r = lift_probe(args.spec, steps=args.steps, seed=args.seed, backend=args.backend,
                    stride=args.stride, shift_margin=args.shift_margin,
                    shift_from=args.shift_from, lift_margin=args.lift_margin,

@@ -32,6 +32,7 @@ _NEEDS: dict[str, tuple[str, ...]] = {
     "gait": (),
     "replay": ("pybullet", "gymnasium", "PIL"),
     "audit": ("pybullet", "gymnasium"),
+    "enumerate": ("pybullet", "gymnasium"),
     "learn-speed": (),
 }
 _PACKAGE = {"PIL": "pillow"}
@@ -191,8 +192,17 @@ def add_learn(sub: Any) -> None:
                    help="controller goals (sim.controllers.Goals): a single leg's posture "
                         "controller places its foot this far (m) forward of its neutral "
                         "place, front and rear legs, and its predicate means the foot is "
-                        "there; 'none': the neutral place (default: 0.02,0.04 walk, none "
-                        "turn; docs/results.md, 'A crawl of the predicate state')")
+                        "there; 'none': the neutral place; giving it drops the default "
+                        "--follow (default: none; docs/results.md, 'A crawl of the predicate "
+                        "state')")
+    p.add_argument("--follow", action=_Given, type=margin_or_none, metavar="L",
+                   help="controller goals, instead of --stride: a single leg's posture "
+                        "controller places its foot relative to the foot placed before it "
+                        "in the crawl (legs 3, 0, 2, 1), at their offset in the neutral "
+                        "stance, leg 3 this far (m) further forward, so the feet fix every "
+                        "foothold; its predicate means the two feet stand at that offset; "
+                        "'none': off; giving it drops the default --stride (default: 0.06 "
+                        "walk, none turn; docs/results.md, 'Footholds that follow')")
     p.add_argument("--shift-margin", action=_Given, type=margin_or_none, metavar="M",
                    help="controller goals: a body shift onto three legs converges once the "
                         "COM is inside them with this margin (m); 'none': at their "
@@ -210,8 +220,8 @@ def add_learn(sub: Any) -> None:
                         "'none': off (default: 0.016 walk, none turn)")
     p.add_argument("--stride-tol", action=_Given, type=_positive, metavar="M",
                    help="predicates (sim.predicates.Thresholds.stride_tol): with stride "
-                        "goals, a single leg's posture predicate becomes true once its foot "
-                        "stands within this distance (m) of its foothold, and holds up to "
+                        "or follow goals, a single leg's posture predicate becomes true once "
+                        "its foot stands within this distance (m) of its foothold, and holds up to "
                         "1.5 times it; at least the swing's 0.005, below which a foot is not "
                         "lifted (default: 0.01)")
     p.add_argument("--shift-guard", action=_Given, choices=("on", "off"),
@@ -229,8 +239,10 @@ def add_learn(sub: Any) -> None:
                         "(quadruped: the full basis, specs/quadruped.toml; quadruped_crawl: "
                         "the walking basis, specs/quadruped_crawl.toml; quadruped_walk: the "
                         "walking basis with reach predicates, specs/quadruped_walk.toml; "
-                        "quadruped_limit: with limit predicates, specs/quadruped_limit.toml). "
-                        "Default: quadruped_crawl for walk, quadruped for turn")
+                        "quadruped_limit: with limit predicates, specs/quadruped_limit.toml; "
+                        "quadruped_follow: the walking basis whose footholds follow, "
+                        "specs/quadruped_follow.toml). Default: quadruped_follow for walk, "
+                        "quadruped for turn")
     p.add_argument("--env", action=_Given, choices=ENV_KINDS, default="pybullet",
                    help="pybullet (physics), kinematic (ideal robot) or abstract (no robot)")
     p.add_argument("--alpha", action=_Given, type=_unit, default=0.1, help="learning rate")
@@ -323,9 +335,41 @@ def add_audit(sub: Any) -> None:
     p.add_argument("--stick", type=_number, default=0.0,
                    help="repeat the previous action with this probability (in [0, 1)) while "
                         "it is allowed (a converging learner's habit; 0: uniform)")
+    _robot_options(p)
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (there is none when stderr is not a terminal)")
+    p.set_defaults(func=_lazy("audit", "sim.cli.report:cmd_audit"))
+
+
+def add_enumerate(sub: Any) -> None:
+    p = sub.add_parser(
+        "enumerate", formatter_class=_Defaults,
+        help="every configuration the ideal robot reaches under the supervisor, and whether "
+             "each (state, action) has one outcome (an exact, Markov abstraction)")
+    p.add_argument("spec", help="the quadruped's control-basis spec (e.g. "
+                                "specs/quadruped_follow.toml)")
+    _robot_options(p)
+    p.add_argument("--task", choices=("walk", "turn"), default="walk",
+                   help="the reward whose values are compared per (state, action): "
+                        "deds learn --task's, with its default weights")
+    p.add_argument("--limit", type=_positive_int, default=20_000,
+                   help="configurations searched before giving up (the check then fails)")
+    p.add_argument("--decimals", type=_positive_int, default=6,
+                   help="configurations are told apart to this many digits of a metre")
+    p.add_argument("--show", type=_nonnegative_int, default=10,
+                   help="list this many (state, action) pairs with several outcomes")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=_lazy("enumerate", "sim.cli.report:cmd_enumerate"))
+
+
+def _robot_options(p: argparse.ArgumentParser) -> None:
+    """The controller goals, predicates and motion options of ``audit`` and ``enumerate``."""
     p.add_argument("--stride", type=stride_or_none, default=None, metavar="FRONT,REAR",
                    help="controller goals, as deds learn --stride (default: none, the "
                         "paper's neutral place)")
+    p.add_argument("--follow", type=margin_or_none, default=None, metavar="L",
+                   help="controller goals, as deds learn --follow (default: none)")
     p.add_argument("--shift-margin", type=margin_or_none, default=None, metavar="M",
                    help="controller goals, as deds learn --shift-margin (default: none, "
                         "the centroid)")
@@ -337,10 +381,6 @@ def add_audit(sub: Any) -> None:
                    help="predicates, as deds learn --stride-tol (default: 0.01)")
     p.add_argument("--shift-guard", action="store_true",
                    help="motion, as deds learn --shift-guard on (needs --shift-from stance)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--no-progress", action="store_true",
-                   help="no progress bar (there is none when stderr is not a terminal)")
-    p.set_defaults(func=_lazy("audit", "sim.cli.report:cmd_audit"))
 
 
 def add_learn_speed(sub: Any) -> None:

@@ -49,12 +49,26 @@ def weights_with(pairs: list[str] | None, task: str | None = None) -> dict[str, 
     return w
 
 
+def _footholds(args: argparse.Namespace) -> tuple[Any, float | None]:
+    """``--stride`` and ``--follow``, or the task's defaults where not given (``none``:
+    off). They are two kinds of foothold: giving one drops the other's default, giving
+    both is an error."""
+    d = TASK_DEFAULTS[args.task]
+    stride, follow = goal_of(args.stride), goal_of(args.follow)
+    if stride is not None and follow is not None:
+        raise LearnArgsError(f"--stride and --follow are two kinds of foothold: give one "
+                             f"(--stride {','.join(map(str, stride))}, --follow {follow})")
+    if args.stride is None and args.follow is None:
+        stride, follow = d.stride, d.follow
+    return stride, None if follow is None else float(follow)
+
+
 def _goals(args: argparse.Namespace) -> tuple[Any, Any, str | None]:
     """``--stride``, ``--shift-margin`` and ``--shift-from``, or the task's defaults where
     not given (``none``: the paper's objective, None). A default ``shift_from`` is dropped
     where there is no margin (it means nothing then); a given one is an error."""
     d = TASK_DEFAULTS[args.task]
-    stride = d.stride if args.stride is None else args.stride
+    stride = _footholds(args)[0]
     margin = goal_of(d.shift_margin if args.shift_margin is None else args.shift_margin)
     shift_from = d.shift_from if args.shift_from is None else args.shift_from
     if margin is None:
@@ -65,7 +79,7 @@ def _goals(args: argparse.Namespace) -> tuple[Any, Any, str | None]:
         shift_from = None
     if shift_from == "body":
         shift_from = None  # the env config's default: runs made before the option had it
-    return goal_of(stride), margin, shift_from
+    return stride, margin, shift_from
 
 
 def _lift_margin(args: argparse.Namespace) -> float | None:
@@ -81,6 +95,7 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
     robot_only = {"--no-lift-guard": args.no_lift_guard, "--swing-speed": args.swing_speed,
                   "--hold-yaw": args.hold_yaw, "--servo-gain": args.servo_gain,
                   "--stride": args.stride not in (None, NO_GOAL),
+                  "--follow": args.follow not in (None, NO_GOAL),
                   "--shift-margin": args.shift_margin not in (None, NO_GOAL),
                   "--shift-from": args.shift_from,
                   "--lift-margin": args.lift_margin not in (None, NO_GOAL),
@@ -92,15 +107,18 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
             raise LearnArgsError(f"{', '.join(given)} needs a robot (--env pybullet or "
                                  "kinematic)")
         stride, margin, shift_from = None, None, None  # the abstract env has no controllers
+        follow = None
         lift = tol = None
         guard = None
     else:
         stride, margin, shift_from = _goals(args)
+        follow = _footholds(args)[1]
         lift = _lift_margin(args)
         tol = args.stride_tol  # no task sets it: None is the threshold's default
-        if tol is not None and stride is None:
-            raise LearnArgsError(f"--stride-tol {tol} needs stride goals (--stride "
-                                 "FRONT,REAR): it is their predicates' tolerance")
+        if tol is not None and stride is None and follow is None:
+            raise LearnArgsError(f"--stride-tol {tol} needs stride or follow goals (--stride "
+                                 "FRONT,REAR or --follow L): it is their predicates' "
+                                 "tolerance")
         guard = True if args.shift_guard == "on" else None  # off: not written
     kw: dict[str, Any] = {"kind": args.env, "spec": resolve_spec(args.spec, args.task)}
     if args.no_lift_guard:
@@ -109,6 +127,8 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
         kw["swing_speed"] = args.swing_speed
     if stride is not None:
         kw["stride"] = tuple(stride)
+    if follow is not None:
+        kw["follow"] = follow
     if margin is not None:
         kw["shift_margin"] = margin
     if shift_from is not None:

@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sim.cli import goal_of, progress_bar
 from sim.errors import ReportArgsError
@@ -14,6 +15,12 @@ from sim.runs import env_config, resolve_spec, robot_env
 from sim.spec import check_robot_spec
 from supervisor import compile_spec, load_spec
 from supervisor.fileio import atomic_write_text, refuse_overwriting_inputs
+
+if TYPE_CHECKING:
+    from sim.control_params import ControlParams
+    from sim.controllers import Goals
+    from sim.predicates import Thresholds
+    from supervisor.ir import Spec
 
 EXIT_OK, EXIT_FAIL = 0, 1
 
@@ -70,37 +77,46 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def cmd_audit(args: argparse.Namespace) -> int:
-    from sim.audit import run_audit
-
-    if not 0.0 <= args.stick < 1.0:
-        raise ReportArgsError(f"--stick must be in [0, 1), not {args.stick}")
+def _robot_spec(args: argparse.Namespace, command: str) -> Spec:
+    """The spec ``args.spec``, checked to be one the robot can run."""
     spec = load_spec(resolve_spec(args.spec))
     try:
         check_robot_spec(spec)
     except ValueError as exc:
         raise ReportArgsError(
-            f"{args.spec}: the robot cannot audit this spec: {exc}. It audits specs whose "
-            "predicates and actions are bound to the quadruped's control basis (contact and "
-            "posture controllers on legs 0-3, body x, y and phi), as specs/quadruped.toml "
-            "is") from None
-    goals = None
+            f"{args.spec}: the robot cannot {command} this spec: {exc}. It runs specs "
+            "whose predicates and actions are bound to the quadruped's control basis "
+            "(contact and posture controllers on legs 0-3, body x, y and phi), as "
+            "specs/quadruped.toml is") from None
+    return spec
+
+
+def _robot_settings(
+        args: argparse.Namespace) -> tuple[Goals | None, Thresholds | None, ControlParams | None]:
+    """The controller goals, predicate thresholds and motion options (each None: the
+    defaults) that ``audit``'s and ``enumerate``'s robot flags ask for."""
+    goals: Goals | None = None
     stride, margin = goal_of(args.stride), goal_of(args.shift_margin)
-    if stride is not None or margin is not None or args.shift_from != "body":
+    follow = goal_of(args.follow)
+    if (stride is not None or margin is not None or args.shift_from != "body"
+            or follow is not None):
         from sim.controllers import Goals
 
         try:
-            goals = Goals(stride=stride, shift_margin=margin, shift_from=args.shift_from)
+            goals = Goals(stride=stride, shift_margin=margin, shift_from=args.shift_from,
+                          follow=follow)
         except ValueError as exc:
             raise ReportArgsError(str(exc)) from None
-    thresholds = None
+    thresholds: Thresholds | None = None
     lift = goal_of(args.lift_margin)
     if lift is not None or args.stride_tol is not None:
         from sim.predicates import Thresholds
 
-        if args.stride_tol is not None and (goals is None or goals.stride is None):
-            raise ReportArgsError(f"--stride-tol {args.stride_tol} needs stride goals "
-                                  "(--stride FRONT,REAR): it is their predicates' tolerance")
+        if args.stride_tol is not None and (
+                goals is None or (goals.stride is None and goals.follow is None)):
+            raise ReportArgsError(f"--stride-tol {args.stride_tol} needs stride or follow "
+                                  "goals (--stride FRONT,REAR or --follow L): it is their "
+                                  "predicates' tolerance")
         th: dict[str, float] = {}
         if lift is not None:
             th["contact_margin_lift"] = lift
@@ -110,7 +126,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
             thresholds = Thresholds(**th)
         except ValueError as exc:
             raise ReportArgsError(str(exc)) from None
-    control = None
+    control: ControlParams | None = None
     if args.shift_guard:
         if goals is None or goals.shift_from != "stance":
             raise ReportArgsError("--shift-guard needs shifts to goals that the feet fix "
@@ -118,6 +134,16 @@ def cmd_audit(args: argparse.Namespace) -> int:
         from sim.control_params import ControlParams, MotionOptions
 
         control = ControlParams(options=MotionOptions(shift_guard=True))
+    return goals, thresholds, control
+
+
+def cmd_audit(args: argparse.Namespace) -> int:
+    from sim.audit import run_audit
+
+    if not 0.0 <= args.stick < 1.0:
+        raise ReportArgsError(f"--stick must be in [0, 1), not {args.stick}")
+    spec = _robot_spec(args, "audit")
+    goals, thresholds, control = _robot_settings(args)
     sup = compile_spec(spec)
     bar = progress_bar(args, args.steps, f"audit {spec.name}")
     try:
@@ -144,6 +170,51 @@ def cmd_audit(args: argparse.Namespace) -> int:
             _out(f"  unpredicted: {{{', '.join(tr.state_names)}}} --{tr.action_name}--> "
                  f"{{{', '.join(tr.outcome_names)}}} x{tr.count}")
     return EXIT_OK if rep.ok else EXIT_FAIL
+
+
+def cmd_enumerate(args: argparse.Namespace) -> int:
+    from sim.env import QuadrupedDedsEnv
+    from sim.reachable import enumerate_reachable
+    from sim.tasks import task, task_weights
+    from supervisor.learning.tasks import measures
+
+    spec = _robot_spec(args, "enumerate")
+    goals, thresholds, control = _robot_settings(args)
+    sup = compile_spec(spec)
+    env = QuadrupedDedsEnv(spec, goals=goals, thresholds=thresholds, control=control,
+                           task=args.task, backend="kinematic")
+    learner = task(args.task, task_weights(args.task).to_dict())
+    try:
+        r = enumerate_reachable(env, sup, limit=args.limit, decimals=args.decimals,
+                                reward=lambda info: learner.reward(measures(info)))
+    finally:
+        env.close()
+
+    def names(s: int) -> str:
+        return "{" + ", ".join(env.true_names(s)) + "}"
+
+    if args.json:
+        _out(json.dumps({"spec": spec.name, **r.to_dict(names, env.action_name)},
+                        ensure_ascii=False, indent=2))
+    else:
+        verdict = ("deterministic: each (state, action) has one successor state"
+                   if r.deterministic else
+                   f"not complete: more than {r.limit} configurations" if not r.complete else
+                   f"not deterministic: {len(r.nondeterministic)} (state, action) pairs "
+                   "have several successor states")
+        _out(f"enumerate {spec.name} (ideal robot): {r.configurations} configurations"
+             f"{'' if r.complete else ' (limit reached)'}, {len(r.states)} states, "
+             f"{len(r.transitions)} (state, action) pairs, {r.activations} activations; "
+             f"falls {r.falls}, outside the supervisor {r.unsupervised}, "
+             f"at a limit {r.at_limit}")
+        _out(f"  {verdict}")
+        _out(f"  {len(r.transitions) - len(r.reward_varies)} of {len(r.transitions)} pairs "
+             f"have one reward ({args.task})")
+        for t in r.nondeterministic[:args.show]:
+            _out(f"  {names(t.state)} --{env.action_name(t.action)}--> "
+                 f"{' or '.join(names(x) for x in t.successors)}")
+    ok = r.deterministic and r.falls == 0 and r.unsupervised == 0
+    return EXIT_OK if ok else EXIT_FAIL
 
 
 def cmd_learn_speed(args: argparse.Namespace) -> int:

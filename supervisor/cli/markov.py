@@ -90,6 +90,12 @@ def cmd_markov_test(args: argparse.Namespace) -> int:
         f"(permutations: {res.null_bits:.4f}, excess {res.excess_bits:.4f}); "
         f"G = {res.g:,.1f}, p {floor}{res.p_value:.4f} ({res.permutations} permutations"
         f"{', none as large' if floor else ''})\n")
+    if res.outcome != "state":
+        sys.stdout.write(
+            f"  reward terciles cut at {res.reward_cuts[0]:.4g} and {res.reward_cuts[1]:.4g}; "
+            f"the history moves a (state, action)'s mean reward by at most "
+            f"{res.reward_gap:.4g} (previous {res.context}s seen >= {args.min_samples} "
+            "times)\n")
     if groups:
         _write_groups(groups, args.runs[0], args.context, args.outcome)
     return EXIT_OK

@@ -64,6 +64,13 @@ class MarkovTest:
     sampled_groups: int = 0
     single_outcome_groups: int = 0
     single_context_groups: int = 0
+    #: the reward's tercile cuts, and the effect size of the history on the reward: the
+    #: largest difference between a group's mean rewards after two of its contexts (each
+    #: seen at least ``min_samples`` times), in reward units. A test of terciles splits
+    #: any spread, even a physics robot's noise around one value; the gap says how much
+    #: the history moves what a (state, action) earns
+    reward_cuts: tuple[float, float] = (0.0, 0.0)
+    reward_gap: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -148,6 +155,31 @@ class _Prepared:
     sampled: int = 0  # groups with at least min_samples activations
     single: int = 0  # of them, those with one outcome
     one_context: int = 0  # of them, those with one context
+    cuts: tuple[float, float] = (0.0, 0.0)
+    gap: float = 0.0
+
+
+def reward_gap(data: np.ndarray, min_samples: int) -> float:
+    """The largest difference between the mean rewards of one (state, action) after two
+    of its contexts, each seen at least ``min_samples`` times (``data``: rows of
+    :func:`transitions`)."""
+    if data.shape[0] == 0:
+        return 0.0
+    gc = _codes(data[:, 0], data[:, 1], data[:, 2])
+    n = np.bincount(gc)
+    mean = np.bincount(gc, weights=data[:, 4]) / n
+    first = np.zeros(n.size, dtype=np.int64)
+    first[gc] = np.arange(gc.size)
+    group = _codes(data[first, 0], data[first, 1])
+    ok = n >= min_samples
+    if not ok.any():
+        return 0.0
+    hi = np.full(int(group.max()) + 1, -np.inf)
+    lo = np.full(int(group.max()) + 1, np.inf)
+    np.maximum.at(hi, group[ok], mean[ok])
+    np.minimum.at(lo, group[ok], mean[ok])
+    both = np.isfinite(hi) & np.isfinite(lo)
+    return float((hi[both] - lo[both]).max()) if both.any() else 0.0
 
 
 def _prepare(runs: Sequence[str], context: Context, outcome: Outcome,
@@ -192,7 +224,8 @@ def _prepare(runs: Sequence[str], context: Context, outcome: Outcome,
     ctx = _codes(ctx_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
     out = _codes(out_all[keep]) if keep.any() else np.zeros(0, dtype=np.int64)
     rows = np.column_stack([data[:, :4], rbin])[keep] if n_all else np.zeros((0, 5))
-    return _Prepared(group, ctx, out, rows, groups, tested, sampled, single, one_context)
+    return _Prepared(group, ctx, out, rows, groups, tested, sampled, single, one_context,
+                     (float(cuts[0]), float(cuts[1])), reward_gap(data, min_samples))
 
 
 def markov_test(runs: Sequence[str], *, context: Context = "action",
@@ -222,7 +255,8 @@ def markov_test(runs: Sequence[str], *, context: Context = "action",
     null_bits = float(null_arr.mean() / scale) if null else 0.0
     return MarkovTest(context, outcome, n, groups, tested, round(g_obs, 4), round(bits, 6),
                       round(null_bits, 6), round(bits - null_bits, 6), round(p, 6),
-                      permutations, window, prep.sampled, prep.single, prep.one_context)
+                      permutations, window, prep.sampled, prep.single, prep.one_context,
+                      (round(prep.cuts[0], 6), round(prep.cuts[1], 6)), round(prep.gap, 6))
 
 
 @dataclass(frozen=True)

@@ -606,3 +606,105 @@ def test_a_guarded_shift_that_can_make_its_stance_is_the_unguarded_one() -> None
             poses.append((ref.x, ref.y, ref.phi))
         assert poses[0] == poses[1]
         assert math.dist(poses[0][:2], (Reference.neutral(P).x, Reference.neutral(P).y)) > 0.01
+
+
+# ---- footholds that follow: a leg is placed from the foot before it in the crawl -----------
+FOLLOW = Goals(follow=0.06, shift_margin=0.02, shift_from="stance")
+
+
+def _place(leg: int, goals: Goals) -> Controller:
+    (ctrl,) = controllers_of(Action(f"phi2[{leg}|{leg}]", bindings=(
+        Binding(POSTURE, "Φ2", (str(leg),), (str(leg),)),)), goals)
+    return ctrl
+
+
+def test_follow_gradient_is_the_objectives_derivative() -> None:
+    """The follow direction's gradient against central differences of its objective (the
+    foothold is fixed by the lead foot, its offset turns with the body)."""
+    for ref in _start_poses():
+        for leg in range(4):
+            ctrl = _place(leg, FOLLOW)
+            g = direction(ref, ctrl).gradient
+            h = 1e-6
+            for k in range(N_COORDS):
+                d = np.zeros(N_COORDS)
+                d[k] = h
+                a, b = ref.copy(), ref.copy()
+                apply_step(a, d)
+                apply_step(b, -d)
+                num = (objective(a, ctrl) - objective(b, ctrl)) / (2 * h)
+                # φ turns the body about the COM; the offset turns about the lead foot
+                assert g[k] == pytest.approx(num, abs=1e-6, rel=0.02 if k == PHI_IDX else 0.0), \
+                    (leg, k)
+
+
+@pytest.mark.parametrize("leg", range(4))
+def test_a_follow_swing_lands_exactly_at_its_offset_from_the_lead_foot(leg: int) -> None:
+    """Φ2[l|l] with follow goals, after a shift onto the other three legs: the foot lands
+    on its foothold - the neutral stance's offset from the foot it follows (crawl order
+    3, 0, 2, 1), leg 3 the stride further forward - to the micrometre (the exact last step),
+    and no other foot moves."""
+    lead = {0: 3, 2: 0, 1: 2, 3: 1}[leg]
+    others = tuple(i for i in range(4) if i != leg)
+    ref = Reference.neutral(P)
+    # the lead foot stands 30 mm ahead of its neutral place, so every foothold is a move
+    ref.feet[lead][0] += 0.03
+    ref.invalidate()
+    shift = Controller(CONTACT, others, Output("xy"), shift_margin=0.02, shift_from="stance",
+                       exact=True)
+    run_activation(KinematicBackend(ref), [shift], ref, CP)
+    before = [tuple(ref.feet[i][:2]) for i in others]
+    ctrl = _place(leg, FOLLOW)
+    assert ctrl.follow is not None and ctrl.follow.lead == lead and ctrl.exact
+    res = run_activation(KinematicBackend(ref), [ctrl], ref, CP)
+    assert res.lifted == (leg,) and not res.timed_out and not res.at_limit
+    nx, ny, _ = P.neutral_foot_body(leg)
+    lx, ly, _ = P.neutral_foot_body(lead)
+    want = (ref.feet[lead][0] + nx - lx + (0.06 if leg == 3 else 0.0), ref.feet[lead][1] + ny - ly)
+    assert math.hypot(ref.feet[leg][0] - want[0], ref.feet[leg][1] - want[1]) < 1e-6
+    assert [tuple(ref.feet[i][:2]) for i in others] == before
+
+
+@pytest.mark.parametrize("legs", [(1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2)])
+def test_an_exact_shift_ends_with_the_com_on_its_goal(legs: tuple[int, ...]) -> None:
+    """A body shift onto a triangle with a goal the feet fix, exact: the COM ends on
+    shift_target (the point the feet fix, found by bisection) to 1e-6 m from perturbed
+    starts; without ``exact`` it stops within the body tolerance (2 mm) but not on it."""
+    checked = 0
+    for pose in _start_poses():
+        ref0 = pose.copy()
+        ref0.phi = 0.0
+        ref0.invalidate()
+        goal = shift_target([(f[0], f[1]) for f in ref0.feet], legs, 0.02 + SHIFT_DEPTH)
+        ends = []
+        for exact in (True, False):
+            ref = ref0.copy()
+            c = Controller(CONTACT, legs, Output("xy"), shift_margin=0.02, shift_from="stance",
+                           exact=exact)
+            res = run_activation(KinematicBackend(ref), [c], ref, CP)
+            if res.at_limit:
+                break
+            cx, cy = ref.com_xy()
+            ends.append(math.hypot(cx - goal[0], cy - goal[1]))
+        if len(ends) == 2:
+            assert ends[0] < 1e-6
+            assert 1e-5 < ends[1] < CP.tol_body
+            checked += 1
+    assert checked >= 2
+
+
+def test_follow_and_stride_are_two_kinds_of_foothold() -> None:
+    with pytest.raises(ValueError, match="two kinds of foothold"):
+        Goals(stride=(0.02, 0.04), follow=0.06)
+    for bad in (0.0, -0.01, 0.2, True):
+        with pytest.raises(ValueError, match="follow must be"):
+            Goals(follow=bad)
+    # the four offsets add up to one stride forward: the crawl's cycle
+    total = [0.0, 0.0]
+    for leg in range(4):
+        f = FOLLOW.follow_of(leg, P)
+        assert f is not None
+        total[0] += f.dx
+        total[1] += f.dy
+    assert total == pytest.approx([0.06, 0.0], abs=1e-12)
+    assert Goals(stride=(0.02, 0.04)).follow_of(0) is None

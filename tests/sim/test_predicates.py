@@ -411,3 +411,74 @@ def test_lift_margin_is_the_swing_guard_and_is_checked() -> None:
     for bad in (0.005, 0.025):
         with pytest.raises(ValueError, match="contact_margin_lift"):
             Thresholds(contact_margin_lift=bad)
+
+
+# ---- with follow goals: a single leg's posture predicate is its foot at its offset from the
+# foot it follows ----------------------------------------------------------------------------
+FOLLOW = Goals(follow=0.06)
+EVF = PredicateEvaluator(quadruped_spec().predicates, P, TH, FOLLOW)
+#: each leg's lead foot and its offset from it (body frame, m), written out from the crawl's
+#: order 3, 0, 2, 1 and the neutral stance: leg 3 steps the stride ahead of its place
+A = P.neutral_foot_body(0)[0]
+LEADS = {0: (3, 2 * A, 0.0), 2: (0, -2 * A, -2 * A), 1: (2, 2 * A, 0.0),
+         3: (1, 0.06 - 2 * A, 2 * A)}
+
+
+@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-0.3, 0.3),
+       st.lists(st.tuples(st.floats(-0.03, 0.03), st.floats(-0.03, 0.03)), min_size=4,
+                max_size=4),
+       st.lists(st.booleans(), min_size=4, max_size=4), st.integers(0, 2**10 - 1))
+def test_follow_predicates_are_the_feet_at_their_offsets_from_their_leads(
+        dx: float, dy: float, dphi: float, jitter: list[tuple[float, float]],
+        contact: list[bool], previous: int) -> None:
+    """p6..p9 under follow goals against the feet's offsets from their lead feet, computed
+    here from the placed feet: true exactly when both feet are down and the offset is
+    within stride_tol of the crawl's (× posture_hold while held); the one-pass state equals
+    :func:`holds` on every rule."""
+    ref = Reference.neutral(P)
+    ref.x, ref.y, ref.phi = dx, dy, dphi
+    c, s = np.cos(dphi), np.sin(dphi)
+    for leg in range(4):
+        nx, ny, _ = P.neutral_foot_body(leg)
+        bx, by = nx + jitter[leg][0], ny + jitter[leg][1]
+        ref.feet[leg][0] = dx + c * bx - s * by
+        ref.feet[leg][1] = dy + s * bx + c * by
+    ref.invalidate()
+    try:
+        m = ref.measurement()
+    except ValueError:
+        return
+    m = dataclasses.replace(m, contacts=tuple(contact))
+    for prev in (None, previous):
+        bits = 0 if prev is None else prev
+        got = EVF.state(m, prev)
+        for leg in range(4):
+            lead, ox, oy = LEADS[leg]
+            i = EVF.names.index(f"p{6 + leg}")
+            tol = TH.stride_tol * (TH.posture_hold if bits >> i & 1 else 1.0)
+            # the offset in the body frame, from the jitters the feet were placed with
+            ex = (P.neutral_foot_body(leg)[0] + jitter[leg][0]
+                  - P.neutral_foot_body(lead)[0] - jitter[lead][0]) - ox
+            ey = (P.neutral_foot_body(leg)[1] + jitter[leg][1]
+                  - P.neutral_foot_body(lead)[1] - jitter[lead][1]) - oy
+            d = float(np.hypot(ex, ey))
+            if abs(d - tol) < 1e-9:
+                continue
+            want = contact[leg] and contact[lead] and d <= tol
+            assert bool(got >> i & 1) == want, (leg, d, tol)
+        assert got == encode([holds(r, m, P, TH, bool(bits >> i & 1), FOLLOW)
+                              for i, r in enumerate(EVF.rules)])
+
+
+def test_the_neutral_stance_holds_every_follow_offset_but_leg_3s() -> None:
+    """From the neutral stance each foot stands at its offset from its lead but foot 3,
+    which the stride puts 60 mm ahead: p6, p7, p8 hold, p9 does not."""
+    m = Reference.neutral(P).measurement()
+    b = dict(zip(EVF.names, decode(EVF.state(m), len(EVF.names)), strict=True))
+    assert (b["p6"], b["p7"], b["p8"], b["p9"]) == (True, True, True, False)
+
+
+def test_follow_goals_have_no_reach_predicates() -> None:
+    walk = load_spec(SPECS / "quadruped_walk.toml")
+    with pytest.raises(ValueError, match="follow goals"):
+        PredicateEvaluator(walk.predicates, P, TH, FOLLOW)

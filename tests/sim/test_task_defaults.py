@@ -67,10 +67,11 @@ def test_the_reach_predicates_refine_the_walking_basis_and_restrict_nothing() ->
         assert all(s >> (10 + leg) & 1 for leg in range(4) if s >> (5 + leg) & 1)
 
 
-def test_walk_defaults_are_the_walking_basis_crawl_goals_stance_reward_and_optimism() -> None:
+def test_walk_defaults_are_the_walking_basis_footholds_that_follow_stance_reward_and_optimism(
+) -> None:
     cfg = _config("--task", "walk")
-    assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped_crawl.toml")
-    assert tuple(cfg.env["stride"]) == (0.02, 0.04)
+    assert cfg.env["spec"] == resolve_spec(SPECS / "quadruped_follow.toml")
+    assert cfg.env["follow"] == 0.06 and "stride" not in cfg.env
     assert cfg.env["shift_margin"] == 0.02 and cfg.env["shift_from"] == "stance"
     assert cfg.env["lift_margin"] == 0.016
     assert "actions" not in cfg.env  # every action of the spec: no subset
@@ -100,6 +101,7 @@ def test_flags_override_the_walk_defaults_and_none_restores_the_paper_objectives
     assert cfg.weights == DEFAULT_WEIGHTS.to_dict()
     cfg = _config("--task", "walk", "--stride", "0.04,0.08", "--weight", "walk_rotation=3")
     assert tuple(cfg.env["stride"]) == (0.04, 0.08) and cfg.env["shift_margin"] == 0.02
+    assert "follow" not in cfg.env  # a stride drops the default footholds that follow
     assert cfg.weights["walk_rotation"] == 3.0 and cfg.weights["walk_stance"] == 100.0
     # "body" is the env config's default, and runs made before the option had it
     assert "shift_from" not in _config("--task", "walk", "--shift-from", "body").env
@@ -132,18 +134,45 @@ def test_the_stride_tolerance_flag() -> None:
     assert EnvConfig.from_dict(env.to_dict()) == env
     with pytest.raises(LearnArgsError, match=r"below the swing's tolerance.*0\.005"):
         _config("--task", "walk", "--stride-tol", "0.003")
-    with pytest.raises(LearnArgsError, match=r"--stride-tol 0\.006 needs stride goals"):
+    with pytest.raises(LearnArgsError,
+                       match=r"--stride-tol 0\.006 needs stride or follow goals"):
         _config("--task", "walk", "--stride", "none", "--stride-tol", "0.006")
     with pytest.raises(LearnArgsError, match="--stride-tol needs a robot"):
         _config("--task", "walk", "--env", "abstract", "--stride-tol", "0.006")
     robot = robot_env(env, load_spec(env.spec), backend="kinematic", task="walk")
     try:  # the env's predicates read it
         assert robot.thresholds.stride_tol == 0.006
-        assert {(lo, hi) for _, _, _, lo, hi in robot.evaluator._stride} == {(0.006, 0.006 * 1.5)}
+        assert {(lo, hi) for _, _, _, lo, hi in robot.evaluator._follow} == {(0.006, 0.006 * 1.5)}
     finally:
         robot.close()
     with pytest.raises(EnvConfigError, match="stride_tol must be a distance in m"):
         EnvConfig(spec=env.spec, stride=(0.02, 0.04), stride_tol=True)
+
+
+def test_the_follow_flag() -> None:
+    """--follow L sets footholds that follow (m per crawl cycle), replacing the default's;
+    --stride drops it; both at once, or on the abstract env, are refused."""
+    cfg = _config("--task", "walk", "--follow", "0.05")
+    assert cfg.env["follow"] == 0.05 and "stride" not in cfg.env
+    env = EnvConfig.from_dict(cfg.env)
+    goals = env.goals()
+    assert goals is not None and goals.follow == 0.05 and goals.stride is None
+    assert EnvConfig.from_dict(env.to_dict()) == env
+    assert not {"follow", "stride"} & set(_config("--task", "walk", "--follow", "none").env)
+    assert not {"follow", "stride"} & set(_config("--task", "walk", "--stride", "none").env)
+    assert "follow" not in _config("--task", "turn").env
+    assert _config("--task", "turn", "--follow", "0.06").env["follow"] == 0.06
+    with pytest.raises(LearnArgsError, match="two kinds of foothold"):
+        _config("--task", "walk", "--follow", "0.06", "--stride", "0.02,0.04")
+    with pytest.raises(LearnArgsError, match="--follow needs a robot"):
+        _config("--task", "walk", "--env", "abstract", "--follow", "0.06")
+    with pytest.raises(LearnArgsError, match="follow must be a stride per crawl cycle"):
+        _config("--task", "walk", "--follow", "0.5")
+    with pytest.raises(EnvConfigError, match="follow must be a distance in m"):
+        EnvConfig(spec=env.spec, follow=True)
+    with pytest.raises(EnvConfigError, match="reach predicates"):
+        robot_env(EnvConfig(spec=shipped_spec_path("quadruped_walk"), kind="kinematic",
+                            follow=0.06), load_spec(shipped_spec_path("quadruped_walk")))
 
 
 def test_the_abstract_env_takes_no_controller_goals() -> None:
@@ -158,7 +187,7 @@ def test_the_abstract_env_takes_no_controller_goals() -> None:
 
 def test_a_spec_is_a_file_or_a_shipped_name_with_a_suggestion() -> None:
     assert resolve_spec("quadruped_crawl") == shipped_spec_path("quadruped_crawl")
-    assert resolve_spec(None, "walk") == shipped_spec_path("quadruped_crawl")
+    assert resolve_spec(None, "walk") == shipped_spec_path("quadruped_follow")
     assert resolve_spec(None, "turn") == shipped_spec_path("quadruped")
     assert resolve_spec(None) == shipped_spec_path("quadruped")
     with pytest.raises(RunError, match="did you mean 'quadruped'"):

@@ -237,3 +237,36 @@ def test_why_groups_are_not_tested_is_counted(tmp_path: Path) -> None:
     cycle = markov_test([str(run)], permutations=100, window=(0, 300))
     assert (cycle.tested_groups, cycle.sampled_groups) == (0, 3)
     assert cycle.single_outcome_groups == cycle.single_context_groups == 3
+
+
+def test_the_reward_gap_is_the_largest_difference_of_mean_rewards(tmp_path: Path) -> None:
+    """Oracle: the gap computed by hand from the log - per (state, action), the mean reward
+    after each previous action seen >= min_samples times, max minus min, the largest over
+    the groups - and the tercile cuts are numpy's quantiles of the tested rewards."""
+    rng = np.random.default_rng(11)
+    rows: list[dict[str, Any]] = []
+    prev_a = 0
+    for t in range(3000):
+        s, a = int(rng.integers(3)), int(rng.integers(3))
+        # state 1 earns 0.3 more after action 2; everything else is noise around s + a
+        r = s + a + 0.3 * (s == 1 and prev_a == 2) + float(rng.normal(0, 0.01))
+        rows.append({"t": t, "s": s, "a": a, "s2": int(rng.integers(3)), "r": r,
+                     "reset": False})
+        prev_a = a
+    run = _write(tmp_path / "g", rows)
+    for min_samples in (10, 108, 400):
+        res = markov_test([str(run)], outcome="reward", permutations=20,
+                          min_samples=min_samples)
+        means: dict[tuple[int, int, int], list[float]] = {}
+        for prev, row in itertools.pairwise(rows):
+            means.setdefault((row["s"], row["a"], prev["a"]), []).append(row["r"])
+        per: dict[tuple[int, int], list[float]] = {}
+        for (s, a, _c), v in means.items():
+            if len(v) >= min_samples:
+                per.setdefault((s, a), []).append(float(np.mean(v)))
+        want = max((max(v) - min(v) for v in per.values()), default=0.0)
+        assert res.reward_gap == pytest.approx(want, abs=1e-6)
+        cuts = np.quantile([r["r"] for r in rows[1:]], [1 / 3, 2 / 3])
+        assert res.reward_cuts == pytest.approx(tuple(cuts), abs=1e-6)
+    assert markov_test([str(run)], outcome="reward", permutations=20).reward_gap \
+        == pytest.approx(0.3, abs=0.02)
