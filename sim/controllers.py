@@ -484,14 +484,25 @@ def stride_direction(ref: Reference, ctrl: Controller, stride: float) -> Directi
     leg = ctrl.legs[0]
     tx, ty = stride_target(ref, leg, stride)
     f = ref.feet[leg]
-    ex, ey = f[0] - tx, f[1] - ty
     cx, cy = ref.com_xy()
-    jx, jy = ty - cy, -(tx - cx)  # d(f − t)/dφ = −dt/dφ, dt/dφ = ẑ × (t − c)
+    # d(f − t)/dφ = −dt/dφ, dt/dφ = ẑ × (t − c)
+    return _foothold_direction(ctrl, (f[0] - tx, f[1] - ty), (ty - cy, -(tx - cx)), XY_IDX)
+
+
+def _foothold_direction(ctrl: Controller, e: tuple[float, float], j: tuple[float, float],
+                        carrier: tuple[int, int]) -> Direction:
+    """Gradient and Gauss–Newton step of ``½ |f_l − t_l|²`` for a foothold t_l that the
+    coordinates ``carrier`` carry (the body's x, y or the lead foot's): ``e`` = f_l − t_l,
+    ``j`` = d(f_l − t_l)/dφ. The step moves the foot onto the foothold, or turns the body so
+    that the foothold comes nearest the foot (nothing while the foot is within
+    ``stride_hold``)."""
+    ex, ey = e
+    jx, jy = j
     g = np.zeros(N_COORDS)
     step = np.zeros(N_COORDS)
-    a, b = LEG_IDX[leg]
+    a, b = LEG_IDX[ctrl.legs[0]]
     g[a], g[b] = ex, ey
-    g[0], g[1] = -ex, -ey
+    g[carrier[0]], g[carrier[1]] = -ex, -ey
     g[PHI_IDX] = ex * jx + ey * jy
     if ctrl.output.kind == "leg":
         step[a], step[b] = -ex, -ey
@@ -543,26 +554,12 @@ def follow_direction(ref: Reference, ctrl: Controller, fol: Follow) -> Direction
     """Gradient of ``½ |f_l − t_l|²`` with t_l fixed by foot ``fol.lead`` (its offset turns
     with the body) and the Gauss–Newton step on the output: the foot onto the foothold, or
     the body's turn that brings the foothold nearest the foot."""
-    leg = ctrl.legs[0]
     tx, ty = follow_target(ref, fol)
-    f = ref.feet[leg]
-    ex, ey = f[0] - tx, f[1] - ty
+    f = ref.feet[ctrl.legs[0]]
     lx, ly = ref.feet[fol.lead][0], ref.feet[fol.lead][1]
-    jx, jy = ty - ly, -(tx - lx)  # d(f − t)/dφ = −ẑ × (t − f_lead)
-    g = np.zeros(N_COORDS)
-    step = np.zeros(N_COORDS)
-    a, b = LEG_IDX[leg]
-    c, d = LEG_IDX[fol.lead]
-    g[a], g[b] = ex, ey
-    g[c], g[d] = -ex, -ey
-    g[PHI_IDX] = ex * jx + ey * jy
-    if ctrl.output.kind == "leg":
-        step[a], step[b] = -ex, -ey
-    elif ctrl.output.kind == "phi" and math.hypot(ex, ey) > ctrl.stride_hold:
-        jj = jx * jx + jy * jy
-        if jj > 1e-12:
-            step[PHI_IDX] = -g[PHI_IDX] / jj
-    return Direction(g, step)
+    # d(f − t)/dφ = −ẑ × (t − f_lead)
+    return _foothold_direction(ctrl, (f[0] - tx, f[1] - ty), (ty - ly, -(tx - lx)),
+                               LEG_IDX[fol.lead])
 
 
 def direction(ref: Reference, ctrl: Controller) -> Direction:

@@ -323,8 +323,8 @@ def test_the_committed_paper_walk_crawl_walks_with_shifts_from_the_stance() -> N
 def test_the_committed_limit_crawl_walks_on_the_limit_basis() -> None:
     """docs/results/limit-policy.json (the eight-state crawl plain Q learns on
     specs/quadruped_limit.toml, ideal robot, seed 5) walks the ideal robot under the stride
-    goals it learned with: its states name the limit predicates p11-p14, so it executes only on the limit
-    basis."""
+    goals it learned with: its states name the limit predicates p11-p14, so it executes only
+    on the limit basis."""
     from benchmarks.experiments.walk_trials import execute_policy
     from sim.tasks import TASK_DEFAULTS
 

@@ -1,5 +1,5 @@
 """The robot's ``deds`` commands: ``learn``, ``plot``, ``gait``, ``replay``, ``audit``,
-``learn-speed``.
+``enumerate``, ``learn-speed``.
 
 They reach ``deds`` through the ``deds.commands`` entry-point group (see pyproject.toml):
 each ``add_*`` function adds one subcommand. Parsers only need argparse; a handler imports

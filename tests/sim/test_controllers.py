@@ -513,6 +513,11 @@ def test_stride_gradient_is_the_objectives_derivative() -> None:
     ref = _start_poses()[2]
     (ctrl,) = controllers_of(Action("phi2[2|2]", bindings=(
         Binding(POSTURE, "Φ2", ("2",), ("2",)),)), STRIDE)
+    _check_gradient(ref, ctrl)
+
+
+def _check_gradient(ref: Reference, ctrl: Controller) -> None:
+    """``direction``'s gradient against central differences of ``objective``."""
     g = direction(ref, ctrl).gradient
     h = 1e-6
     for k in range(N_COORDS):
@@ -623,19 +628,7 @@ def test_follow_gradient_is_the_objectives_derivative() -> None:
     foothold is fixed by the lead foot, its offset turns with the body)."""
     for ref in _start_poses():
         for leg in range(4):
-            ctrl = _place(leg, FOLLOW)
-            g = direction(ref, ctrl).gradient
-            h = 1e-6
-            for k in range(N_COORDS):
-                d = np.zeros(N_COORDS)
-                d[k] = h
-                a, b = ref.copy(), ref.copy()
-                apply_step(a, d)
-                apply_step(b, -d)
-                num = (objective(a, ctrl) - objective(b, ctrl)) / (2 * h)
-                # φ turns the body about the COM; the offset turns about the lead foot
-                assert g[k] == pytest.approx(num, abs=1e-6, rel=0.02 if k == PHI_IDX else 0.0), \
-                    (leg, k)
+            _check_gradient(ref, _place(leg, FOLLOW))
 
 
 @pytest.mark.parametrize("leg", range(4))

@@ -251,15 +251,17 @@ EVS = PredicateEvaluator(quadruped_spec().predicates, P, TH, GOALS)
 
 
 def strided(dx: float, dy: float, dphi: float, offsets: list[tuple[float, float]],
-            contact: list[bool]) -> Measurement | None:
-    """Body at (dx, dy, dphi); each foot at its stride foothold plus ``offsets[leg]`` (body
-    frame, m), the rotation written out; None where a foot is out of reach."""
+            contact: list[bool], stride: tuple[float, float] = (0.04, 0.08)
+            ) -> Measurement | None:
+    """Body at (dx, dy, dphi); each foot at its stride foothold (``stride``, front and rear;
+    (0, 0): its neutral place) plus ``offsets[leg]`` (body frame, m), the rotation written
+    out; None where a foot is out of reach."""
     ref = Reference.neutral(P)
     ref.x, ref.y, ref.phi = dx, dy, dphi
     c, s = np.cos(dphi), np.sin(dphi)
     for leg in range(4):
         nx, ny, _ = P.neutral_foot_body(leg)
-        bx = nx + (0.04 if leg < 2 else 0.08) + offsets[leg][0]
+        bx = nx + stride[0 if leg < 2 else 1] + offsets[leg][0]
         by = ny + offsets[leg][1]
         ref.feet[leg][0] = dx + c * bx - s * by
         ref.feet[leg][1] = dy + s * bx + c * by
@@ -435,20 +437,9 @@ def test_follow_predicates_are_the_feet_at_their_offsets_from_their_leads(
     here from the placed feet: true exactly when both feet are down and the offset is
     within stride_tol of the crawl's (× posture_hold while held); the one-pass state equals
     :func:`holds` on every rule."""
-    ref = Reference.neutral(P)
-    ref.x, ref.y, ref.phi = dx, dy, dphi
-    c, s = np.cos(dphi), np.sin(dphi)
-    for leg in range(4):
-        nx, ny, _ = P.neutral_foot_body(leg)
-        bx, by = nx + jitter[leg][0], ny + jitter[leg][1]
-        ref.feet[leg][0] = dx + c * bx - s * by
-        ref.feet[leg][1] = dy + s * bx + c * by
-    ref.invalidate()
-    try:
-        m = ref.measurement()
-    except ValueError:
+    m = strided(dx, dy, dphi, jitter, contact, stride=(0.0, 0.0))
+    if m is None:
         return
-    m = dataclasses.replace(m, contacts=tuple(contact))
     for prev in (None, previous):
         bits = 0 if prev is None else prev
         got = EVF.state(m, prev)
