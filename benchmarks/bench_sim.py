@@ -123,10 +123,16 @@ def audit(n: int, seed: int) -> Callable[[], tuple[int, int]]:
     return run
 
 
-def walking_basis(spec_name: str, n: int, seed: int) -> Callable[[], tuple[int, int]]:
+#: the walking basis's stride goals (front, rear; m), of the "walking basis" and "limit
+#: predicates" rows
+STRIDE = (0.02, 0.04)
+
+def walking_basis(spec_name: str, n: int, seed: int,
+                  follow: bool = False) -> Callable[[], tuple[int, int]]:
     """``n`` uniform allowed activations of the shipped spec ``spec_name`` on PyBullet with
-    the walking trial's controller goals and predicate thresholds (``deds learn --task
-    walk``'s defaults, :data:`sim.tasks.TASK_DEFAULTS`)."""
+    the walking trial's shifts and predicate thresholds (``deds learn --task walk``'s
+    defaults, :data:`sim.tasks.TASK_DEFAULTS`), and its footholds that follow (``follow``)
+    or the stride goals 0.02, 0.04 m."""
     import numpy as np
 
     from sim.env_config import EnvConfig
@@ -139,7 +145,8 @@ def walking_basis(spec_name: str, n: int, seed: int) -> Callable[[], tuple[int, 
     spec = load_spec(path)
     sup = compile_spec(spec)  # not timed
     d = TASK_DEFAULTS["walk"]
-    cfg = EnvConfig(kind="pybullet", spec=path, stride=d.stride, shift_margin=d.shift_margin,
+    cfg = EnvConfig(kind="pybullet", spec=path, stride=None if follow else STRIDE,
+                    follow=d.follow if follow else None, shift_margin=d.shift_margin,
                     shift_from=d.shift_from, lift_margin=d.lift_margin)
 
     def run() -> tuple[int, int]:
@@ -186,6 +193,8 @@ def main(argv: list[str] | None = None) -> int:
         ("random safe", random_safe(args.activations, args.seed, "pybullet")),
         ("audit", audit(args.activations, args.seed)),
         ("kinematic backend", random_safe(args.activations, args.seed, "kinematic")),
+        ("walking default", walking_basis("quadruped_follow", args.activations, args.seed,
+                                          follow=True)),
         ("walking basis", walking_basis("quadruped_crawl", args.activations, args.seed)),
         ("limit predicates", walking_basis("quadruped_limit", args.activations, args.seed)),
     ):

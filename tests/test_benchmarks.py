@@ -502,3 +502,36 @@ def test_the_radius_model_is_scored_by_the_learners_reward() -> None:
         assert got.keys() == want.keys()
         assert all(abs(got[k] - want[k]) < 1e-9 for k in want)
     assert any(abs(stance[k] - forward[k]) > 0.1 for k in stance)  # the two rewards differ
+
+
+FOLLOW_GOALS = {"follow": 0.06, "shift_margin": 0.02, "shift_from": "stance",
+                "lift_margin": 0.016}
+
+
+def test_the_committed_paper_walk_crawl_walks_with_footholds_that_follow() -> None:
+    """docs/results/paper-walk-policy.json (the eight-state crawl every paper-walk seed
+    learns) walks the ideal robot on specs/quadruped_follow.toml with the default goals: a
+    stride (60 mm) per eight activations, no rotation, one uniform choice (the start
+    stance, which the crawl never returns to)."""
+    from benchmarks.experiments.walk_trials import execute_policy
+
+    policy = json.loads((ROOT / "docs/results/paper-walk-policy.json").read_text())
+    assert len(policy) == 8
+    walk = execute_policy(policy, str(ROOT / "specs/quadruped_follow.toml"),
+                          backend="kinematic", steps=200, **FOLLOW_GOALS)  # type: ignore[arg-type]
+    assert walk.falls == 0 and walk.fallbacks == 1
+    assert walk.forward == pytest.approx(0.06 / 8, abs=2e-4) and walk.rotation < 1e-6
+
+
+def test_the_model_of_uniform_data_has_the_crawl_as_its_optimum_with_footholds_that_follow(
+) -> None:
+    """walk_trials radius on the exact abstraction: the model estimated from uniform
+    allowed actions alone (epsilon 1) has an optimum that walks (>= 5 mm per activation)
+    and takes the crawl's action in each of the crawl's states."""
+    from benchmarks.experiments.walk_trials import model_radius
+
+    policy = json.loads((ROOT / "docs/results/follow-policy.json").read_text())
+    (row,) = model_radius(policy, str(ROOT / "specs/quadruped_follow.toml"), epsilons=(1.0,),
+                          steps=1500, eval_steps=120, seed=1,
+                          **FOLLOW_GOALS)  # type: ignore[arg-type]
+    assert row.forward >= 0.005 and row.agree == len(policy)
