@@ -311,18 +311,22 @@ def test_the_default_learner_is_the_papers_plain_q(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_plain_q_walks_on_the_ideal_robot_when_the_stance_is_rewarded(tmp_path: Path) -> None:
     """``deds learn --task walk`` with its defaults on the ideal robot, seed 0: the greedy
-    phase of the trial walks (≥ 5 mm per activation, measured on the body); the same trial
-    rewarding the body's progress instead stands still."""
-    def argv(out: Path, *weights: str) -> list[str]:
+    phase of the trial walks (≥ 5 mm per activation, measured on the body), and so does the
+    same trial rewarding the body's progress instead: with footholds that follow the model
+    is exact, whichever progress is rewarded. With stride goals (footholds fixed in the
+    body frame) the trial rewarding the body stands still."""
+    def argv(out: Path, *extra: str) -> list[str]:
         return ["learn", "--task", "walk", "--env", "kinematic", "--seed", "0",
-                "--no-progress", "--out", str(out),
-                *(a for w in weights for a in ("--weight", w))]
+                "--no-progress", "--out", str(out), *extra]
 
+    body_reward = ("--weight", "walk_forward=100", "--weight", "walk_stance=0")
     assert main(argv(tmp_path / "stance")) == 0
-    assert main(argv(tmp_path / "body", "walk_forward=100", "walk_stance=0")) == 0
-    stance = json.loads((tmp_path / "stance" / "summary.json").read_text())
-    body = json.loads((tmp_path / "body" / "summary.json").read_text())
-    assert stance["falls"] == body["falls"] == 0
-    assert stance["greedy"]["progress"] >= 0.005
-    assert abs(stance["greedy"]["error"]) < 1e-3
-    assert body["greedy"]["progress"] < 0.001
+    assert main(argv(tmp_path / "body", *body_reward)) == 0
+    assert main(argv(tmp_path / "stride-body", "--spec", "quadruped_crawl", "--stride",
+                     "0.02,0.04", *body_reward)) == 0
+    stance, body, stride_body = (json.loads((tmp_path / n / "summary.json").read_text())
+                                 for n in ("stance", "body", "stride-body"))
+    assert stance["falls"] == body["falls"] == stride_body["falls"] == 0
+    assert stance["greedy"]["progress"] >= 0.005 and body["greedy"]["progress"] >= 0.005
+    assert abs(stance["greedy"]["error"]) < 1e-3 and abs(body["greedy"]["error"]) < 1e-3
+    assert stride_body["greedy"]["progress"] < 0.001
