@@ -231,12 +231,18 @@ def stride_error(params: RobotParams, m: Measurement, leg: int, stride: float) -
     return math.hypot(*goal_offset(params, m, leg, stride))
 
 
-def follow_error(m: Measurement, leg: int, fol: Follow) -> float:
-    """Distance (m) of leg ``leg``'s measured foot from its foothold fixed by foot
-    ``fol.lead`` (:attr:`sim.controllers.Goals.follow`)."""
+def follow_offset(m: Measurement, leg: int, fol: Follow) -> tuple[float, float]:
+    """(forward, left) offset (m, body frame) of leg ``leg``'s measured foot from its
+    foothold fixed by foot ``fol.lead`` (:attr:`sim.controllers.Goals.follow`)."""
     c, s = math.cos(m.yaw), math.sin(m.yaw)
     dx, dy = m.feet[leg][0] - m.feet[fol.lead][0], m.feet[leg][1] - m.feet[fol.lead][1]
-    return math.hypot(c * dx + s * dy - fol.dx, -s * dx + c * dy - fol.dy)
+    return c * dx + s * dy - fol.dx, -s * dx + c * dy - fol.dy
+
+
+def follow_error(m: Measurement, leg: int, fol: Follow) -> float:
+    """Distance (m) of leg ``leg``'s measured foot from its foothold fixed by foot
+    ``fol.lead``."""
+    return math.hypot(*follow_offset(m, leg, fol))
 
 
 def holds(

@@ -571,19 +571,11 @@ def _goal_offsets(env: Any, goals: Any) -> tuple[float, ...]:
     """Each foot's fore-aft offset (m) from its posture goal in the body frame (the stride
     foothold, the foothold its lead foot fixes with follow goals, or its neutral place
     without either)."""
-    import math
-
-    from sim.predicates import goal_offset
+    from sim.predicates import follow_offset, goal_offset
 
     if goals is not None and goals.follow is not None:
-        m = env.measurement
-        c, s = math.cos(m.yaw), math.sin(m.yaw)
-        out = []
-        for leg in range(4):
-            f = goals.follow_of(leg, env.robot)
-            dx, dy = m.feet[leg][0] - m.feet[f.lead][0], m.feet[leg][1] - m.feet[f.lead][1]
-            out.append(c * dx + s * dy - f.dx)
-        return tuple(out)
+        return tuple(follow_offset(env.measurement, leg, goals.follow_of(leg, env.robot))[0]
+                     for leg in range(4))
     return tuple(goal_offset(env.robot, env.measurement, leg,
                              (goals.stride_of(leg) if goals is not None else None) or 0.0)[0]
                  for leg in range(4))

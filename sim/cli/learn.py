@@ -63,12 +63,11 @@ def _footholds(args: argparse.Namespace) -> tuple[Any, float | None]:
     return stride, None if follow is None else float(follow)
 
 
-def _goals(args: argparse.Namespace) -> tuple[Any, Any, str | None]:
-    """``--stride``, ``--shift-margin`` and ``--shift-from``, or the task's defaults where
-    not given (``none``: the paper's objective, None). A default ``shift_from`` is dropped
-    where there is no margin (it means nothing then); a given one is an error."""
+def _shifts(args: argparse.Namespace) -> tuple[Any, str | None]:
+    """``--shift-margin`` and ``--shift-from``, or the task's defaults where not given
+    (``none``: the paper's objective, None). A default ``shift_from`` is dropped where there
+    is no margin (it means nothing then); a given one is an error."""
     d = TASK_DEFAULTS[args.task]
-    stride = _footholds(args)[0]
     margin = goal_of(d.shift_margin if args.shift_margin is None else args.shift_margin)
     shift_from = d.shift_from if args.shift_from is None else args.shift_from
     if margin is None:
@@ -79,7 +78,7 @@ def _goals(args: argparse.Namespace) -> tuple[Any, Any, str | None]:
         shift_from = None
     if shift_from == "body":
         shift_from = None  # the env config's default: runs made before the option had it
-    return stride, margin, shift_from
+    return margin, shift_from
 
 
 def _lift_margin(args: argparse.Namespace) -> float | None:
@@ -111,8 +110,8 @@ def env_config_of(args: argparse.Namespace) -> EnvConfig:
         lift = tol = None
         guard = None
     else:
-        stride, margin, shift_from = _goals(args)
-        follow = _footholds(args)[1]
+        stride, follow = _footholds(args)
+        margin, shift_from = _shifts(args)
         lift = _lift_margin(args)
         tol = args.stride_tol  # no task sets it: None is the threshold's default
         if tol is not None and stride is None and follow is None:
